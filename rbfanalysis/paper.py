@@ -1,0 +1,455 @@
+"""The paper's equations as printed, transcribed once as sympy, and the audit against the
+derivation in :mod:`rbfanalysis.symbolic`.
+
+Transcription choices (the text is a scan): hats on Omega in (27) and (33) are read as tildes,
+the 5-entry second row of (12) as ``[0 0 0 0 v*omega omega]``, the untilded h of (50) as h~, and
+the stray transposes of (46) as products. Each entry compares the printed and the derived form of
+the same quantity; ``difference = printed - derived`` after simplification, and the status is
+``consistent`` exactly when it is zero.
+
+Equations audited: (4)-(10), (12)-(18), (20), (21), (26)-(29), (31), (33)-(38), (40)-(58).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import sympy as sp
+
+from .symbolic import dynamics as dyn
+from .symbolic import kinematics as kin
+from .symbolic import lyapunov as lyap
+from .symbolic import model
+from .symbolic.symbols import (
+    Gamma, Omega, Omega_tilde, T0, a, delta_omega, delta_rx, delta_ry, delta_v, e_omega, e_v,
+    eta, k_v, k_w, k_x, k_y, l_x, l_y, omega, omega_c, omega_c_next, omega_next, omega_ref,
+    psi, r_x, r_xref_next, r_y, r_yref_next, rt_x, rt_y, theta, v, v_c, v_c_next, v_next,
+    v_ref,
+)
+
+__all__ = ["AuditEntry", "AuditResult", "audit", "audit_table_text", "audit_table_markdown",
+           "printed_equations"]
+
+CONSISTENT = "consistent"
+INCONSISTENT = "inconsistent"
+
+
+@dataclass(frozen=True)
+class AuditEntry:
+    """One equation of the paper compared with its derivation.
+
+    Attributes
+    ----------
+    id : str
+        The paper's equation number.
+    printed, derived : sympy object
+        The printed and the derived form of the same quantity.
+    difference : sympy object
+        ``printed - derived`` simplified (zero when consistent).
+    status : str
+        ``"consistent"`` or ``"inconsistent"``.
+    note : str
+        One line on the consistent form.
+    """
+
+    id: str
+    printed: sp.Basic
+    derived: sp.Basic
+    difference: sp.Basic
+    status: str
+    note: str
+
+    def to_dict(self) -> dict:
+        """The JSON form of the DESIGN contract (plus LaTeX of each form)."""
+        return {"id": self.id, "status": self.status, "printed": sp.sstr(self.printed),
+                "derived": sp.sstr(self.derived), "difference": sp.sstr(self.difference),
+                "note": self.note, "printed_latex": sp.latex(self.printed),
+                "derived_latex": sp.latex(self.derived)}
+
+
+@dataclass(frozen=True)
+class AuditResult:
+    """The audit: one :class:`AuditEntry` per equation, in the paper's order."""
+
+    entries: tuple[AuditEntry, ...]
+
+    def __getitem__(self, eq_id: str) -> AuditEntry:
+        for entry in self.entries:
+            if entry.id == eq_id:
+                return entry
+        raise KeyError(f"equation {eq_id!r} is not audited")
+
+    @property
+    def inconsistent(self) -> tuple[str, ...]:
+        """The numbers of the equations whose printed form is inconsistent."""
+        return tuple(e.id for e in self.entries if e.status == INCONSISTENT)
+
+    def to_dict(self) -> dict:
+        return {"equations": [e.to_dict() for e in self.entries]}
+
+
+def _is_zero(expr) -> bool:
+    if isinstance(expr, sp.MatrixBase):
+        return all(_is_zero(x) for x in expr)
+    return sp.simplify(expr) == 0
+
+
+def _simplify(expr):
+    if isinstance(expr, sp.MatrixBase):
+        return expr.applyfunc(lambda x: sp.simplify(sp.expand(x)))
+    return sp.simplify(sp.expand(expr))
+
+
+def _entry(eq_id, printed, derived, note_ok, note_bad) -> AuditEntry:
+    # sign() would be rewritten as Piecewise by simplify: keep such differences as they are
+    diff = printed - derived
+    diff = sp.expand(diff) if diff.has(sp.sign) else _simplify(diff)
+    ok = _is_zero(diff)
+    return AuditEntry(eq_id, printed, derived, diff, CONSISTENT if ok else INCONSISTENT,
+                      note_ok if ok else note_bad)
+
+
+# --- the printed equations -------------------------------------------------------------------
+
+_O1, _O2, _O3, _O4, _O5, _O6 = Omega
+_Om = sp.Matrix(Omega)
+_Omt = sp.Matrix(Omega_tilde)
+_vel = sp.Matrix([v, omega])
+_vel_next = sp.Matrix([v_next, omega_next])
+_vc = sp.Matrix([v_c, omega_c])
+_vc_next = sp.Matrix([v_c_next, omega_c_next])
+_e = sp.Matrix([e_v, e_omega])
+_h = sp.Matrix([rt_x, rt_y])
+_K = sp.diag(k_v, k_w)
+_Kxy = sp.diag(k_x, k_y)
+_D = sp.diag(_O1, _O2)
+_delta = sp.Matrix([delta_v, delta_omega])
+_J = model.kinematic_matrix(psi)
+_L = kin.tanh_term()
+_e_next = sp.Matrix(sp.symbols("e_v(k+1) e_omega(k+1)", real=True))
+
+
+def _printed_regressor(next_velocity):
+    nv = sp.Matrix(next_velocity)
+    return sp.Matrix([[nv[0], 0, -omega**2, v, 0, 0],
+                      [0, nv[1], 0, 0, v * omega, omega]])
+
+
+def _printed_eta():
+    return sp.Matrix([[0, 0, -omega**2, v, 0, 0], [0, 0, 0, 0, v * omega, omega]]) * _Om
+
+
+def _printed_sigma():
+    return _vc_next + _K * (_vc - _vel)
+
+
+@lru_cache(maxsize=None)
+def printed_equations() -> dict[str, sp.Basic]:
+    """The printed right-hand sides (or conditions), keyed by equation number."""
+    t1, t2, t3, t4, t5, t6 = theta
+    M = 3
+    ch = lyap.channel_symbols(M)
+    k, Om, e, u = ch.k, ch.Omega, ch.e, ch.u
+    xi_sq = (ch.xi.T * ch.xi)[0, 0]
+    rho = u**2 / Om**2  # (41), printed "xi^T w~ Omega^-2 w~^T xi"
+    w_tilde_next = ch.w_tilde - eta * e * ch.xi  # (43) as printed
+    q_42 = k**2 - 1  # (42): Q = K^T K - I = diag(q_v, q_w)
+    norm_IK2 = 1 - sp.Min(k_x, k_y)**2  # ||I - K_xy^2||_2 for diagonal K_xy
+    L_printed = sp.Matrix([l_x, l_y])
+    H = kin.H_matrix()
+    S = sp.Matrix(sp.symbols("S_1:3", real=True))
+    c = sp.Matrix(sp.symbols("c_1:3", real=True))
+    xi_S = sp.Matrix(sp.symbols("xi_1:3", positive=True))
+    s_v = sp.Symbol("s_v", real=True)
+    e_next_v = _e_next[0]
+    return {
+        "4": T0 * _J * _vel + sp.Matrix([r_x, r_y]) + sp.Matrix([delta_rx, delta_ry]),
+        "5": sp.Matrix([_O3 / _O1 * omega**2 + _O4 / _O1 * v + v_ref / _O1 + delta_v,
+                        -_O5 / _O2 * v * omega + _O6 / _O2 * omega + omega_ref / _O2
+                        + delta_omega]),
+        "6": sp.Matrix([t3 / t1 * T0, 1 - t4 / t1 * T0, T0 / t1,
+                        -t5 / t2 * T0, 1 - t6 / t2 * T0, T0 / t2]),
+        "7": sp.Matrix([[sp.cos(psi) / T0, sp.sin(psi) / T0],
+                        [-sp.sin(psi) / (a * T0), sp.cos(psi) / (a * T0)]])
+        * (sp.Matrix([r_xref_next, r_yref_next]) + _L - sp.Matrix([r_x, r_y])),
+        "8": -_L,
+        "9": _L,
+        "10": _printed_regressor(_vel_next) * _Om,
+        "12": _D * _vel_next + _printed_eta(),
+        "13": _printed_eta(),
+        "14": dyn.control_law()[0] * _Om,
+        "15": _printed_regressor(_printed_sigma()),
+        "16": _printed_sigma(),
+        "17": _D * dyn.sigma() + dyn.inverse_dynamics()[2],
+        "18": dyn.control_law()[1] + dyn.v_N,
+        "20": sp.exp(((S - c).T * (S - c))[0, 0] / (2 * Gamma**2)),
+        "21": dyn.w_xi,
+        "26": -eta * e_next_v * s_v * xi_S,
+        "27": dyn.control_law()[0] * _Om + dyn.control_law()[0] * _Omt,
+        "28": _D * dyn.sigma() + dyn.control_law()[0] * _Omt + dyn.inverse_dynamics()[2]
+        + dyn.v_N,
+        "29": _D * _vel_next + dyn.inverse_dynamics()[2] + _delta,
+        "31": _D * (_vel_next - dyn.sigma()) - (dyn.control_law()[0] * _Omt - dyn.delta_29),
+        "33": (-_D * (_e_next + _K * _e) - (dyn.control_law()[0] * _Omt - dyn.delta_29)).subs(
+            {v: v_c - e_v, omega: omega_c - e_omega}),
+        "34": dyn.wstar_xi,  # w~^T xi + w^T xi
+        "35": dyn.control_law()[0] * _Omt + dyn.delta_29,
+        "36": -_K * _e - _D.inv() * (dyn.wstar_xi - dyn.w_xi),
+        "37": -k * e - u / Om,
+        "38": e**2 + (ch.w_tilde.T * ch.w_tilde)[0, 0],
+        "40": k**2 * e**2 + 2 * e * k * u / Om + rho,
+        "41": rho,
+        "42": sp.diag(k_v**2 - 1, k_w**2 - 1),
+        "43": w_tilde_next,
+        "44": -q_42 * e**2 + 2 * e * k * u / Om + rho - 2 * eta * e * u + eta**2 * e**2 * xi_sq,
+        "45": (1 - k**2) * e**2 - (2 * e * k * u / Om + rho - 2 * eta * e * u
+                                    + eta**2 * e**2 * xi_sq),
+        "46": k / Om,
+        "47": (1 - k**2) * lyap._abs_e**2 - lyap.u_bar**2 / Om**2
+        - eta**2 * lyap.norm_xi_sq * lyap._abs_e**2,
+        "48": sp.sqrt(lyap.u_bar / (1 - k**2 - eta**2)) / Om,
+        "49": -_L + H * _e,
+        "50": -_Kxy * _h + H * _e,
+        "51": (_h.T * _h)[0, 0] / 2,
+        "52": (_e.T * H.T * H * _e - 2 * _e.T * H.T * _Kxy * _h + _h.T * _Kxy.T * _Kxy * _h
+               - _h.T * _h)[0, 0],
+        "53": norm_IK2 * kin.norm_h**2 - kin.norm_H**2 * kin.norm_e**2
+        - 2 * kin.norm_H * kin.norm_K * kin.norm_e * kin.norm_h,
+        "54": ((1 - kin.norm_K) * kin.norm_H * kin.norm_e / norm_IK2).subs(kin.norm_facts()),
+        "55": L_printed,
+        "56": (_e.T * H.T * H * _e - 2 * _e.T * H.T * L_printed + L_printed.T * L_printed
+               - _h.T * _h)[0, 0],
+        "57": kin.norm_h**2 - (kin.norm_e**2 * kin.norm_H**2 + 2 * kin.norm_e * kin.norm_H
+                               * kin.norm_L + kin.norm_L**2),
+        "58": kin.norm_e * kin.norm_H + kin.norm_L,
+    }
+
+
+# --- the derived forms -----------------------------------------------------------------------
+
+def _derived_equations() -> dict[str, sp.Basic]:
+    M = 3
+    ch = lyap.channel_symbols(M)
+    k, Om, e, u = ch.k, ch.Omega, ch.e, ch.u
+    step = model.discrete_model().rhs
+    ratios = model.omega_ratios()
+    Y, D, eta_vec = dyn.inverse_dynamics()
+    G, v_d = dyn.control_law()
+    v_next_cl = dyn.closed_loop_velocity()
+    # (29): what the true plant gives for v_ref, solved from (5) with disturbances
+    plant = model.discrete_dynamics_in_omega()
+    sol_29 = sp.solve([sp.Eq(l, r) for l, r in zip(plant.lhs, plant.rhs)], [v_ref, omega_ref],
+                      dict=True)[0]
+    # (31), (33): solve the closed loop (28) = (29) for v_N, with the lumped delta_29
+    law_28 = _D * dyn.sigma() + G * _Omt + eta_vec + dyn.v_N
+    model_29 = _D * _vel_next + eta_vec + dyn.delta_29
+    sol_vN = sp.solve(list(law_28 - model_29), list(dyn.v_N), dict=True)[0]
+    vN_31 = sp.Matrix([sol_vN[dyn.v_N[0]], sol_vN[dyn.v_N[1]]])
+    e_next_def = _vc_next - _vel_next
+    vN_33 = vN_31.subs({v_next: v_c_next - _e_next[0], omega_next: omega_c_next - _e_next[1]})
+    vN_33 = vN_33.subs({v: v_c - e_v, omega: omega_c - e_omega})
+    # (35): ideal compensation in terms of delta_29 = -D T0 delta
+    ideal = dyn.ideal_compensation()
+    ideal_29 = ideal.subs({delta_v: -dyn.delta_29[0] / (_O1 * T0),
+                           delta_omega: -dyn.delta_29[1] / (_O2 * T0)})
+    e37 = lyap.velocity_error_step(ch)
+    dV = lyap.lyapunov_difference_velocity(M)
+    w_tilde_next = ch.w_tilde - eta * e * ch.xi  # from the derived (26) with sign(dv/dv_N) = +1
+    S = sp.Matrix(sp.symbols("S_1:3", real=True))
+    c = sp.Matrix(sp.symbols("c_1:3", real=True))
+    dw_v, _ = lyap.weight_gradient_update(2)
+    facts = kin.norm_facts()
+    xi_sq = (ch.xi.T * ch.xi)[0, 0]
+    return {
+        "4": sp.Matrix(step[:2]),
+        "5": model.discrete_dynamics_in_omega().rhs,
+        "6": sp.Matrix([ratios[n] for n in ("Omega_3/Omega_1", "Omega_4/Omega_1", "1/Omega_1",
+                                              "Omega_5/Omega_2", "Omega_6/Omega_2",
+                                              "1/Omega_2")]),
+        "7": kin.kinematic_control_law(1),
+        "8": kin.position_error_loop(1, perfect_tracking=True),
+        "9": kin.position_error_loop(1, perfect_tracking=True),
+        "10": Y * _Om,
+        "12": D * _vel_next + eta_vec,
+        "13": eta_vec,
+        "14": v_d,
+        "15": G,
+        "16": dyn.sigma(),
+        "17": v_d,
+        "18": v_d + dyn.v_N,
+        "20": lyap.gaussian(S, c),
+        "21": dyn.v_N.subs({dyn.v_N[0]: dyn.w_xi[0], dyn.v_N[1]: dyn.w_xi[1]}),
+        "26": dw_v,
+        "27": G * (_Om + _Omt),
+        "28": G * (_Om + _Omt) + dyn.v_N,
+        "29": sp.Matrix([sol_29[v_ref], sol_29[omega_ref]]),
+        "31": vN_31,
+        "33": vN_33,
+        "34": dyn.w_xi,
+        "35": ideal_29.subs({v: v_c - e_v, omega: omega_c - e_omega}),
+        "36": dyn.closed_loop_velocity_error().rhs,
+        "37": e37,
+        "38": lyap.lyapunov_velocity(ch),
+        "40": sp.expand(e37**2),
+        "41": u**2 / Om**2,
+        "42": _K.T * _K - sp.eye(2),
+        "43": w_tilde_next,
+        "44": dV,
+        "45": -dV,
+        "46": sp.Symbol("no eta > 0: cancellation needs eta = -k/Omega_i"),
+        "47": lyap.velocity_sufficient_condition(M),
+        "48": lyap.velocity_ball_radius(M).subs(lyap.norm_xi_sq, M),
+        "49": kin.position_error_loop(1),
+        "50": kin.linearized_position_loop(1)[0] * _h + kin.linearized_position_loop(1)[1] * _e,
+        "51": kin.lyapunov_position(),
+        "52": kin.lyapunov_difference_position(),
+        "53": kin.sufficient_condition_small().subs(kin.lambda_min, facts[kin.lambda_min]),
+        "54": kin.ultimate_bound_small().subs(facts),
+        "55": kin.saturated_tanh_term(),
+        # the printed (56) is written for positive errors (L = (l_x, l_y)); compare like with like
+        "56": kin.lyapunov_difference_saturated().subs({sp.sign(rt_x): 1, sp.sign(rt_y): 1}),
+        "57": kin.sufficient_condition_large(),
+        "58": kin.ultimate_bound_large(),
+    }, {"e_next_def": e_next_def, "xi_sq": xi_sq}
+
+
+_NOTES: dict[str, tuple[str, str]] = {
+    "4": ("", "the slip terms of (1) enter the Euler step as T0*delta_rx, T0*delta_ry; printed "
+              "without T0 (consistent only if delta is redefined as a per-sample displacement)"),
+    "5": ("", "delta_v, delta_omega of (2) enter the Euler step as T0*delta; the Omega part agrees "
+              "with (2) for Omega = (th1/T0, th2/T0, th3, th1/T0-th4, th5, th2/T0-th6)"),
+    "6": ("", "Omega_5/Omega_2 = +theta5*T0/theta2: with the '-Omega_5/Omega_2' of (5) the printed "
+              "sign flips the v*omega term of (2); the other ratios are right"),
+    "7": ("the inverse of (4) for the target r_ref(k+1) + L(r~(k)); det J = a", ""),
+    "8": ("r~(k+1) = -L(r~(k)) under perfect velocity tracking; contraction for k_x, k_y < 1 "
+          "(k/l < 1 is not needed: |l tanh(k x/l)| <= k|x|)", ""),
+    "9": ("", "sign: (7) gives r~(k+1) = -L(r~(k)) as in (8); the printed +L holds for the law "
+              "with -L in (7)"),
+    "10": ("", "from (5) with Omega of (6): v_ref = O1 v(k+1) - O3 w^2 - O4 v, w_ref = O2 w(k+1) "
+               "+ O5 v w - O6 w; the O4 and O6 columns carry -v and -omega"),
+    "12": ("", "same regressor signs as (10): eta = [-O3 w^2 - O4 v, O5 v w - O6 w] (the printed "
+               "second row also lacks one zero)"),
+    "13": ("", "eta = [-O3 w^2 - O4 v, O5 v w - O6 w]"),
+    "14": ("v_d = G Omega holds with the corrected G of (15)", ""),
+    "15": ("", "sigma is right; G needs -v and -omega in the O4 and O6 columns, as in (10)"),
+    "16": ("sigma = v^c(k+1) + K(v^c(k) - v(k)); v^c(k+1) must be predicted (causality)", ""),
+    "17": ("v_d = D sigma + eta holds with the corrected eta of (13)", ""),
+    "18": ("definition of the complete law", ""),
+    "20": ("", "the Gaussian needs exp(-||S - c||^2 / (2 Gamma^2)); the printed exponent is "
+               "positive, so xi is not bounded by 1 as (47)-(48) assume"),
+    "21": ("v_N = w^T xi", ""),
+    "26": ("", "the gradient of J through e = v^c - v (de/dv = -1) gives Delta w = +eta e "
+               "sign(dv/dv_N) xi; for the centres Delta c_i = +eta sum(e s w_i) xi_i (S - c_i) "
+               "/ Gamma^2 (a vector, not the scalar ||S - c_i||)"),
+    "27": ("with Omega_tilde = Omega_nominal - Omega (the printed hat read as tilde)", ""),
+    "28": ("the complete law (18) on the nominal model, written with the true Omega", ""),
+    "29": ("", "from (5): v_ref = D v(k+1) + eta - D T0 delta; the printed +delta holds only for a "
+               "lumped delta_29 = -D T0 delta (used from (31) on)"),
+    "31": ("algebra of (28) = (29) with delta_29", ""),
+    "33": ("with v(k+1) - sigma = -(e(k+1) + K e(k))", ""),
+    "34": ("", "with v_N = w^T xi (21) the right side is w^T xi; the printed w~^T xi + w^T xi = "
+               "w*^T xi, and the line before writes v_N = -w^T xi - w~^T xi, against (21)"),
+    "35": ("", "the ideal compensation is w*^T xi = delta_29 - G Omega_tilde (sign of G "
+               "Omega_tilde)"),
+    "36": ("", "sign: e(k+1) = -K e(k) + D^-1 w~^T xi with w~ = w* - w"),
+    "37": ("", "sign: e(k+1) = -k e(k) + Omega_i^-1 w~^T xi per channel"),
+    "38": ("Lyapunov candidate", ""),
+    "40": ("", "with the corrected (37) the cross term is -2 e k Omega^-1 w~^T xi"),
+    "41": ("rho = (w~^T xi)^2 / Omega_i^2 (the printed 'Omega_1^-2' read as Omega_1^(-2))", ""),
+    "42": ("Q = K^T K - I < 0 for k < 1; note (44) then needs +q e^2, not -q e^2", ""),
+    "43": ("follows from the corrected (26) (Delta w = +eta e xi); the printed (26) would give "
+           "w~ + eta e xi. The analysis uses e(k) where step (d) uses e(k+1)", ""),
+    "44": ("", "Delta V = -(1-k^2) e^2 - 2(k/Omega + eta) e w~^T xi + rho + eta^2 ||xi||^2 e^2: "
+               "the e^2 term has q of (42) with the wrong sign and the k cross term the wrong "
+               "sign"),
+    "45": ("", "the k cross term enters with the opposite sign (it follows (44))"),
+    "46": ("", "with the corrected (37) the cross terms are -2(k/Omega + eta) e w~^T xi: no "
+               "eta > 0 cancels them; the printed eta = k/Omega works only with the sign error of "
+               "(37). The corrected bound keeps the cross term"),
+    "47": ("", "the cross term does not cancel: (1-k^2-eta^2||xi||^2) e^2 - 2(k/Omega+eta)|e| "
+               "ubar - ubar^2/Omega^2 > 0"),
+    "48": ("", "radius ubar (k/O + eta + sqrt((k/O+eta)^2 + (1-k^2-eta^2 M)/O^2)) / (1-k^2-eta^2 "
+               "M) with ubar >= |w~^T xi| (<= sum |w~_i|) and ||xi||^2 <= M; printed has sqrt of "
+               "a sum of |w~| and eta^2 for eta^2 ||xi||^2"),
+    "49": ("r~(k+1) = -L(r~) + H e, H = T0 J(psi)", ""),
+    "50": ("linearization of (49) at r~ = 0 (the printed h read as h~)", ""),
+    "51": ("Lyapunov candidate V = h~^T h~ / 2", ""),
+    "52": ("", "for V = h~^T h~ / 2 of (51) the difference is half the printed one (the printed "
+               "form is the difference of h~^T h~); the sign argument is unaffected"),
+    "53": ("", "the quadratic form needs lambda_min(I - K^2) = 1 - max(k_x,k_y)^2, not "
+               "||I - K^2|| = 1 - min(k_x,k_y)^2 (equal only for k_x = k_y)"),
+    "54": ("", "positive root of (53): ||H|| ||e|| (||K|| + sqrt(||K||^2 + lambda_min)) / "
+               "lambda_min = ||H|| ||e|| / (1 - max(k_x,k_y)); the printed root has the sign of "
+               "the linear term and the discriminant wrong, and its bound is too small by "
+               "(1-k)/(1+k)"),
+    "55": ("", "for large errors L -> (l_x sign r~_x, l_y sign r~_y); the printed (l_x, l_y) "
+               "holds for positive errors only (the norm, used in (57)-(58), is the same)"),
+    "56": ("", "for V of (51) the difference is half the printed one, with L = l * sign(h~)"),
+    "57": ("sufficient condition (||H|| ||e|| + ||L||)^2 <= ||h~||^2", ""),
+    "58": ("ultimate bound ||h~|| <= ||H|| ||e|| + ||L|| (in fact reached after one step)", ""),
+}
+
+
+@lru_cache(maxsize=None)
+def audit() -> AuditResult:
+    """Derive each audited equation and compare it with the printed one.
+
+    Returns
+    -------
+    AuditResult
+        One entry per equation with ``status`` ``"consistent"`` or ``"inconsistent"``.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> result = rbf.audit()
+    >>> result["9"].status, result["8"].status
+    ('inconsistent', 'consistent')
+    """
+    printed = printed_equations()
+    derived, _ = _derived_equations()
+    entries = []
+    for eq_id, p_form in printed.items():
+        d_form = derived[eq_id]
+        ok_note, bad_note = _NOTES[eq_id]
+        if eq_id == "46":
+            # the printed condition against the derived cancellation requirement: the cross
+            # coefficient of (44) evaluated at the printed eta
+            ch = lyap.channel_symbols(3)
+            coeff = lyap.cross_term_coefficient(3).subs(eta, p_form)
+            solutions = lyap.eq46_solution(3)
+            diff = sp.simplify(coeff)
+            status = CONSISTENT if diff == 0 and solutions else INCONSISTENT
+            derived_form = solutions[0] if solutions else d_form
+            entries.append(AuditEntry(eq_id, sp.Eq(eta, p_form), derived_form, diff, status,
+                                      ok_note if status == CONSISTENT else bad_note))
+            continue
+        entries.append(_entry(eq_id, p_form, d_form, ok_note, bad_note))
+    return AuditResult(tuple(entries))
+
+
+def _rows(result: AuditResult):
+    for e in result.entries:
+        yield e.id, e.status, e.note
+
+
+def audit_table_text(result: AuditResult) -> str:
+    """The audit as a plain-text table for the terminal."""
+    lines = [f"{'eq':>4}  {'status':<12}  note", f"{'-' * 4}  {'-' * 12}  {'-' * 60}"]
+    for eq_id, status, note in _rows(result):
+        lines.append(f"{eq_id:>4}  {status:<12}  {note}")
+    n_bad = len(result.inconsistent)
+    lines.append("")
+    lines.append(f"{len(result.entries)} equations audited, {n_bad} inconsistent as printed: "
+                 + ", ".join(result.inconsistent))
+    return "\n".join(lines)
+
+
+def audit_table_markdown(result: AuditResult) -> str:
+    """The audit as a Markdown table (with the printed and derived forms in LaTeX)."""
+    lines = ["| eq. | status | printed | derived | note |", "|---|---|---|---|---|"]
+    for e in result.entries:
+        lines.append(f"| ({e.id}) | {e.status} | ${sp.latex(e.printed)}$ | "
+                     f"${sp.latex(e.derived)}$ | {e.note} |")
+    return "\n".join(lines) + "\n"
