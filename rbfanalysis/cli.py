@@ -89,6 +89,72 @@ def _cmd_audit(args) -> int:
     return EXIT_OK
 
 
+# --- reproduce / simulate ----------------------------------------------------------------------
+
+DEFAULT_OUT = "rbfanalysis-out"
+
+
+def _cmd_reproduce(args) -> int:
+    from .experiment import reproduce
+    from .plots import paper_figures
+    from .simulate import DivergenceError
+
+    out = Path(args.out if args.out is not None else DEFAULT_OUT)
+    if out.exists() and not out.is_dir():
+        raise BadInput(f"--out must be a directory; {out} is a file")
+    try:
+        res = reproduce(update_sign=args.update_sign, duration=args.duration,
+                        fidelity=args.fidelity, seed=args.seed)
+    except DivergenceError as exc:
+        sys.stderr.write(f"rbfanalysis reproduce: {exc}\n")
+        return EXIT_CHECK_FAILED
+    out.mkdir(parents=True, exist_ok=True)
+    figures = paper_figures(res.with_nn, res.without_nn, out)
+    payload = res.to_dict()
+    payload["figures"] = figures
+    write_text_atomic(out / "reproduce.json",
+                      json.dumps(_clean_floats(payload), indent=2, default=_json_default))
+    if args.json:
+        emit_json(payload)
+    else:
+        w = payload["window"]
+        sys.stdout.write(f"distance error over the last lap ({w[0]:.1f}-{w[1]:.1f} s), m:\n")
+        for key in ("without_nn", "with_nn"):
+            st = payload[key]
+            sys.stdout.write(f"  {key:11s} mean {st['mean']:.3e}  rms {st['rms']:.3e}  "
+                             f"max {st['max']:.3e}\n")
+        sys.stdout.write(f"  weights norm max {payload['weights_norm_max']:.3e}\n")
+        sys.stdout.write(f"figures in {out}\n")
+    return EXIT_OK
+
+
+def _cmd_simulate(args) -> int:
+    from .simulate import DivergenceError, load_scenario, simulate
+
+    scenario = load_scenario(args.scenario)
+    out = Path(args.out if args.out is not None else DEFAULT_OUT)
+    if out.exists() and not out.is_dir():
+        raise BadInput(f"--out must be a directory; {out} is a file")
+    try:
+        res = simulate(scenario)
+    except DivergenceError as exc:
+        sys.stderr.write(f"rbfanalysis simulate: {exc}\n")
+        return EXIT_CHECK_FAILED
+    out.mkdir(parents=True, exist_ok=True)
+    csv = out / (Path(args.scenario).stem + ".csv")
+    write_text_atomic(csv, res.to_csv())
+    payload = {"scenario": str(args.scenario), "csv": str(csv), "n_steps": scenario.n_steps,
+               "controller": scenario.controller, "metrics": res.metrics(),
+               "final_state": res.final_state.tolist()}
+    if args.json:
+        emit_json(payload)
+    else:
+        d = payload["metrics"]["distance"]
+        sys.stdout.write(f"{scenario.n_steps} steps; distance error mean {d['mean']:.3e} m, "
+                         f"rms {d['rms']:.3e} m, max {d['max']:.3e} m\nwrote {csv}\n")
+    return EXIT_OK
+
+
 def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--out", metavar="DIR", help="directory for the files this command writes")
@@ -106,6 +172,21 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("audit", help="derive each equation and compare it with the printed one")
     _add_common(p)
     p.set_defaults(func=_cmd_audit)
+
+    p = sub.add_parser("reproduce", help="the paper's experiment (Figs. 5-8) with and "
+                                         "without the compensator")
+    _add_common(p)
+    p.add_argument("--duration", type=float, default=250.0, help="run length in s (> 83)")
+    p.add_argument("--update-sign", choices=("derived", "printed"), default="derived",
+                   help="sign of the weight update (default: the derived one)")
+    p.add_argument("--fidelity", choices=("euler", "continuous"), default="euler")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=_cmd_reproduce)
+
+    p = sub.add_parser("simulate", help="one run from a TOML scenario; writes a CSV")
+    p.add_argument("scenario", metavar="SCENARIO.toml")
+    _add_common(p)
+    p.set_defaults(func=_cmd_simulate)
 
     return parser
 

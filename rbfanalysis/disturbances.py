@@ -1,0 +1,239 @@
+"""What makes the simulated robot differ from the controller's nominal model.
+
+Each item is optional and documented with its physical meaning; random ones are drawn from seeded
+numpy generators before the run and fed to the simulation as input sequences.
+
+* :class:`Payload`: a load carried by the robot, mapped to theta through the physical structure of
+  the model (Martins et al. 2008, see ``notes/robot-model.md``): with ``c3 = (Ra/ka) Rt / (2 kPT)``
+  and ``c5 = (Ra/ka) Rt / (d kPR)``, ``theta1 = c3 m + ...``, ``theta3 = c3 m b``,
+  ``theta2 = c5 (Iz + m b^2) + ...`` and ``theta5 = c5 m b``, while theta4 and theta6 do not
+  depend on the mass. The motor and gear constants are not published for the Pioneer 2-DX, so the
+  payload model assumes (as parameters): the robot mass, the share of theta1 due to the mass term
+  (which gives c3), the share of theta2 due to the inertia term and the robot's radius of gyration
+  about the axle centre (which give c5), the payload's offset ahead of the axle and its own radius
+  of gyration.
+* ``param_error``: a relative error of each theta_i (identification error), applied after the
+  payload: ``theta_true = theta (1 + param_error)``.
+* :class:`~rbfanalysis.plant.Friction`: Coulomb and viscous friction, the delta_v, delta_w of eq. (2).
+* :class:`Slip`: wheel slip, the delta_rx, delta_ry of eq. (1): a longitudinal slip proportional to
+  the speed (the wheels turn but the robot moves less) plus random slip velocities in the robot
+  frame, rotated by psi.
+* :class:`Noise`: measurement noise on the pose and velocities seen by the controller.
+* ``saturation``: the robot accepts commands only up to ``v_max``, ``w_max``.
+* ``delay``: whole samples between the controller's command and the robot's servo (communication).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .plant import Friction
+
+__all__ = ["Payload", "Slip", "Noise", "Disturbances", "payload_theta"]
+
+
+def _nonneg(name, value):
+    value = float(value)
+    if not math.isfinite(value) or value < 0:
+        raise ValueError(f"{name} must be a finite number >= 0; got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class Payload:
+    """A load on the robot (the paper's experiment: about 6 kg).
+
+    Parameters
+    ----------
+    mass : float
+        Payload mass, kg (>= 0).
+    offset : float
+        Position of the payload's centre of mass ahead of the wheel-axle centre, m (the ``b`` of the
+        model for the payload alone; negative behind the axle).
+    gyration_radius : float
+        The payload's own radius of gyration about its centre of mass, m (>= 0).
+    robot_mass : float
+        Mass of the robot without payload, kg (> 0); about 9 kg for a Pioneer 2-DX.
+    theta1_mass_share : float
+        Share of theta1 due to the mass term ``c3 m`` (in (0, 1]); the rest is motor inertia and
+        servo gains.
+    theta2_inertia_share : float
+        Share of theta2 due to the inertia term ``c5 (Iz + m b^2)`` (in (0, 1]).
+    robot_gyration_radius : float
+        Radius of gyration of the robot about the axle centre, m (> 0): ``Iz + m b^2 = m rho^2``.
+    """
+
+    mass: float = 6.0
+    offset: float = 0.0
+    gyration_radius: float = 0.1
+    robot_mass: float = 9.0
+    theta1_mass_share: float = 0.5
+    theta2_inertia_share: float = 0.5
+    robot_gyration_radius: float = 0.2
+
+    def __post_init__(self):
+        for name in ("mass", "gyration_radius"):
+            object.__setattr__(self, name, _nonneg(name, getattr(self, name)))
+        offset = float(self.offset)
+        if not math.isfinite(offset):
+            raise ValueError(f"offset must be finite; got {offset!r}")
+        object.__setattr__(self, "offset", offset)
+        for name in ("robot_mass", "robot_gyration_radius"):
+            value = _nonneg(name, getattr(self, name))
+            if value == 0:
+                raise ValueError(f"{name} must be > 0; got 0")
+            object.__setattr__(self, name, value)
+        for name in ("theta1_mass_share", "theta2_inertia_share"):
+            value = float(getattr(self, name))
+            if not (math.isfinite(value) and 0 < value <= 1):
+                raise ValueError(f"{name} must be in (0, 1]; got {value!r}")
+            object.__setattr__(self, name, value)
+
+
+def payload_theta(theta, payload: Payload) -> np.ndarray:
+    """theta of the robot carrying ``payload`` (see the module docstring for the model).
+
+    ``theta1 += c3 dm``, ``theta3 += c3 dm b_p``, ``theta2 += c5 dm (b_p^2 + rho_p^2)``,
+    ``theta5 += c5 dm b_p``, with ``c3 = share1 theta1 / m`` and
+    ``c5 = share2 theta2 / (m rho^2)``; theta4 and theta6 unchanged.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> th = rbf.payload_theta(rbf.PIONEER_2DX.theta, rbf.Payload(mass=6.0))
+    >>> round(float(th[0] / rbf.PIONEER_2DX.theta[0]), 4)
+    1.3333
+    """
+    th = np.asarray(theta, dtype=float).copy()
+    p = payload
+    c3 = p.theta1_mass_share * th[0] / p.robot_mass
+    c5 = p.theta2_inertia_share * th[1] / (p.robot_mass * p.robot_gyration_radius ** 2)
+    dm = p.mass
+    th[0] += c3 * dm
+    th[2] += c3 * dm * p.offset
+    th[1] += c5 * dm * (p.offset ** 2 + p.gyration_radius ** 2)
+    th[4] += c5 * dm * p.offset
+    return th
+
+
+@dataclass(frozen=True)
+class Slip:
+    """Wheel slip, the delta_rx, delta_ry of eq. (1), m/s.
+
+    Parameters
+    ----------
+    ratio : float
+        Longitudinal slip as a fraction of the speed (>= 0): the point moves ``(1 - ratio) v``.
+    std_longitudinal : float
+        Standard deviation of a random longitudinal slip velocity, m/s (>= 0), white per sample.
+    std_lateral : float
+        Standard deviation of a random lateral (skid) slip velocity, m/s (>= 0).
+    """
+
+    ratio: float = 0.0
+    std_longitudinal: float = 0.0
+    std_lateral: float = 0.0
+
+    def __post_init__(self):
+        for name in ("ratio", "std_longitudinal", "std_lateral"):
+            object.__setattr__(self, name, _nonneg(name, getattr(self, name)))
+
+
+@dataclass(frozen=True)
+class Noise:
+    """White Gaussian measurement noise on what the controller sees.
+
+    Parameters
+    ----------
+    position : float
+        Standard deviation on r_x and r_y, m (>= 0).
+    heading : float
+        Standard deviation on psi, rad (>= 0).
+    linear : float
+        Standard deviation on v, m/s (>= 0).
+    angular : float
+        Standard deviation on w, rad/s (>= 0).
+    """
+
+    position: float = 0.0
+    heading: float = 0.0
+    linear: float = 0.0
+    angular: float = 0.0
+
+    def __post_init__(self):
+        for name in ("position", "heading", "linear", "angular"):
+            object.__setattr__(self, name, _nonneg(name, getattr(self, name)))
+
+
+@dataclass(frozen=True)
+class Disturbances:
+    """Everything that makes the simulated robot differ from the nominal model; all optional.
+
+    Parameters
+    ----------
+    payload : Payload, optional
+        A load changing theta1, theta2, theta3, theta5.
+    param_error : tuple of 6 float
+        Relative error of theta_1..theta_6 (each > -1).
+    friction : Friction
+        Coulomb and viscous friction (delta_v, delta_w of eq. 2).
+    slip : Slip
+        Wheel slip (delta_rx, delta_ry of eq. 1).
+    noise : Noise
+        Measurement noise.
+    saturation : bool
+        Saturate the commands at the robot's ``v_max``, ``w_max``.
+    delay : int
+        Command delay in whole samples (>= 0).
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> d = rbf.Disturbances(payload=rbf.Payload(mass=6.0))
+    >>> round(float(d.true_theta(rbf.PIONEER_2DX.theta)[0]), 4)
+    0.4049
+    """
+
+    payload: Payload | None = None
+    param_error: tuple[float, float, float, float, float, float] = (0.0,) * 6
+    friction: Friction = field(default_factory=Friction)
+    slip: Slip = field(default_factory=Slip)
+    noise: Noise = field(default_factory=Noise)
+    saturation: bool = True
+    delay: int = 0
+
+    def __post_init__(self):
+        err = tuple(float(e) for e in np.ravel(np.asarray(self.param_error, dtype=float)))
+        if len(err) != 6 or not all(math.isfinite(e) and e > -1 for e in err):
+            raise ValueError(f"param_error must be 6 finite numbers > -1; got {self.param_error!r}")
+        object.__setattr__(self, "param_error", err)
+        if not isinstance(self.saturation, bool):
+            raise ValueError(f"saturation must be true or false; got {self.saturation!r}")
+        d = self.delay
+        if isinstance(d, bool) or not float(d).is_integer() or d < 0:
+            raise ValueError(f"delay must be an integer >= 0 (samples); got {d!r}")
+        object.__setattr__(self, "delay", int(d))
+        for name, cls in (("friction", Friction), ("slip", Slip), ("noise", Noise)):
+            if not isinstance(getattr(self, name), cls):
+                raise ValueError(f"{name} must be a {cls.__name__}")
+        if self.payload is not None and not isinstance(self.payload, Payload):
+            raise ValueError("payload must be a Payload or None")
+
+    def true_theta(self, theta) -> np.ndarray:
+        """theta of the simulated robot: the nominal one with the payload and the error."""
+        th = np.asarray(theta, dtype=float)
+        if self.payload is not None:
+            th = payload_theta(th, self.payload)
+        return th * (1.0 + np.asarray(self.param_error))
+
+    def draw(self, rng: np.random.Generator, n_steps: int):
+        """Pre-drawn random sequences: measurement noise (n, 5) and body-frame slip (n, 2)."""
+        nz = self.noise
+        std = np.array([nz.position, nz.position, nz.heading, nz.linear, nz.angular])
+        noise = rng.standard_normal((n_steps, 5)) * std
+        sl = self.slip
+        slip = rng.standard_normal((n_steps, 2)) * np.array([sl.std_longitudinal, sl.std_lateral])
+        return noise, slip
