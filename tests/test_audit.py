@@ -1,0 +1,444 @@
+"""The audit: each finding is a numeric check that the printed form fails and the derived passes.
+
+The "truth" of each check is computed from the numeric blocks (plant, controllers) or from a
+direct numeric recursion, never from the sympy forms under audit.
+"""
+
+import json
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import rbfanalysis as rbf
+from rbfanalysis.controllers import InverseDynamicsController, KinematicController
+from rbfanalysis.plant import Friction, euler_step
+from rbfanalysis.symbolic import dynamics as dyn
+from rbfanalysis.symbolic import kinematics as kin
+from rbfanalysis.symbolic import lyapunov as lyap
+from rbfanalysis.symbolic import to_numpy
+from rbfanalysis.symbolic.symbols import (
+    Gamma, Omega, Omega_tilde, T0, a, delta_omega, delta_rx, delta_ry, delta_v, e_omega, e_v,
+    eta, k_v, k_w, k_x, k_y, l_x, l_y, omega, omega_c, omega_c_next, omega_next, omega_ref, psi,
+    r_x, r_xref_next, r_y, r_yref_next, rt_x, rt_y, theta, v, v_c, v_c_next, v_next, v_ref,
+)
+
+from .conftest import random_theta
+
+AUDIT = rbf.audit()
+REQUIRED = ["4", "5", "6", "7", "8", "9", "10", "15", "16", "17", "18", "20", "21", "26", "36",
+            "37", "43", "44", "45", "46", "47", "48", "50", "52", "53", "54", "55", "56", "57",
+            "58"]
+E_NEXT = sp.Matrix(sp.symbols("e_v(k+1) e_omega(k+1)", real=True))
+CH = lyap.channel_symbols(3)
+
+
+def forms(eq_id, args):
+    """The printed and the derived form of one equation as numpy functions of ``args``."""
+    entry = AUDIT[eq_id]
+    return to_numpy(entry.printed, args), to_numpy(entry.derived, args)
+
+
+def close(x, y, tol=1e-10):
+    return np.allclose(np.ravel(np.asarray(x, dtype=float)), np.ravel(np.asarray(y, float)),
+                       rtol=0, atol=tol)
+
+
+def test_every_required_equation_is_audited():
+    ids = [e.id for e in AUDIT.entries]
+    assert set(REQUIRED) <= set(ids)
+    for e in AUDIT.entries:
+        assert e.status in ("consistent", "inconsistent")
+        assert e.note, f"equation {e.id} has no note"
+
+
+def test_each_inconsistent_equation_has_a_numeric_falsification():
+    assert set(AUDIT.inconsistent) == set(NUMERIC_CHECKS)
+
+
+def _robot_and_state(rng):
+    th = random_theta(rng)
+    x = np.concatenate([rng.normal(size=2), [rng.uniform(-3, 3)], rng.uniform(0.2, 0.8, 2)])
+    return th, x
+
+
+# --- the numeric checks, one per finding; each returns (printed passes, derived passes) --------
+
+def check_4(rng):
+    P, D = forms("4", [r_x, r_y, psi, v, omega, delta_rx, delta_ry, T0, a])
+    th, x = _robot_and_state(rng)
+    slip = rng.normal(size=2) * 0.1
+    truth = euler_step(x, [0.3, 0.1], th, 0.2, 0.1, slip=slip)[:2]
+    args = (*x, *slip, 0.1, 0.2)
+    return close(P(*args), truth), close(D(*args), truth)
+
+
+def check_5(rng):
+    P, D = forms("5", [v, omega, v_ref, omega_ref, *Omega, T0, delta_v, delta_omega])
+    th, x = _robot_and_state(rng)
+    b = rng.uniform(0.1, 0.5, size=2)
+    u = rng.normal(size=2)
+    truth = euler_step(x, u, th, 0.2, 0.1, friction=Friction(viscous_v=b[0], viscous_w=b[1]))[3:]
+    args = (*x[3:], *u, *rbf.omega_from_theta(th, 0.1), 0.1, *(-b * x[3:]))
+    return close(P(*args), truth), close(D(*args), truth)
+
+
+def check_6(rng):
+    P, D = forms("6", [*theta, T0])
+    th, x = _robot_and_state(rng)
+    th[4] = 0.05  # a visible theta5
+    u = rng.normal(size=2)
+    truth = euler_step(x, u, th, 0.2, 0.1)[3:]
+    v_, w_ = x[3:]
+
+    def model5(r):  # eq. (5) with the ratios r of (6)
+        r = np.ravel(r)
+        return [r[0] * w_**2 + r[1] * v_ + r[2] * u[0], -r[3] * v_ * w_ + r[4] * w_ + r[5] * u[1]]
+
+    return close(model5(P(*th, 0.1)), truth), close(model5(D(*th, 0.1)), truth)
+
+
+def _kinematic_truth(rng):
+    th, x = _robot_and_state(rng)
+    robot = rbf.RobotParams(theta=tuple(th))
+    gains = rbf.Gains(k_x=0.6, k_y=0.4, l_x=0.1, l_y=0.2)
+    ref_k, ref_k1 = x[:2] + rng.normal(size=2) * 0.3, rng.normal(size=2)
+    vc = KinematicController(robot, gains).step(x[:3], ref_k, ref_k1)
+    x1 = euler_step([*x[:3], *vc], [0, 0], th, robot.a, robot.T0)
+    return ref_k - x[:2], ref_k1 - x1[:2], gains
+
+
+def check_9(rng):
+    P, D = forms("9", [rt_x, rt_y, k_x, k_y, l_x, l_y])
+    rt, truth, g = _kinematic_truth(rng)
+    args = (*rt, g.k_x, g.k_y, g.l_x, g.l_y)
+    return close(P(*args), truth), close(D(*args), truth)
+
+
+def _requested_velocity_check(eq_id, rng):
+    """The inverse dynamics must take the nominal plant to the requested v(k+1)."""
+    P, D = forms(eq_id, [v, omega, v_next, omega_next, *Omega])
+    th, x = _robot_and_state(rng)
+    target = rng.uniform(-0.5, 0.5, size=2)
+    args = (*x[3:], *target, *rbf.omega_from_theta(th, 0.1))
+    ok = []
+    for f in (P, D):
+        u = np.ravel(f(*args))
+        if eq_id == "13":  # eta alone: the law v_ref = D v(k+1) + eta (13)
+            u = np.ravel(rbf.omega_from_theta(th, 0.1)[:2] * target) + u
+        ok.append(close(euler_step(x, u, th, 0.2, 0.1)[3:], target, 1e-12))
+    return tuple(ok)
+
+
+def check_15(rng):
+    """G of (15): the nominal plant driven by G Omega must reach sigma (then e(k+1) = -K e)."""
+    entry = AUDIT["15"]
+    args = [v, omega, v_c, omega_c, v_c_next, omega_c_next, k_v, k_w]
+    th, x = _robot_and_state(rng)
+    Om = rbf.omega_from_theta(th, 0.1)
+    vc, vc1 = rng.uniform(0, 0.8, 2), rng.uniform(0, 0.8, 2)
+    kv, kw = 0.5, 0.3
+    sigma = vc1 + np.array([kv, kw]) * (vc - x[3:])
+    ok = []
+    for G in (entry.printed, entry.derived):
+        u = np.ravel(to_numpy(G * sp.Matrix(Omega), [*args, *Omega])(*x[3:], *vc, *vc1, kv, kw,
+                                                                        *Om))
+        ok.append(close(euler_step(x, u, th, 0.2, 0.1)[3:], sigma, 1e-12))
+    return tuple(ok)
+
+
+def check_20(rng):
+    S, c = rng.normal(size=2), rng.normal(size=2)
+    P, D = forms("20", [*sp.symbols("S_1:3", real=True), *sp.symbols("c_1:3", real=True), Gamma])
+    # the Gaussian activation must lie in (0, 1] (used for (47)-(48))
+    return (0 < P(*S, *c, 1.0) <= 1), (0 < D(*S, *c, 1.0) <= 1)
+
+
+def _velocity_setup(rng):
+    th_true = random_theta(rng)
+    th_nom = th_true * rng.uniform(0.7, 1.3, size=6)
+    true, nominal = rbf.RobotParams(theta=tuple(th_true)), rbf.RobotParams(theta=tuple(th_nom))
+    gains = rbf.Gains(k_v=rng.uniform(0.2, 0.8), k_w=rng.uniform(0.2, 0.8))
+    x = np.concatenate([rng.normal(size=3), rng.uniform(0.1, 0.8, size=2)])
+    vc, vc1 = rng.uniform(0.1, 0.8, size=2), rng.uniform(0.1, 0.8, size=2)
+    b = rng.uniform(0.1, 0.5, size=2)
+    fric = Friction(viscous_v=b[0], viscous_w=b[1])
+    v_d = InverseDynamicsController(nominal, gains).step(x[3:], vc, vc1)
+
+    def e_next(v_N):
+        return vc1 - euler_step(x, v_d + v_N, th_true, 0.2, 0.1, friction=fric)[3:]
+
+    K = np.array([gains.k_v, gains.k_w])
+    e = vc - x[3:]
+    e0 = e_next(np.zeros(2))
+    v_star = (-K * e - e0) / (e_next(np.ones(2)) - e0)  # ideal compensation, numerically
+    return dict(x=x, vc=vc, vc1=vc1, O=true.Omega, Ot=nominal.Omega - true.Omega, K=K, e=e,
+                e_next=e_next, v_star=v_star, delta=-b * x[3:], gains=gains)
+
+
+def check_26(rng):
+    """Delta w must descend J = e(k+1)^2/2 (finite-difference gradient through the plant)."""
+    P, D = forms("26", [E_NEXT[0], eta, sp.Symbol("s_v", real=True),
+                        *sp.symbols("xi_1:3", positive=True)])
+    s = _velocity_setup(rng)
+    xi = rng.uniform(0.1, 1, size=2)
+    w = rng.normal(size=(2, 2)) * 0.1
+
+    def J(wv):
+        e1 = s["e_next"](np.array([wv @ xi, w[:, 1] @ xi]))
+        return 0.5 * e1 @ e1
+
+    h = 1e-6
+    grad = np.array([(J(w[:, 0] + h * np.eye(2)[i]) - J(w[:, 0] - h * np.eye(2)[i])) / (2 * h)
+                     for i in range(2)])
+    e1 = s["e_next"](w.T @ xi)[0]
+    return tuple(float(np.ravel(f(e1, 0.1, 1.0, *xi)) @ -grad) > 0 for f in (P, D))
+
+
+def check_29(rng):
+    """(29): v_ref from the plant's own v(k+1) with the disturbance delta of (2)."""
+    P, D = forms("29", [v, omega, v_next, omega_next, *Omega, T0, delta_v, delta_omega])
+    th, x = _robot_and_state(rng)
+    b = rng.uniform(0.1, 0.5, size=2)
+    u = rng.normal(size=2)
+    x1 = euler_step(x, u, th, 0.2, 0.1, friction=Friction(viscous_v=b[0], viscous_w=b[1]))
+    args = (*x[3:], *x1[3:], *rbf.omega_from_theta(th, 0.1), 0.1, *(-b * x[3:]))
+    return close(P(*args), u), close(D(*args), u)
+
+
+def _lumped_delta(s):
+    return -s["O"][:2] * 0.1 * s["delta"]  # delta_29 = -D T0 delta
+
+
+def check_34(rng):
+    """With v_N = w^T xi the left side of (33), computed from the numeric plant, is v_N."""
+    s = _velocity_setup(rng)
+    w_xi = rng.normal(size=2) * 0.2
+    e1 = s["e_next"](w_xi)
+    G_fn = to_numpy(dyn.control_law()[0], [v, omega, v_c, omega_c, v_c_next, omega_c_next, k_v,
+                                           k_w])
+    G = np.asarray(G_fn(*s["x"][3:], *s["vc"], *s["vc1"], *s["K"]), dtype=float)
+    lhs = -s["O"][:2] * (e1 + s["K"] * s["e"]) - (G @ s["Ot"] - _lumped_delta(s))
+    P, D = forms("34", [*dyn.w_xi, *dyn.wstar_xi])
+    return close(P(*w_xi, *s["v_star"]), lhs, 1e-9), close(D(*w_xi, *s["v_star"]), lhs, 1e-9)
+
+
+def check_35(rng):
+    s = _velocity_setup(rng)
+    args = [v, omega, v_c, omega_c, v_c_next, omega_c_next, *Omega_tilde, k_v, k_w, *dyn.delta_29]
+    entry = AUDIT["35"]
+    vals = (*s["x"][3:], *s["vc"], *s["vc1"], *s["Ot"], *s["K"], *_lumped_delta(s))
+    sub = {e_v: v_c - v, e_omega: omega_c - omega}
+    P = to_numpy(entry.printed.subs(sub), args)
+    D = to_numpy(entry.derived.subs(sub), args)
+    return close(P(*vals), s["v_star"], 1e-9), close(D(*vals), s["v_star"], 1e-9)
+
+
+def check_36(rng):
+    P, D = forms("36", [e_v, e_omega, *Omega, k_v, k_w, *dyn.w_xi, *dyn.wstar_xi])
+    s = _velocity_setup(rng)
+    w_xi = rng.normal(size=2) * 0.2
+    vals = (*s["e"], *s["O"], *s["K"], *w_xi, *s["v_star"])
+    truth = s["e_next"](w_xi)
+    return close(P(*vals), truth, 1e-9), close(D(*vals), truth, 1e-9)
+
+
+def _channel_sample(rng):
+    """One channel of the loop stepped numerically: e(k), e(k+1), w_tilde, xi, and the update."""
+    s = _velocity_setup(rng)
+    xi = rng.uniform(0.05, 1.0, size=3)
+    w = rng.normal(size=(3, 2)) * 0.2
+    w_xi = w.T @ xi
+    w_tilde = (s["v_star"] - w_xi)[None, :] * xi[:, None] / (xi @ xi)  # w*^T xi = v_star
+    e1 = s["e_next"](w_xi)
+    return dict(e=s["e"][0], e1=e1[0], k=s["K"][0], O=s["O"][0], wt=w_tilde[:, 0], xi=xi)
+
+
+def _dV(c, eta_):
+    wt1 = c["wt"] - eta_ * c["e"] * c["xi"]  # the update analysed in (43)
+    return c["e1"] ** 2 + wt1 @ wt1 - c["e"] ** 2 - c["wt"] @ c["wt"]
+
+
+CH_ARGS = [CH.e, CH.k, CH.Omega, eta, *CH.w_tilde, *CH.xi]
+
+
+def _ch_vals(c, eta_):
+    return (c["e"], c["k"], c["O"], eta_, *c["wt"], *c["xi"])
+
+
+def check_37(rng):
+    P, D = forms("37", CH_ARGS)
+    c = _channel_sample(rng)
+    vals = _ch_vals(c, 0.1)
+    return close(P(*vals), c["e1"], 1e-9), close(D(*vals), c["e1"], 1e-9)
+
+
+def check_40(rng):
+    P, D = forms("40", CH_ARGS)  # the e(k+1)^2 bracket of (40)
+    c = _channel_sample(rng)
+    vals = _ch_vals(c, 0.1)
+    return close(P(*vals), c["e1"] ** 2, 1e-9), close(D(*vals), c["e1"] ** 2, 1e-9)
+
+
+def check_44(rng):
+    P, D = forms("44", CH_ARGS)
+    c = _channel_sample(rng)
+    vals = _ch_vals(c, 0.1)
+    return close(P(*vals), _dV(c, 0.1), 1e-9), close(D(*vals), _dV(c, 0.1), 1e-9)
+
+
+def check_45(rng):
+    """(45) claims Delta V < 0 whenever its expression is >= 0: look for a counterexample."""
+    P, D = forms("45", CH_ARGS)
+    ok_p = ok_d = True
+    for _ in range(400):
+        c = _channel_sample(rng)
+        c["e"] *= rng.uniform(0.2, 5)
+        c["e1"] = -c["k"] * c["e"] + (c["wt"] @ c["xi"]) / c["O"]  # keep the step consistent
+        vals = _ch_vals(c, 0.05)
+        dV = _dV(c, 0.05)
+        ok_p &= not (P(*vals) > 1e-12 and dV > 0)
+        ok_d &= not (D(*vals) > 1e-12 and dV > 0)
+    return ok_p, ok_d
+
+
+def check_46(rng):
+    """With eta = k/Omega (46), Delta V must lose its e * w_tilde^T xi cross terms."""
+    c = _channel_sample(rng)
+    u = c["wt"] @ c["xi"]
+
+    def residual(eta_):  # Delta V minus its cross-term-free part
+        return _dV(c, eta_) - (-(1 - c["k"] ** 2) * c["e"] ** 2 + u**2 / c["O"] ** 2
+                               + eta_**2 * (c["xi"] @ c["xi"]) * c["e"] ** 2)
+
+    printed_ok = abs(residual(c["k"] / c["O"])) < 1e-9
+    # derived: no eta > 0 cancels; the cancelling value -k/Omega is negative
+    derived_ok = abs(residual(-c["k"] / c["O"])) < 1e-9 and not AUDIT["46"].derived.is_number
+    return printed_ok, derived_ok
+
+
+def check_47(rng):
+    P, D = forms("47", [lyap._abs_e, CH.k, CH.Omega, eta, lyap.u_bar, lyap.norm_xi_sq])
+    ok_p = ok_d = True
+    for _ in range(400):
+        c = _channel_sample(rng)
+        c["e"] *= rng.uniform(0.2, 5)
+        c["e1"] = -c["k"] * c["e"] + (c["wt"] @ c["xi"]) / c["O"]
+        eta_ = 0.05
+        vals = (abs(c["e"]), c["k"], c["O"], eta_, abs(c["wt"] @ c["xi"]), c["xi"] @ c["xi"])
+        dV = _dV(c, eta_)
+        ok_p &= not (P(*vals) > 1e-12 and dV > 0)
+        ok_d &= not (D(*vals) > 1e-12 and dV > 0)
+    return ok_p, ok_d
+
+
+def check_48(rng):
+    """The velocity error under an alternating NN error of size u_bar, stepped through the
+    numeric plant and law, must end inside the ball (48)."""
+    th = rbf.PIONEER_2DX.theta
+    robot, gains = rbf.PIONEER_2DX, rbf.PAPER_GAINS
+    ctrl = InverseDynamicsController(robot, gains)
+    u_bar, x = 0.5, np.array([0, 0, 0, 0.3, 0.2])
+    vc = np.array([0.3, 0.2])
+    e_max = 0.0
+    for k in range(300):
+        v_d = ctrl.step(x[3:], vc, vc)
+        # nominal plant: the ideal compensation is 0, so v_N = -u is an NN error u = w~^T xi
+        u = u_bar * (-1) ** k
+        x = euler_step(x, v_d - np.array([u, 0.0]), th, robot.a, robot.T0)
+        if k > 200:
+            e_max = max(e_max, abs(vc[0] - x[3]))
+    vals = (gains.k_v, robot.Omega[0], gains.eta, u_bar)
+    args = [CH.k, CH.Omega, eta, lyap.u_bar]
+    P, D = forms("48", args)
+    return e_max <= P(*vals) + 1e-9, e_max <= D(*vals) + 1e-9
+
+
+def _linear_position_sample(rng, kx=0.7, ky=0.3):
+    ps = rng.uniform(-3, 3)
+    H = 0.1 * np.array([[np.cos(ps), -0.2 * np.sin(ps)], [np.sin(ps), 0.2 * np.cos(ps)]])
+    h, e_vec = rng.normal(size=2), rng.normal(size=2) * rng.uniform(0.1, 10)
+    h1 = -np.diag([kx, ky]) @ h + H @ e_vec  # the linear loop (50), numerically
+    return h, e_vec, ps, H, h1
+
+
+def check_52(rng):
+    P, D = forms("52", [rt_x, rt_y, e_v, e_omega, psi, k_x, k_y, a, T0])
+    h, e_vec, ps, H, h1 = _linear_position_sample(rng)
+    truth = (h1 @ h1 - h @ h) / 2  # V of (51)
+    vals = (*h, *e_vec, ps, 0.7, 0.3, 0.2, 0.1)
+    return close(P(*vals), truth), close(D(*vals), truth)
+
+
+def check_53(rng):
+    """(53) claims Delta V < 0 wherever its expression is positive: random samples plus the
+    worst direction (error along the slow axis k_x = 0.7, H e pushing the same way)."""
+    P, D = forms("53", [kin.norm_h, kin.norm_e, kin.norm_H, kin.norm_K, k_x, k_y])
+    samples = [_linear_position_sample(rng) for _ in range(500)]
+    H0 = 0.1 * np.diag([1.0, 0.2])  # psi = 0
+    h0, e0 = np.array([1.0, 0.0]), np.array([-3.5, 0.0])  # H e = (-0.35, 0), along -K h
+    samples.append((h0, e0, 0.0, H0, -np.diag([0.7, 0.3]) @ h0 + H0 @ e0))
+    ok_p = ok_d = True
+    for h, e_vec, ps, H, h1 in samples:
+        dV = (h1 @ h1 - h @ h) / 2
+        vals = (np.linalg.norm(h), np.linalg.norm(e_vec), np.linalg.norm(H, 2), 0.7, 0.7, 0.3)
+        ok_p &= not (P(*vals) > 1e-12 and dV > 0)
+        ok_d &= not (D(*vals) > 1e-12 and dV > 0)
+    return ok_p, ok_d
+
+
+def check_54(rng):
+    """Worst case for (50): an alternating velocity error along the slow axis."""
+    kx, ky, W = 0.6, 0.6, 0.02
+    h = np.zeros(2)
+    for k in range(300):
+        h = -np.diag([kx, ky]) @ h + np.array([W * (-1) ** k, 0.0])  # H e with ||H e|| = W
+    P, D = forms("54", [kin.norm_e, k_x, k_y, T0, a])
+    vals = (W / 0.1, kx, ky, 0.1, 0.2)  # ||H|| = T0 for a < 1
+    return np.linalg.norm(h) <= P(*vals) + 1e-12, np.linalg.norm(h) <= D(*vals) + 1e-12
+
+
+def check_55(rng):
+    entry = AUDIT["55"]
+    h = np.array([-60.0, 45.0])  # a large error with a negative component
+    l, k = np.array([0.1, 0.2]), np.array([0.5, 0.4])
+    truth = l * np.tanh(k * h / l)
+    f = [to_numpy(form, [rt_x, rt_y, l_x, l_y]) for form in (entry.printed, entry.derived)]
+    return tuple(close(g(*h, *l), truth, 1e-12) for g in f)
+
+
+def check_56(rng):
+    P, D = forms("56", [rt_x, rt_y, e_v, e_omega, psi, l_x, l_y, a, T0])
+    h = rng.uniform(40, 60, size=2)  # positive and deep in saturation, as (56) is written
+    e_vec, ps, l = rng.normal(size=2), rng.uniform(-3, 3), rng.uniform(0.05, 0.3, size=2)
+    H = 0.1 * np.array([[np.cos(ps), -0.2 * np.sin(ps)], [np.sin(ps), 0.2 * np.cos(ps)]])
+    h1 = -l * np.tanh(0.5 * h / l) + H @ e_vec
+    truth = (h1 @ h1 - h @ h) / 2
+    vals = (*h, *e_vec, ps, *l, 0.2, 0.1)
+    return close(P(*vals), truth, 1e-9), close(D(*vals), truth, 1e-9)
+
+
+NUMERIC_CHECKS = {
+    "4": check_4, "5": check_5, "6": check_6, "9": check_9,
+    "10": lambda rng: _requested_velocity_check("10", rng),
+    "12": lambda rng: _requested_velocity_check("12", rng),
+    "13": lambda rng: _requested_velocity_check("13", rng),
+    "15": check_15, "20": check_20, "26": check_26, "29": check_29, "34": check_34,
+    "35": check_35, "36": check_36, "37": check_37, "40": check_40, "44": check_44,
+    "45": check_45, "46": check_46, "47": check_47, "48": check_48, "52": check_52,
+    "53": check_53, "54": check_54, "55": check_55, "56": check_56,
+}
+
+
+@pytest.mark.parametrize("eq_id", sorted(NUMERIC_CHECKS, key=int))
+def test_printed_form_fails_where_derived_passes(eq_id, rng):
+    printed_ok, derived_ok = NUMERIC_CHECKS[eq_id](rng)
+    assert derived_ok, f"the derived ({eq_id}) fails its numeric check"
+    assert not printed_ok, f"the printed ({eq_id}) passes the numeric check meant to expose it"
+
+
+def test_audit_json_contract():
+    d = json.loads(json.dumps(AUDIT.to_dict()))
+    for e in d["equations"]:
+        assert {"id", "status", "printed", "derived", "difference", "note"} <= set(e)
+        assert isinstance(e["id"], str)
