@@ -123,10 +123,8 @@ def python_control_loop(sc: rbf.Scenario):
     nn = ct.nlsys(rbf_upd, lambda t, x, u, params: rbf_core(x, u)[5], dt=T0, name="rbf",
                   inputs=[f"y{i}" for i in range(5)] + ["vc", "wc", "vcn", "wcn", "on"],
                   outputs=["vN", "wN"], states=int(idx[-1]))
-    total = ct.summing_junction(inputs=["vd", "vN"], output="v_ref", dimension=1, name="sum_v",
-                                dt=T0)
-    total_w = ct.summing_junction(inputs=["wd", "wN"], output="w_ref", dimension=1,
-                                  name="sum_w", dt=T0)
+    total = ct.summing_junction(inputs=["vd", "vN"], output="v_ref", name="sum_v", dt=T0)
+    total_w = ct.summing_junction(inputs=["wd", "wN"], output="w_ref", name="sum_w", dt=T0)
     loop = ct.interconnect(
         [plant, sensor, kin, dyn, nn, total, total_w], name="closed_loop",
         inputs=[f"ref{i}" for i in range(6)] + [f"n{i}" for i in range(5)]

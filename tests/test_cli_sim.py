@@ -1,0 +1,82 @@
+"""The `reproduce` and `simulate` subcommands: JSON keys, files, exit codes."""
+
+import json
+
+import pytest
+
+from rbfanalysis.cli import main
+
+GOOD = """
+duration = 10.0
+controller = "inverse_dynamics"
+[trajectory]
+kind = "circle"
+"""
+
+
+def test_reproduce_json(tmp_path, capsys):
+    code = main(["reproduce", "--json", "--out", str(tmp_path), "--duration", "160"])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0
+    for key in ("without_nn", "with_nn"):
+        assert set(out[key]) == {"mean", "rms", "max"}
+    assert out["window"][1] == 160.0
+    assert {"k_x", "k_v", "eta", "M"} <= set(out["gains"])
+    assert "weights_norm_max" in out and "before_switch_on" in out
+    for name in ("fig5_speeds.png", "fig6_positions.png", "fig7_trajectory.png",
+                 "fig8_distance_error.png", "reproduce.json"):
+        assert (tmp_path / name).exists()
+
+
+def test_reproduce_bad_input(tmp_path, capsys):
+    assert main(["reproduce", "--out", str(tmp_path), "--duration", "50"]) == 2
+    assert "duration" in capsys.readouterr().err
+    f = tmp_path / "file"
+    f.write_text("x")
+    assert main(["reproduce", "--out", str(f)]) == 2
+
+
+def test_simulate_writes_csv(tmp_path, capsys):
+    sc = tmp_path / "run.toml"
+    sc.write_text(GOOD)
+    code = main(["simulate", str(sc), "--json", "--out", str(tmp_path / "o")])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0
+    assert out["n_steps"] == 100
+    assert set(out["metrics"]["distance"]) == {"mean", "rms", "max"}
+    lines = (tmp_path / "o" / "run.csv").read_text().splitlines()
+    assert lines[0].startswith("t,r_x,r_y,psi,v,w") and len(lines) == 101
+
+
+@pytest.mark.parametrize("text, field", [
+    (GOOD.replace('"circle"', '"spiral"'), "kind"),
+    (GOOD.replace("10.0", "-10.0"), "duration"),
+    (GOOD.replace("duration = 10.0", ""), "duration"),
+    (GOOD.replace("10.0", "nan"), "duration"),
+    (GOOD.replace("duration", "t_on = nan\nduration"), "t_on"),
+    ("duration = [", "TOML"),
+])
+def test_simulate_bad_input_exits_2(tmp_path, capsys, text, field):
+    sc = tmp_path / "bad.toml"
+    sc.write_text(text)
+    assert main(["simulate", str(sc), "--out", str(tmp_path)]) == 2
+    assert field in capsys.readouterr().err
+
+
+def test_simulate_missing_file_and_divergence(tmp_path, capsys):
+    assert main(["simulate", str(tmp_path / "none.toml"), "--out", str(tmp_path)]) == 2
+    sc = tmp_path / "div.toml"
+    sc.write_text("""
+duration = 60.0
+controller = "kinematic"
+fidelity = "kinematic"
+initial_state = [0.0, 0.7, 0.0, 0.0, 0.0]
+[trajectory]
+kind = "circle"
+[disturbances]
+delay = 1
+saturation = false
+""")
+    capsys.readouterr()
+    assert main(["simulate", str(sc), "--out", str(tmp_path)]) == 1
+    assert "diverged at step" in capsys.readouterr().err
