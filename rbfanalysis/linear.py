@@ -1,0 +1,1026 @@
+"""Linearized closed-loop analyses of the whole cascade with python-control.
+
+The paper designs the kinematic loop (7)-(8) assuming perfect velocity tracking (poles ``-k_x,
+-k_y``) and the velocity loop (14)-(17), (36) apart (poles ``-k_v, -k_w``). Here the cascade
+kinematic law (7) -> inverse dynamics (14)-(17) [-> RBF compensator (19)-(21) with frozen weights]
+-> Euler plant (4)-(5) is linearized as it is, including the heading ``psi``, the internal dynamics
+that the point-of-interest control leaves.
+
+Error coordinates: the one-step map of :func:`rbfanalysis.symbolic.loop.closed_loop_map` is
+followed by the rigid motion that maps the reference back onto itself (a rotation by ``Omega T0``
+about the centre of the circle (59), a translation for a straight line, nothing for a set-point),
+so the loop is time-invariant there and the robot on its reference is a fixed point ``z*`` of the
+map. The fixed point is found by Newton's method on ``F(z) - z`` (``direction="forward"``: the
+robot faces its direction of travel; ``"backward"``: it drives in reverse). The Jacobians come from
+the symbolic derivation, lambdified once (numpy, vectorised) and cached. The disturbances
+``d_rx, d_ry, d_v, d_w`` of eqs. (1)-(2) enter the plant as ``T0 d``; the position disturbance and
+noise are expressed in the moving frame of the reference.
+
+Independent checks (tests): :func:`closed_loop_nlsys` builds the same loop from the numeric blocks
+(:mod:`rbfanalysis.controllers`, :mod:`rbfanalysis.plant`) as a ``control.nlsys`` for
+``control.linearize``; and :func:`rbfanalysis.simulate` is compared with the linear prediction.
+
+Periodic references (the figure-eight) have no fixed point: :func:`floquet` multiplies the
+one-step Jacobians along one period of the periodic orbit (Floquet multipliers).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+
+import control as ct
+import numpy as np
+
+from .controllers import _rbf_activation, _rbf_output
+from .controllers import InverseDynamicsController, KinematicController
+from .disturbances import Disturbances, Payload
+from .params import PAPER_GAINS, PIONEER_2DX, Gains, RobotParams
+from .plant import euler_step
+from .symbolic.convert import to_numpy
+from .symbolic.loop import (
+    INPUT_NAMES, OUTPUT_NAMES, closed_loop_jacobians, closed_loop_map, loop_symbols,
+)
+from .trajectories import Trajectory, circle, figure_eight
+
+__all__ = [
+    "DIRECTIONS",
+    "FrozenCompensator",
+    "OperatingPoint",
+    "LinearLoop",
+    "PoleAnalysis",
+    "PoleSweep",
+    "FrequencyResponse",
+    "TimeResponses",
+    "UncertaintyResult",
+    "StabilityMap",
+    "FloquetResult",
+    "promised_poles",
+    "linearize_loop",
+    "closed_loop_nlsys",
+    "analyze",
+    "pole_sweep",
+    "frequency_response",
+    "time_responses",
+    "uncertainty_sweep",
+    "stability_map",
+    "floquet",
+]
+
+DIRECTIONS = ("forward", "backward")
+"""Direction of travel at the fixed point: facing the reference's velocity, or reversing."""
+
+_DIST = slice(0, 4)   # d_rx, d_ry, d_v, d_w
+_POS = slice(0, 2)    # rt_x, rt_y
+
+
+# --- inputs -------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class FrozenCompensator:
+    """RBF weights and centres held constant (eqs. 19-21 with no adaptation).
+
+    Parameters
+    ----------
+    weights : tuple of tuple of float
+        ``w``, shape (M, 2).
+    centres : tuple of tuple of float
+        ``c``, shape (M, P) with ``P = gains.pattern_size``.
+    """
+
+    weights: tuple
+    centres: tuple
+
+    def __post_init__(self):
+        W = np.asarray(self.weights, dtype=float)
+        C = np.asarray(self.centres, dtype=float)
+        if W.ndim != 2 or W.shape[1] != 2 or W.shape[0] < 1:
+            raise ValueError(f"weights must have shape (M, 2); got {W.shape}")
+        if C.ndim != 2 or C.shape[0] != W.shape[0]:
+            raise ValueError(f"centres must have shape (M, P) with M = {W.shape[0]}; got {C.shape}")
+        if not (np.all(np.isfinite(W)) and np.all(np.isfinite(C))):
+            raise ValueError("weights and centres must be finite")
+        object.__setattr__(self, "weights", tuple(map(tuple, W.tolist())))
+        object.__setattr__(self, "centres", tuple(map(tuple, C.tolist())))
+
+    @property
+    def M(self) -> int:
+        """Number of neurons."""
+        return len(self.weights)
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """What a linearization needs: the nominal robot, gains, reference and the true plant.
+
+    Parameters
+    ----------
+    robot : RobotParams
+        The nominal robot (the controller's model), with ``a`` and ``T0``.
+    gains : Gains
+        Controller gains (only ``k_x k_y l_x l_y k_v k_w`` and, with a compensator, ``t_a t_b
+        Gamma`` matter).
+    trajectory : Trajectory
+        ``"circle"``, ``"line"`` or ``"setpoint"`` (the figure-eight: use :func:`floquet`).
+    disturbances : Disturbances
+        Only ``payload`` and ``param_error`` (the true theta) are used.
+    direction : str
+        ``"forward"`` or ``"backward"`` (see :data:`DIRECTIONS`).
+    tanh_sign : int
+        Sign s of the tanh term of (7) (+1, the printed (7)).
+    compensator : FrozenCompensator, optional
+        RBF compensator on with frozen weights; None: off.
+    heading : float
+        Heading at a set-point, rad (the set-point leaves it free).
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> op = rbf.OperatingPoint(trajectory=rbf.line(speed=0.1))
+    >>> op.true_robot.theta == op.robot.theta
+    True
+    """
+
+    robot: RobotParams = PIONEER_2DX
+    gains: Gains = PAPER_GAINS
+    trajectory: Trajectory = field(default_factory=circle)
+    disturbances: Disturbances = field(default_factory=Disturbances)
+    direction: str = "forward"
+    tanh_sign: int = 1
+    compensator: FrozenCompensator | None = None
+    heading: float = 0.0
+
+    def __post_init__(self):
+        for name, cls in (("robot", RobotParams), ("gains", Gains), ("trajectory", Trajectory),
+                          ("disturbances", Disturbances)):
+            if not isinstance(getattr(self, name), cls):
+                raise ValueError(f"{name} must be a {cls.__name__}")
+        if self.trajectory.kind == "figure_eight":
+            raise ValueError("trajectory kind 'figure_eight' has no fixed point in a moving frame;"
+                             " use rbfanalysis.floquet for periodic references")
+        if self.direction not in DIRECTIONS:
+            raise ValueError(f"direction must be one of {DIRECTIONS}; got {self.direction!r}")
+        if self.tanh_sign not in (1, -1):
+            raise ValueError(f"tanh_sign must be +1 or -1; got {self.tanh_sign!r}")
+        if self.compensator is not None:
+            if not isinstance(self.compensator, FrozenCompensator):
+                raise ValueError("compensator must be a FrozenCompensator or None")
+            P = len(self.compensator.centres[0])
+            if P != self.gains.pattern_size:
+                raise ValueError(f"compensator centres must have gains.pattern_size = "
+                                 f"{self.gains.pattern_size} columns; got {P}")
+        if not math.isfinite(float(self.heading)):
+            raise ValueError(f"heading must be finite; got {self.heading!r}")
+
+    @property
+    def true_robot(self) -> RobotParams:
+        """The plant: nominal theta with the payload and the relative error."""
+        return self.robot.with_theta(self.disturbances.true_theta(self.robot.theta))
+
+    def replace(self, **changes) -> OperatingPoint:
+        """A copy with some fields changed."""
+        return replace(self, **changes)
+
+
+# --- lambdified symbolic loop --------------------------------------------------------------------
+
+def _structure(op: OperatingPoint) -> tuple[int, int, int, int]:
+    if op.compensator is None:
+        return (op.tanh_sign, 0, 1, 1)
+    return (op.tanh_sign, op.compensator.M, op.gains.t_a, op.gains.t_b)
+
+
+@lru_cache(maxsize=8)
+def _functions(tanh_sign: int, M: int, t_a: int, t_b: int) -> dict:
+    """The one-step map, outputs and Jacobians as vectorised numpy functions (cached)."""
+    s = loop_symbols(M, t_a, t_b)
+    args = list(s.state) + list(s.inputs) + list(s.params)
+    z_next, out = closed_loop_map(tanh_sign, M, t_a, t_b)
+    A, B, C, D = closed_loop_jacobians(tanh_sign, M, t_a, t_b)
+    fns = {}
+    for name, mat in (("F", z_next), ("G", out), ("A", A), ("B", B), ("C", C), ("D", D)):
+        fns[name] = (to_numpy(list(mat), args), mat.shape)
+    fns["symbols"] = s
+    return fns
+
+
+def _evaluate(fns: dict, name: str, z, u, params: dict) -> np.ndarray:
+    """Evaluate a lambdified matrix at a batch: z (n, nz), u (n, 9); params scalars or (n,)."""
+    fn, shape = fns[name]
+    s = fns["symbols"]
+    z = np.atleast_2d(z)
+    u = np.atleast_2d(u)
+    n = max(z.shape[0], u.shape[0], *(np.size(params[k]) for k in s.param_names))
+    vals = fn(*z.T, *u.T, *(params[k] for k in s.param_names))
+    flat = np.stack([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in vals], axis=-1)
+    return flat.reshape((n,) + shape)
+
+
+def _reference_frame(traj: Trajectory, T0, rate=None, speed=None) -> dict:
+    """References r_ref(0..2) and the rigid motion that maps r_ref(k+1) back onto r_ref(k);
+    ``rate`` or ``speed`` (arrays) override the trajectory's."""
+    T0 = np.asarray(T0, dtype=float)
+    cx, cy = traj.center
+    rate = np.asarray(traj.rate if rate is None else rate, dtype=float)
+    speed = np.asarray(traj.speed if speed is None else speed, dtype=float)
+    if traj.kind == "circle":
+        refs = [(cx + traj.radius * np.sin(rate * j * T0), cy + traj.radius * np.cos(rate * j * T0))
+                for j in range(3)]
+        frame = {"beta": rate * T0, "c_x": cx, "c_y": cy, "tau_x": 0.0, "tau_y": 0.0}
+    elif traj.kind == "line":
+        step = (speed * math.cos(traj.heading) * T0, speed * math.sin(traj.heading) * T0)
+        refs = [(cx + j * step[0], cy + j * step[1]) for j in range(3)]
+        frame = {"beta": 0.0, "c_x": 0.0, "c_y": 0.0, "tau_x": -step[0], "tau_y": -step[1]}
+    else:
+        refs = [(cx, cy)] * 3
+        frame = {"beta": 0.0, "c_x": 0.0, "c_y": 0.0, "tau_x": 0.0, "tau_y": 0.0}
+    out = dict(frame)
+    for j, (x, y) in enumerate(refs):
+        out[f"r_ref{j}_x"], out[f"r_ref{j}_y"] = x, y
+    return out
+
+
+def _params(op: OperatingPoint, **overrides) -> dict:
+    """Numeric values of the symbolic loop's parameters; ``overrides`` may be arrays."""
+    r, g = op.robot, op.gains
+    p = {f"theta{i + 1}": t for i, t in enumerate(op.true_robot.theta)}
+    p.update({f"Omega{i + 1}": o for i, o in enumerate(r.Omega)})
+    p.update(T0=r.T0, a=r.a, k_x=g.k_x, k_y=g.k_y, l_x=g.l_x, l_y=g.l_y, k_v=g.k_v, k_w=g.k_w)
+    p.update(_reference_frame(op.trajectory, r.T0))
+    if op.compensator is not None:
+        p["Gamma"] = g.Gamma
+        for i, w in enumerate(op.compensator.weights):
+            p[f"W{i}_0"], p[f"W{i}_1"] = w
+        for i, c in enumerate(op.compensator.centres):
+            for j, cij in enumerate(c):
+                p[f"C{i}_{j}"] = cij
+    p.update(overrides)
+    return p
+
+
+def _initial_guess(op: OperatingPoint, params: dict, n: int, nz: int) -> np.ndarray:
+    """On the reference, with the reference's velocity, facing (or reversing along) it."""
+    T0 = np.broadcast_to(np.asarray(params["T0"], float), (n,))
+    ref0 = np.stack([np.broadcast_to(np.asarray(params[f"r_ref0_{c}"], float), (n,))
+                     for c in "xy"], -1)
+    ref1 = np.stack([np.broadcast_to(np.asarray(params[f"r_ref1_{c}"], float), (n,))
+                     for c in "xy"], -1)
+    vel = (ref1 - ref0) / T0[:, None]
+    speed = np.hypot(vel[:, 0], vel[:, 1])
+    moving = speed > 1e-12
+    psi = np.where(moving, np.arctan2(vel[:, 1], vel[:, 0]), op.heading)
+    w = -np.broadcast_to(np.asarray(params["beta"], float), (n,)) / T0
+    if op.direction == "backward":
+        psi, speed = psi + np.pi, -speed
+    z = np.zeros((n, nz))
+    z[:, 0:2], z[:, 2], z[:, 3], z[:, 4] = ref0, psi, speed, w
+    z[:, 5::2], z[:, 6::2] = speed[:, None], w[:, None]
+    if op.compensator is not None:
+        z[:, 5:5 + 2 * (op.gains.t_a - 1)] = 0.0
+    return z
+
+
+def _fixed_points(op: OperatingPoint, params: dict, n: int, tol: float = 1e-12,
+                  max_iter: int = 30):
+    """Newton's method on F(z) - z = 0 for a batch; returns (z*, converged)."""
+    fns = _functions(*_structure(op))
+    nz = len(fns["symbols"].state)
+    z = _initial_guess(op, params, n, nz)
+    u = np.zeros((n, len(INPUT_NAMES)))
+    eye = np.eye(nz)
+    res = np.full(n, np.inf)
+    with np.errstate(all="ignore"):
+        for _ in range(max_iter):
+            r = _evaluate(fns, "F", z, u, params)[..., 0] - z
+            res = np.max(np.abs(r), axis=1)
+            if np.all(~np.isfinite(res) | (res < tol)):
+                break
+            J = _evaluate(fns, "A", z, u, params) - eye
+            step = np.einsum("nij,nj->ni", np.linalg.pinv(J, rcond=1e-10), r)
+            z = z - step
+    return z, np.isfinite(res) & (res < 1e-9)
+
+
+def _jacobians(op: OperatingPoint, z, params: dict):
+    fns = _functions(*_structure(op))
+    u = np.zeros((z.shape[0], len(INPUT_NAMES)))
+    return tuple(_evaluate(fns, k, z, u, params) for k in ("A", "B", "C", "D"))
+
+
+def _spectral_radius(A) -> np.ndarray:
+    A = np.asarray(A)
+    out = np.full(A.shape[0], np.nan)
+    ok = np.all(np.isfinite(A), axis=(1, 2))
+    if ok.any():
+        out[ok] = np.max(np.abs(np.linalg.eigvals(A[ok])), axis=-1)
+    return out
+
+
+# --- the linear loop ----------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class LinearLoop:
+    """The cascade linearized at its fixed point in the moving frame.
+
+    Attributes
+    ----------
+    op : OperatingPoint
+        The inputs.
+    sys : control.StateSpace
+        ``dt = T0``; states ``r_x r_y psi v w`` (deviations from the fixed point, in the moving
+        frame; with a compensator also the delayed samples), inputs :data:`INPUT_NAMES`, outputs
+        :data:`OUTPUT_NAMES` (deviations).
+    z_eq : ndarray
+        The fixed point (state at phase 0: the world frame at k = 0).
+    y_eq : ndarray (6,)
+        The outputs there: the steady position error, velocity error and commands.
+    """
+
+    op: OperatingPoint
+    sys: ct.StateSpace
+    z_eq: np.ndarray
+    y_eq: np.ndarray
+
+    @property
+    def A(self) -> np.ndarray:
+        """The state matrix."""
+        return np.asarray(self.sys.A)
+
+
+def linearize_loop(op: OperatingPoint) -> LinearLoop:
+    """The closed loop as a ``control.StateSpace`` about the reference, from the symbolic map.
+
+    Raises
+    ------
+    ArithmeticError
+        If Newton's method does not find the fixed point.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> lin = rbf.linearize_loop(rbf.OperatingPoint())
+    >>> lin.sys.nstates, lin.sys.ninputs, lin.sys.noutputs, lin.sys.dt
+    (5, 9, 6, 0.1)
+    >>> lin.sys.input_labels[:4]
+    ['d_rx', 'd_ry', 'd_v', 'd_w']
+    """
+    params = _params(op)
+    z, ok = _fixed_points(op, params, 1)
+    if not ok[0]:
+        raise ArithmeticError(f"no fixed point of the closed loop found for {op.trajectory.kind} "
+                              f"({op.direction}); the loop may have no steady state there")
+    A, B, C, D = (m[0] for m in _jacobians(op, z, params))
+    fns = _functions(*_structure(op))
+    y = _evaluate(fns, "G", z, np.zeros((1, len(INPUT_NAMES))), params)[0, :, 0]
+    s = fns["symbols"]
+    sys = ct.ss(A, B, C, D, dt=op.robot.T0, states=list(s.state_names),
+                inputs=list(INPUT_NAMES), outputs=list(OUTPUT_NAMES),
+                name=f"cascade_{op.trajectory.kind}_{op.direction}")
+    return LinearLoop(op=op, sys=sys, z_eq=z[0], y_eq=y)
+
+
+def closed_loop_nlsys(op: OperatingPoint) -> ct.NonlinearIOSystem:
+    """The same loop built from the numeric blocks, as a ``control.nlsys`` (for checks).
+
+    :class:`~rbfanalysis.KinematicController` (7) with its prediction,
+    :class:`~rbfanalysis.InverseDynamicsController` (14)-(17), the frozen compensator kernels of
+    :mod:`rbfanalysis.controllers` and :func:`~rbfanalysis.euler_step`, followed by the same
+    rigid motion, written in numpy independently of the symbolic map.
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np, rbfanalysis as rbf
+    >>> op = rbf.OperatingPoint()
+    >>> nl = rbf.closed_loop_nlsys(op)
+    >>> lin = ct.linearize(nl, rbf.linearize_loop(op).z_eq, np.zeros(9), copy_names=True)
+    >>> lin.state_labels == rbf.linearize_loop(op).sys.state_labels
+    True
+    """
+    robot, g, true = op.robot, op.gains, op.true_robot
+    kin = KinematicController(robot, g, tanh_sign=op.tanh_sign)
+    dyn = InverseDynamicsController(robot, g)
+    fr = _reference_frame(op.trajectory, robot.T0)
+    refs = [np.array([fr[f"r_ref{j}_x"], fr[f"r_ref{j}_y"]], dtype=float) for j in range(3)]
+    beta, centre = float(fr["beta"]), np.array([fr["c_x"], fr["c_y"]], dtype=float)
+    tau = np.array([fr["tau_x"], fr["tau_y"]], dtype=float)
+    rot = np.array([[math.cos(beta), -math.sin(beta)], [math.sin(beta), math.cos(beta)]])
+    comp = op.compensator
+    n_vn = 2 * (g.t_a - 1) if comp is not None else 0
+    names = list(_functions(*_structure(op))["symbols"].state_names)
+    T0 = robot.T0
+
+    def controller(x, u):
+        y = x[:5] + u[4:9]
+        vc = kin.step(y[:3], refs[0], refs[1])
+        vc_next = kin.predict_next(y[:5], refs[1], refs[2])
+        cmd = dyn.step(y[3:5], vc, vc_next)
+        vN = np.zeros(2)
+        if comp is not None:
+            S = list(x[5:5 + n_vn]) + [y[3], y[4]] + list(x[5 + n_vn:]) + list(vc_next)
+            xi = _rbf_activation(np, S, comp.centres, g.Gamma)
+            vN = np.array(_rbf_output(comp.weights, xi), dtype=float)
+        return y, vc, cmd + vN, vN
+
+    def update(t, x, u, params):
+        y, _, cmd, vN = controller(x, u)
+        xn = euler_step(x[:5], cmd, true.theta, robot.a, T0, slip=u[0:2])
+        xn[3:5] += T0 * u[2:4]
+        pos = rot @ (xn[:2] - centre) + centre + tau
+        hist = []
+        if comp is not None:
+            hist = (list(vN) + list(x[5:5 + n_vn]))[:n_vn] \
+                + ([y[3], y[4]] + list(x[5 + n_vn:]))[:len(x) - 5 - n_vn]
+        return np.concatenate([pos, [xn[2] + beta, xn[3], xn[4]], hist])
+
+    def output(t, x, u, params):
+        y, vc, cmd, _ = controller(x, u)
+        return np.array([refs[0][0] - x[0], refs[0][1] - x[1], vc[0] - y[3], vc[1] - y[4],
+                         cmd[0], cmd[1]])
+
+    return ct.nlsys(update, output, states=names, inputs=list(INPUT_NAMES),
+                    outputs=list(OUTPUT_NAMES), dt=T0, name="cascade_numeric")
+
+
+# --- analyses -----------------------------------------------------------------------------------
+
+def promised_poles(gains: Gains, tanh_sign: int = 1) -> np.ndarray:
+    """The poles of the paper's separate design: ``-s k_x, -s k_y`` of (8) and ``-k_v, -k_w``
+    of (36) with a zero NN error.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> rbf.promised_poles(rbf.Gains(k_x=0.3, k_y=0.4, k_v=0.5, k_w=0.6)).tolist()
+    [-0.3, -0.4, -0.5, -0.6]
+    """
+    return np.array([-tanh_sign * gains.k_x, -tanh_sign * gains.k_y, -gains.k_v, -gains.k_w])
+
+
+def _stable(radius) -> bool:
+    return bool(np.isfinite(radius) and radius < 1.0 - 1e-9)
+
+
+def _norms(sys: ct.StateSpace, stable: bool) -> tuple[float, float]:
+    """H2 and H-infinity norms from the disturbances to the position error."""
+    if not stable:
+        return math.inf, math.inf
+    sub = ct.ss(sys.A, sys.B[:, _DIST], sys.C[_POS, :], sys.D[_POS, _DIST], dt=sys.dt)
+    with warnings.catch_warnings():
+        # near the stability boundary python-control warns that the value "may be uncertain"
+        warnings.filterwarnings("ignore", message="Poles close to, or on, the complex unit circle")
+        return float(ct.norm(sub, 2)), float(ct.norm(sub, "inf"))
+
+
+@dataclass(frozen=True, eq=False)
+class PoleAnalysis:
+    """Poles of the linearized cascade and what the separate design promised.
+
+    Attributes
+    ----------
+    loop : LinearLoop
+        The linearization (carries the operating point).
+    poles : ndarray (complex)
+        Eigenvalues of A, sorted by decreasing modulus.
+    natural_frequency, damping : ndarray
+        From ``control.damp``: continuous-equivalent values ``log(p) / T0`` (rad/s, 1).
+    spectral_radius : float
+    stable : bool
+        ``spectral_radius < 1``.
+    promised : ndarray
+        :func:`promised_poles`.
+    h2_norm, hinf_norm : float
+        From the disturbances ``d_rx, d_ry, d_v, d_w`` to the position error (inf if unstable).
+    """
+
+    loop: LinearLoop
+    poles: np.ndarray
+    natural_frequency: np.ndarray
+    damping: np.ndarray
+    spectral_radius: float
+    stable: bool
+    promised: np.ndarray
+    h2_norm: float
+    hinf_norm: float
+
+    @property
+    def heading_pole(self) -> complex:
+        """The pole whose eigenvector is mostly the heading (the internal dynamics)."""
+        w, V = np.linalg.eig(self.loop.A)
+        return complex(w[int(np.argmax(np.abs(V[2, :]) / np.linalg.norm(V, axis=0)))])
+
+    def to_dict(self) -> dict:
+        """JSON-ready: poles as [re, im], damping, norms."""
+        return {"poles": [[float(p.real), float(p.imag)] for p in self.poles],
+                "natural_frequency": self.natural_frequency.tolist(),
+                "damping": self.damping.tolist(),
+                "spectral_radius": self.spectral_radius, "stable": self.stable,
+                "promised_poles": [[float(p), 0.0] for p in self.promised],
+                "heading_pole": [self.heading_pole.real, self.heading_pole.imag],
+                "h2_norm": self.h2_norm, "hinf_norm": self.hinf_norm,
+                "fixed_point": self.loop.z_eq.tolist(),
+                "steady_output": dict(zip(OUTPUT_NAMES, self.loop.y_eq.tolist()))}
+
+
+def analyze(op: OperatingPoint) -> PoleAnalysis:
+    """Poles, damping, spectral radius, verdict and norms of the cascade at ``op``.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> res = rbf.analyze(rbf.OperatingPoint())
+    >>> res.stable, round(res.spectral_radius, 4)
+    (True, 0.9659)
+    >>> [round(float(p.real), 4) for p in sorted(res.poles, key=lambda p: p.real)]
+    [-0.5, -0.5, -0.5, -0.4557, 0.9659]
+    >>> res.promised.round(4).tolist()
+    [-0.5, -0.5, -0.5, -0.4557]
+    """
+    loop = linearize_loop(op)
+    with np.errstate(divide="ignore", invalid="ignore"):  # a pole at z = 1 has wn = 0
+        wn, zeta, poles = ct.damp(loop.sys, doprint=False)
+    order = np.argsort(-np.abs(poles), kind="stable")
+    poles = np.asarray(poles)[order]
+    radius = float(np.max(np.abs(poles)))
+    stable = _stable(radius)
+    h2, hinf = _norms(loop.sys, stable)
+    return PoleAnalysis(loop=loop, poles=poles, natural_frequency=np.asarray(wn)[order],
+                        damping=np.asarray(zeta)[order], spectral_radius=radius, stable=stable,
+                        promised=promised_poles(op.gains, op.tanh_sign), h2_norm=h2,
+                        hinf_norm=hinf)
+
+
+SWEEP_PARAMETERS = ("a", "speed")
+
+
+@dataclass(frozen=True, eq=False)
+class PoleSweep:
+    """Poles as one quantity varies (forward and backward travel).
+
+    Attributes
+    ----------
+    op : OperatingPoint
+    parameter : str
+        ``"a"`` (m) or ``"speed"`` (reference speed, m/s; for the circle ``radius * rate``).
+    values : ndarray (n,)
+    poles : dict
+        ``{"forward": (n, nz) complex, "backward": (n, nz) complex}`` (NaN where no fixed point).
+    spectral_radius : dict
+        Per direction, (n,).
+    """
+
+    op: OperatingPoint
+    parameter: str
+    values: np.ndarray
+    poles: dict
+    spectral_radius: dict
+
+
+def _sweep_overrides(op: OperatingPoint, parameter: str, values: np.ndarray) -> dict:
+    if parameter == "a":
+        if np.any(values == 0):
+            raise ValueError("a must be non-zero")
+        return {"a": values}
+    if parameter == "speed":
+        traj = op.trajectory
+        if traj.kind == "circle":
+            return _reference_frame(traj, op.robot.T0, rate=values / traj.radius)
+        if traj.kind == "line":
+            return _reference_frame(traj, op.robot.T0, speed=values)
+        raise ValueError("a speed sweep needs a circle or a line")
+    raise ValueError(f"parameter must be one of {SWEEP_PARAMETERS}; got {parameter!r}")
+
+
+def pole_sweep(op: OperatingPoint, parameter: str, values) -> PoleSweep:
+    """The cascade poles as ``a`` or the reference speed varies, forward and backward.
+
+    Examples
+    --------
+    >>> import numpy as np, rbfanalysis as rbf
+    >>> sw = rbf.pole_sweep(rbf.OperatingPoint(trajectory=rbf.line(0.1)), "a", [0.1, 0.2])
+    >>> np.round(sw.spectral_radius["forward"], 3).tolist()
+    [0.9, 0.95]
+    >>> np.round(sw.spectral_radius["backward"], 3).tolist()
+    [1.1, 1.05]
+    """
+    values = np.asarray(values, dtype=float).ravel()
+    poles, radius = {}, {}
+    for direction in DIRECTIONS:
+        o = op.replace(direction=direction)
+        params = _params(o, **_sweep_overrides(o, parameter, values))
+        z, ok = _fixed_points(o, params, values.size)
+        A = _jacobians(o, z, params)[0]
+        A[~ok] = np.nan
+        p = np.full((values.size, A.shape[1]), np.nan, dtype=complex)
+        good = np.all(np.isfinite(A), axis=(1, 2))
+        if good.any():
+            ev = np.linalg.eigvals(A[good])
+            p[good] = np.take_along_axis(ev, np.argsort(-np.abs(ev), axis=1), axis=1)
+        poles[direction] = p
+        radius[direction] = np.max(np.abs(p), axis=1)
+    return PoleSweep(op=op, parameter=parameter, values=values, poles=poles,
+                     spectral_radius=radius)
+
+
+@dataclass(frozen=True, eq=False)
+class FrequencyResponse:
+    """Disturbances -> position error over frequency.
+
+    Attributes
+    ----------
+    loop : LinearLoop
+    omega : ndarray (nf,)
+        Frequencies, rad/s (below the Nyquist frequency pi / T0).
+    magnitude : ndarray (2, 4, nf)
+        ``|G_ij(e^{j omega T0})|`` from ``d_rx, d_ry, d_v, d_w`` to ``rt_x, rt_y``, m per (m/s)
+        or per (m/s^2).
+    singular_values : ndarray (2, nf)
+        Of the 2 x 4 matrix at each frequency, decreasing.
+    h2_norm, hinf_norm : float
+    """
+
+    loop: LinearLoop
+    omega: np.ndarray
+    magnitude: np.ndarray
+    singular_values: np.ndarray
+    h2_norm: float
+    hinf_norm: float
+
+
+def frequency_response(op: OperatingPoint, omega=None) -> FrequencyResponse:
+    """Frequency response and singular values from the disturbances to the position error.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> fr = rbf.frequency_response(rbf.OperatingPoint())
+    >>> fr.singular_values.shape[0], bool(fr.singular_values.max() <= fr.hinf_norm * 1.0001)
+    (2, True)
+    """
+    loop = linearize_loop(op)
+    T0 = op.robot.T0
+    if omega is None:
+        omega = np.logspace(-3, math.log10(math.pi / T0), 300)[:-1]
+    omega = np.asarray(omega, dtype=float)
+    if np.any(omega <= 0) or np.any(omega >= math.pi / T0):
+        raise ValueError(f"omega must be in (0, pi/T0) = (0, {math.pi / T0:g}) rad/s")
+    sys = loop.sys
+    sub = ct.ss(sys.A, sys.B[:, _DIST], sys.C[_POS, :], sys.D[_POS, _DIST], dt=T0)
+    resp = ct.frequency_response(sub, omega)
+    G = np.asarray(resp.complex).reshape(2, 4, omega.size)
+    sv = np.linalg.svd(np.moveaxis(G, -1, 0), compute_uv=False).T
+    stable = _stable(float(np.max(np.abs(np.linalg.eigvals(loop.A)))))
+    h2, hinf = _norms(sys, stable)
+    return FrequencyResponse(loop=loop, omega=omega, magnitude=np.abs(G), singular_values=sv,
+                             h2_norm=h2, hinf_norm=hinf)
+
+
+@dataclass(frozen=True, eq=False)
+class TimeResponses:
+    """Step responses (disturbances -> outputs) and the response to an initial error.
+
+    Attributes
+    ----------
+    loop : LinearLoop
+    t : ndarray (nt,)
+        s.
+    step : ndarray (6, 4, nt)
+        Outputs for a unit step of each disturbance ``d_rx, d_ry, d_v, d_w``.
+    initial_state : ndarray (nz,)
+        The initial deviation from the fixed point.
+    initial : ndarray (6, nt)
+        Outputs from ``initial_state`` with no input.
+    """
+
+    loop: LinearLoop
+    t: np.ndarray
+    step: np.ndarray
+    initial_state: np.ndarray
+    initial: np.ndarray
+
+
+def time_responses(op: OperatingPoint, duration: float = 20.0,
+                   initial_state=None) -> TimeResponses:
+    """Step and initial-condition responses of the linearized loop (``control.step_response``,
+    ``control.initial_response``). Default initial deviation: 5 cm in r_x and 0.1 rad in psi.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> tr = rbf.time_responses(rbf.OperatingPoint(), duration=2.0)
+    >>> tr.step.shape, tr.initial.shape
+    ((6, 4, 21), (6, 21))
+    """
+    loop = linearize_loop(op)
+    T0 = op.robot.T0
+    t = np.arange(int(round(duration / T0)) + 1) * T0
+    nz = loop.sys.nstates
+    if initial_state is None:
+        initial_state = np.zeros(nz)
+        initial_state[0], initial_state[2] = 0.05, 0.1
+    x0 = np.asarray(initial_state, dtype=float)
+    if x0.shape != (nz,):
+        raise ValueError(f"initial_state must have {nz} entries; got shape {x0.shape}")
+    sys = loop.sys
+    dist = ct.ss(sys.A, sys.B[:, _DIST], sys.C, sys.D[:, _DIST], dt=T0)
+    st = ct.step_response(dist, t)
+    step = np.asarray(st.outputs).reshape(sys.noutputs, 4, t.size)
+    ini = ct.initial_response(sys, t, x0)
+    return TimeResponses(loop=loop, t=t, step=step, initial_state=x0,
+                         initial=np.asarray(ini.outputs).reshape(sys.noutputs, t.size))
+
+
+# --- robustness ---------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class UncertaintyResult:
+    """Spectral radius over a payload range and a box of relative theta errors.
+
+    Attributes
+    ----------
+    op : OperatingPoint
+        The nominal operating point (its disturbances are replaced by the samples).
+    payload : Payload
+        The payload model whose ``mass`` is varied.
+    masses : ndarray (n,)
+        Payload mass of each sample, kg.
+    param_errors : ndarray (n, 6)
+        Relative theta error of each sample.
+    spectral_radius : ndarray (n,)
+        NaN where no fixed point was found.
+    worst_index : int
+    """
+
+    op: OperatingPoint
+    payload: Payload
+    masses: np.ndarray
+    param_errors: np.ndarray
+    spectral_radius: np.ndarray
+    worst_index: int
+
+    @property
+    def worst(self) -> dict:
+        """The worst sample: spectral radius, mass, relative theta error, stable."""
+        i = self.worst_index
+        rho = float(self.spectral_radius[i])
+        return {"spectral_radius": rho, "payload_mass": float(self.masses[i]),
+                "param_error": self.param_errors[i].tolist(), "stable": _stable(rho),
+                "all_stable": bool(np.all(self.spectral_radius < 1 - 1e-9))}
+
+
+def uncertainty_sweep(op: OperatingPoint, masses=(0.0, 3.0, 6.0, 9.0, 12.0),
+                      rel_error: float | tuple = 0.1, n_random: int = 200, seed: int = 0,
+                      payload: Payload | None = None) -> UncertaintyResult:
+    """The spectral radius over payload masses x (vertices, centre and seeded random points of the
+    box ``|param_error_i| <= rel_error_i``); worst case and where it occurs.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> res = rbf.uncertainty_sweep(rbf.OperatingPoint(), masses=(0.0, 6.0), n_random=10,
+    ...                             rel_error=0.05)
+    >>> res.masses.shape, res.worst["all_stable"]
+    ((150,), True)
+    """
+    payload = payload if payload is not None else Payload()
+    rel = np.broadcast_to(np.asarray(rel_error, dtype=float), (6,))
+    if np.any(~np.isfinite(rel)) or np.any(rel < 0) or np.any(rel >= 1):
+        raise ValueError(f"rel_error must be in [0, 1); got {rel_error!r}")
+    masses = np.asarray(masses, dtype=float).ravel()
+    if np.any(~np.isfinite(masses)) or np.any(masses < 0):
+        raise ValueError(f"payload masses must be finite and >= 0; got {masses.tolist()}")
+    signs = np.array(np.meshgrid(*[[-1.0, 1.0]] * 6, indexing="ij")).reshape(6, -1).T
+    rng = np.random.default_rng(seed)
+    box = np.vstack([np.zeros((1, 6)), signs, rng.uniform(-1, 1, (n_random, 6))]) * rel
+    mm = np.repeat(masses, box.shape[0])
+    errs = np.tile(box, (masses.size, 1))
+    from .disturbances import payload_theta
+    base = np.array([payload_theta(op.robot.theta, replace(payload, mass=m)) for m in masses])
+    theta = np.repeat(base, box.shape[0], axis=0) * (1.0 + errs)
+    over = {f"theta{i + 1}": theta[:, i] for i in range(6)}
+    params = _params(op.replace(disturbances=Disturbances()), **over)
+    z, ok = _fixed_points(op, params, mm.size)
+    rho = _spectral_radius(_jacobians(op, z, params)[0])
+    rho[~ok] = np.nan
+    worst = int(np.nanargmax(np.where(np.isnan(rho), np.inf, rho)))
+    return UncertaintyResult(op=op, payload=payload, masses=mm, param_errors=errs,
+                             spectral_radius=rho, worst_index=worst)
+
+
+@dataclass(frozen=True, eq=False)
+class StabilityMap:
+    """Spectral radius over a grid of two gains, with the Lyapunov-certified regions.
+
+    Attributes
+    ----------
+    op : OperatingPoint
+    x_name, y_name : str
+        The gains on the axes (``k_x``, ``k_y``, ``k_v``, ``k_w``, ``l_x``, ``l_y``).
+    x_values, y_values : ndarray
+    coupled : bool
+        If true, ``k_y`` follows ``k_x`` and ``k_w`` follows ``k_v`` (ratio of ``op.gains``).
+    spectral_radius : ndarray (ny, nx)
+        NaN where no fixed point was found.
+    certified_paper : ndarray of bool (ny, nx)
+        The printed conditions: ``k < 1`` and ``k / l < 1`` for the kinematic gains, ``k < 1``
+        for the velocity gains (section 6, condition (42)).
+    certified_derived : ndarray of bool (ny, nx)
+        The corrected derivation: ``0 < k < 1`` for the kinematic gains
+        (:func:`rbfanalysis.symbolic.ultimate_bound_small`), and ``1 - k^2 - eta^2 M > 0`` for the
+        velocity gains (:func:`rbfanalysis.symbolic.velocity_ball_radius`, ``||xi||^2 <= M``).
+    """
+
+    op: OperatingPoint
+    x_name: str
+    y_name: str
+    x_values: np.ndarray
+    y_values: np.ndarray
+    coupled: bool
+    spectral_radius: np.ndarray
+    certified_paper: np.ndarray
+    certified_derived: np.ndarray
+
+    @property
+    def stable(self) -> np.ndarray:
+        """``spectral_radius < 1`` per grid point."""
+        with np.errstate(invalid="ignore"):
+            return self.spectral_radius < 1 - 1e-9
+
+
+_MAP_GAINS = ("k_x", "k_y", "k_v", "k_w", "l_x", "l_y")
+
+
+def _gain_grid(op: OperatingPoint, names: dict, coupled: bool) -> dict:
+    g = op.gains
+    out = {k: np.full(next(iter(names.values())).shape, getattr(g, k)) for k in _MAP_GAINS}
+    out.update(names)
+    if coupled:
+        if "k_x" in names and "k_y" not in names:
+            out["k_y"] = names["k_x"] * g.k_y / g.k_x
+        if "k_v" in names and "k_w" not in names:
+            out["k_w"] = names["k_v"] * g.k_w / g.k_v
+    return out
+
+
+def _certified(grid: dict, gains: Gains, tanh_sign: int) -> tuple[np.ndarray, np.ndarray]:
+    kin_ok_paper = np.ones(grid["k_x"].shape, bool)
+    kin_ok_derived = np.ones(grid["k_x"].shape, bool)
+    for k, l in (("k_x", "l_x"), ("k_y", "l_y")):
+        kin_ok_paper &= (grid[k] < 1) & (grid[k] / grid[l] < 1) & (grid[k] > 0)
+        kin_ok_derived &= (grid[k] > 0) & (grid[k] < 1)
+    vel_ok_paper = np.ones(grid["k_x"].shape, bool)
+    vel_ok_derived = np.ones(grid["k_x"].shape, bool)
+    for k in ("k_v", "k_w"):
+        vel_ok_paper &= (grid[k] > 0) & (grid[k] < 1)
+        vel_ok_derived &= (grid[k] > 0) & (1 - grid[k] ** 2 - gains.eta ** 2 * gains.M > 0)
+    return kin_ok_paper & vel_ok_paper, kin_ok_derived & vel_ok_derived
+
+
+def stability_map(op: OperatingPoint, x_name: str = "k_x", y_name: str = "k_v",
+                  x_values=None, y_values=None, n: int = 50,
+                  coupled: bool = True) -> StabilityMap:
+    """The spectral radius of the cascade over a grid of two gains (batched fixed points and
+    eigenvalues), with the regions the Lyapunov conditions certify.
+
+    The grid may leave the range that :class:`~rbfanalysis.Gains` accepts (default: (0, 1.6)),
+    so that the boundary of the true stability region shows.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> m = rbf.stability_map(rbf.OperatingPoint(), n=5)
+    >>> m.spectral_radius.shape, bool(m.stable[0, 0])
+    ((5, 5), True)
+    """
+    for name in (x_name, y_name):
+        if name not in _MAP_GAINS:
+            raise ValueError(f"map gains must be among {_MAP_GAINS}; got {name!r}")
+    if x_name == y_name:
+        raise ValueError("x_name and y_name must differ")
+    xs = np.linspace(0.02, 1.6, n) if x_values is None else np.asarray(x_values, float).ravel()
+    ys = np.linspace(0.02, 1.6, n) if y_values is None else np.asarray(y_values, float).ravel()
+    X, Y = np.meshgrid(xs, ys)
+    grid = _gain_grid(op, {x_name: X.ravel(), y_name: Y.ravel()}, coupled)
+    params = _params(op, **grid)
+    z, ok = _fixed_points(op, params, X.size)
+    rho = _spectral_radius(_jacobians(op, z, params)[0])
+    rho[~ok] = np.nan
+    paper, derived = _certified(grid, op.gains, op.tanh_sign)
+    shape = X.shape
+    return StabilityMap(op=op, x_name=x_name, y_name=y_name, x_values=xs, y_values=ys,
+                        coupled=coupled, spectral_radius=rho.reshape(shape),
+                        certified_paper=paper.reshape(shape),
+                        certified_derived=derived.reshape(shape))
+
+
+# --- periodic references -------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class FloquetResult:
+    """Floquet multipliers of the cascade along a periodic reference.
+
+    Attributes
+    ----------
+    op : OperatingPoint
+        Robot, gains, disturbances (its trajectory field is unused).
+    trajectory : Trajectory
+        The periodic reference, with its rate adjusted to a whole number of samples per period.
+    period_steps : int
+    multipliers : ndarray (complex)
+        Eigenvalues of the product of the one-step Jacobians over one period.
+    exponents : ndarray
+        Per-sample growth rates ``|mu|^(1/N)`` from a QR-accumulated product (accurate also for
+        the tiny multipliers), decreasing.
+    spectral_radius : float
+        ``max |mu|``.
+    stable : bool
+    closure : float
+        ``max |x(N) - x(0)|`` of the orbit used (small: it is periodic).
+    orbit : ndarray (N + 1, 5)
+        The periodic orbit in the world frame.
+    """
+
+    op: OperatingPoint
+    trajectory: Trajectory
+    period_steps: int
+    multipliers: np.ndarray
+    exponents: np.ndarray
+    spectral_radius: float
+    stable: bool
+    closure: float
+    orbit: np.ndarray
+
+
+def floquet(robot: RobotParams = PIONEER_2DX, gains: Gains = PAPER_GAINS,
+            trajectory: Trajectory | None = None,
+            disturbances: Disturbances | None = None, tanh_sign: int = 1,
+            settle_periods: int = 3) -> FloquetResult:
+    """Floquet multipliers of the loop linearized along one period of a periodic reference.
+
+    The reference's rate is rounded so that a period is a whole number N of samples. The orbit is
+    found by running the symbolic one-step map (world frame) for ``settle_periods`` periods from
+    the reference with its velocity; the multipliers are the eigenvalues of
+    ``A(N-1) ... A(1) A(0)``.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> fl = rbf.floquet()
+    >>> fl.period_steps, fl.stable, bool(fl.closure < 1e-9)
+    (667, True, True)
+    """
+    traj = trajectory if trajectory is not None else figure_eight()
+    if traj.kind not in ("figure_eight", "circle"):
+        raise ValueError("floquet needs a periodic reference (figure_eight or circle)")
+    if traj.rate == 0:
+        raise ValueError("trajectory rate must be non-zero for a periodic reference")
+    if settle_periods < 1:
+        raise ValueError(f"settle_periods must be >= 1; got {settle_periods!r}")
+    T0 = robot.T0
+    N = int(round(2 * math.pi / (abs(traj.rate) * T0)))
+    traj = replace(traj, rate=math.copysign(2 * math.pi / (N * T0), traj.rate))
+    op = OperatingPoint(robot=robot, gains=gains, trajectory=circle(),
+                        disturbances=disturbances or Disturbances(), tanh_sign=tanh_sign)
+    fns = _functions(*_structure(op))
+    ref = traj.at(np.arange(N + 2) * T0)
+    k = np.arange(N)
+    base = _params(op, beta=0.0, c_x=0.0, c_y=0.0, tau_x=0.0, tau_y=0.0)
+    per_k = dict(base)
+    for j in range(3):
+        per_k[f"r_ref{j}_x"] = ref[(k + j) % N, 0]
+        per_k[f"r_ref{j}_y"] = ref[(k + j) % N, 1]
+    F_fn, _ = fns["F"]
+    names = fns["symbols"].param_names
+    u0 = [0.0] * len(INPUT_NAMES)
+    vel = (ref[1] - ref[0]) / T0
+    x = np.array([ref[0, 0], ref[0, 1], math.atan2(vel[1], vel[0]), math.hypot(*vel), 0.0])
+    orbit = np.empty((N + 1, 5))
+    table = np.column_stack([np.broadcast_to(np.asarray(per_k[nm], float), (N,)) for nm in names])
+    rows = table.tolist()
+    with np.errstate(all="ignore"):
+        for period in range(settle_periods + 1):
+            if period == settle_periods:
+                orbit[0] = x
+            for i in range(N):
+                x = [float(c) for c in F_fn(*x, *u0, *rows[i])]
+                if period == settle_periods:
+                    orbit[i + 1] = x
+            x = list(x)
+    if not np.all(np.isfinite(orbit)):
+        raise ArithmeticError("the orbit diverged: no periodic steady state to linearize about")
+    A = _evaluate(fns, "A", orbit[:N], np.zeros((N, len(INPUT_NAMES))), per_k)
+    Phi = np.eye(5)
+    Q = np.eye(5)
+    logs = np.zeros(5)
+    for Ak in A:
+        Phi = Ak @ Phi
+        Q, R = np.linalg.qr(Ak @ Q)
+        logs += np.log(np.abs(np.diag(R)))
+    mult = np.linalg.eigvals(Phi)
+    mult = mult[np.argsort(-np.abs(mult))]
+    radius = float(np.max(np.abs(mult)))
+    return FloquetResult(op=op, trajectory=traj, period_steps=N, multipliers=mult,
+                         exponents=np.sort(np.exp(logs / N))[::-1], spectral_radius=radius,
+                         stable=_stable(radius),
+                         closure=float(np.max(np.abs(orbit[N] - orbit[0]))), orbit=orbit)
