@@ -14,7 +14,7 @@ from matplotlib.figure import Figure
 from .simulate import SimulationResult
 
 __all__ = ["plot_speeds", "plot_positions", "plot_trajectory", "plot_distance_error",
-           "save_figure", "paper_figures",
+           "save_figure", "paper_figures", "pareto_figure",
            "plot_poles", "plot_stability_map", "plot_singular_values", "plot_time_responses"]
 
 
@@ -125,6 +125,23 @@ def paper_figures(with_nn: SimulationResult, without_nn: SimulationResult, out_d
     return [str(save_figure(fig, out / name)) for name, fig in figs.items()]
 
 
+def pareto_figure(front) -> Figure:
+    """The trade-off of :func:`rbfanalysis.pareto_front`: learning rate eta against the smallest
+    certified ultimate bound on the position error."""
+    fig = Figure(figsize=(6, 4))
+    ax = fig.add_subplot()
+    ok = np.asarray(front.feasible, dtype=bool)
+    ax.plot(front.eta[ok], 1e3 * front.position_bound[ok], "o-", label="certified designs")
+    ax.axhline(1e3 * front.spec.position_bound_target, color="k", ls="--", lw=0.8,
+               label="target")
+    ax.set_xlabel(r"learning rate $\eta$ (= $k_v/\Omega_1$, eq. 46)")
+    ax.set_ylabel(r"ultimate bound on $\|\tilde h\|$ (54), mm")
+    ax.set_title(f"Pareto front ({front.spec.conditions} conditions)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return fig
+
+
 # --- linear analyses (rbfanalysis.linear) -------------------------------------------------------
 
 def _unit_circle(ax):
@@ -192,8 +209,11 @@ def plot_stability_map(smap) -> Figure:
     ax = fig.subplots()
     X, Y = np.meshgrid(smap.x_values, smap.y_values)
     rho = np.ma.masked_invalid(smap.spectral_radius)
-    mesh = ax.pcolormesh(X, Y, rho, shading="auto", cmap="viridis_r", vmin=0,
-                         vmax=max(1.5, float(np.nanmax(smap.spectral_radius))))
+    from matplotlib.colors import TwoSlopeNorm
+    lo = min(0.9, float(np.nanmin(smap.spectral_radius)))
+    hi = max(1.1, float(np.nanmax(smap.spectral_radius)))
+    mesh = ax.pcolormesh(X, Y, rho, shading="auto", cmap="RdYlGn_r",
+                         norm=TwoSlopeNorm(vmin=lo, vcenter=1.0, vmax=hi))
     fig.colorbar(mesh, ax=ax, label="spectral radius")
     if np.nanmin(smap.spectral_radius) < 1 < np.nanmax(smap.spectral_radius):
         ax.contour(X, Y, smap.spectral_radius, levels=[1.0], colors="r", linewidths=2)

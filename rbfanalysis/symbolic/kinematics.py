@@ -25,7 +25,7 @@ __all__ = [
     "linearized_position_loop", "lyapunov_position", "lyapunov_difference_position",
     "lyapunov_difference_saturated", "saturated_tanh_term", "norm_facts",
     "sufficient_condition_small", "ultimate_bound_small", "sufficient_condition_large",
-    "ultimate_bound_large",
+    "ultimate_bound_large", "norm_dref", "norm_h0", "command_bound",
 ]
 
 #: Norm symbols: ||h~(k)||, ||e(k)||, ||H||, ||K_xy||, ||L||, and the least eigenvalue of I - K_xy^2.
@@ -150,3 +150,18 @@ def ultimate_bound_large() -> sp.Expr:
     (root,) = [r for r in sp.solve(sp.Eq(sufficient_condition_large(), 0), norm_h)
                if r.subs({norm_e: 1, norm_H: 1, norm_L: 1}) > 0]
     return root
+
+
+#: Norm symbols of the command bound: ||r_ref(k+1) - r_ref(k)|| and the largest position error.
+norm_dref, norm_h0 = sp.symbols("|Deltar_ref| |h~_0|", nonnegative=True)
+
+
+def command_bound() -> tuple[sp.Expr, sp.Expr]:
+    """Bounds on |v^c| and |omega^c| of the law (7) for ``||h~|| <= |h~_0|``.
+
+    (7) is ``v^c = J^-1 q / T0`` with ``q = (r_ref(k+1) - r_ref(k)) + h~ + s L(h~)``; the rows of
+    ``J^-1`` have norms 1 and 1/a, and ``||L(h~)|| <= min(||K|| ||h~||, ||L||)`` (|tanh x| <= |x|
+    and <= 1). Returns ``(v_bound, omega_bound)``.
+    """
+    q = norm_dref + norm_h0 + sp.Min(norm_K * norm_h0, norm_L)
+    return q / T0, q / (a * T0)
