@@ -7,7 +7,8 @@ backend-generic kernels below (``_kinematic_law``, ``_inverse_dynamics``, ``_rbf
 the per-step objects and the compiled simulation run the same code.
 
 Kinematic controller, eq. (7)
-    With ``r~(k) = r_ref(k) - r(k)`` and ``L(r~) = [l_x tanh(k_x r~_x/l_x), l_y tanh(k_y r~_y/l_y)]``::
+    With ``r~(k) = r_ref(k) - r(k)`` and
+    ``L(r~) = [l_x tanh(k_x r~_x/l_x), l_y tanh(k_y r~_y/l_y)]``::
 
         v_c(k) = (1/T0) Jinv(psi(k)) [r_ref(k+1) + s L(r~(k)) - r(k)],
         Jinv = [[cos psi, sin psi], [-sin psi / a, cos psi / a]].
@@ -290,7 +291,8 @@ class InverseDynamicsController:
     gains: Gains
 
     def step(self, velocity, vc_k, vc_next) -> np.ndarray:
-        """``[v_d, w_d]`` from the measured ``[v, w]``, ``v_c(k)`` and the predicted ``v_c(k+1)``."""
+        """``[v_d, w_d]`` from the measured ``[v, w]``, ``v_c(k)`` and the predicted
+        ``v_c(k+1)``."""
         v, w = (float(c) for c in np.asarray(velocity, dtype=float))
         vc_k = np.asarray(vc_k, dtype=float)
         e = [vc_k[0] - v, vc_k[1] - w]

@@ -14,7 +14,8 @@ numpy generators before the run and fed to the simulation as input sequences.
   of gyration.
 * ``param_error``: a relative error of each theta_i (identification error), applied after the
   payload: ``theta_true = theta (1 + param_error)``.
-* :class:`~rbfanalysis.plant.Friction`: Coulomb and viscous friction, the delta_v, delta_w of eq. (2).
+* :class:`~rbfanalysis.plant.Friction`: Coulomb and viscous friction, the delta_v, delta_w of
+  eq. (2).
 * :class:`Slip`: wheel slip, the delta_rx, delta_ry of eq. (1): a longitudinal slip proportional to
   the speed (the wheels turn but the robot moves less) plus random slip velocities in the robot
   frame, rotated by psi.

@@ -8,7 +8,9 @@ friction of :mod:`rbfanalysis.disturbances`.
 
 The step is written once (``_loop_step``, over a math namespace) and traced into a
 ``casadi.Function`` named ``closed_loop_step``; a run is its ``mapaccum`` over the samples, a batch
-a ``map`` of that over scenarios (all without the interpreter per step). ``backend="numpy"`` runs
+a ``map`` of that over scenarios (all without the interpreter per step). For large batches,
+``simulate_batch(..., compile=True)`` emits the same function's instructions as C vectorised across
+scenarios. ``backend="numpy"`` runs
 the same step in a Python loop on floats (the reference for the tests). Randomness (noise, slip,
 the network's initial weights and centres) is drawn before the run from numpy generators seeded by
 the scenario's ``seed``: the disturbances from ``default_rng([seed, 0])`` and the network from
@@ -328,36 +330,6 @@ def _run_function(struct, n_steps, lean=False):
                        ["carry0", "u", "p"], ["carry_final", "y"])
 
 
-def _compiled(fun, cache_dir):
-    """``fun`` generated as C, compiled with the system C compiler, loaded as an external."""
-    import hashlib
-    import os
-    import shutil
-    import subprocess
-    import tempfile
-
-    import casadi as ca
-    cc = shutil.which("gcc") or shutil.which("cc")
-    if cc is None:
-        raise RuntimeError("compile=True needs a C compiler (gcc or cc) on the PATH")
-    cache = Path(cache_dir if cache_dir is not None else
-                 os.environ.get("RBFANALYSIS_CACHE",
-                                Path(tempfile.gettempdir()) / f"rbfanalysis-{os.getuid()}"))
-    cache.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=cache) as tmp:
-        src = Path(tmp) / "closed_loop_run.c"
-        fun.generate(src.name, {"with_header": False})
-        Path(src.name).replace(src)
-        digest = hashlib.sha256(src.read_bytes()).hexdigest()[:16]
-        lib = cache / f"closed_loop_run_{digest}.so"
-        if not lib.exists():
-            part = Path(tmp) / "lib.so"
-            subprocess.run([cc, "-O3", "-shared", "-fPIC", "-o", str(part), str(src)],
-                           check=True, capture_output=True)
-            part.replace(lib)
-    return ca.external(fun.name(), str(lib))
-
-
 _C_BLOCK = 32
 _C_OPS = {
     "OP_ADD": "{0} + {1}", "OP_SUB": "{0} - {1}", "OP_MUL": "{0} * {1}", "OP_DIV": "{0} / {1}",
@@ -410,7 +382,8 @@ def _batch_c_source(step, n_steps) -> str:
     parts, calls = [], []
     for j in range(0, len(body), chunk):
         lines = "\n".join(f"  for (int b = 0; b < {L}; ++b) {line}" for line in body[j:j + chunk])
-        parts.append(f"static __attribute__((noinline)) void part{j // chunk}(double (*restrict w)[{L}], "
+        parts.append(f"static __attribute__((noinline)) void part{j // chunk}("
+                     f"double (*restrict w)[{L}], "
                      f"double (*restrict car)[{L}], double (*restrict cnew)[{L}], "
                      f"double (*restrict u)[{L}], double (*restrict par)[{L}], "
                      f"double* restrict Y, int b0, int N, int k) {{\n{lines}\n}}\n")
@@ -526,10 +499,8 @@ def _run_compiled(struct, lean, cache_dir, scenarios, C0, P, n_steps, n_threads)
 
 
 @functools.lru_cache(maxsize=32)
-def _batch_function(struct, n_steps, n_batch, n_threads, lean, compile, cache_dir):
+def _batch_function(struct, n_steps, n_batch, n_threads, lean):
     run = _run_function(struct, n_steps, lean)
-    if compile:
-        run = _compiled(run, cache_dir)
     if n_threads > 1:
         return run.map(n_batch, "thread", n_threads)
     return run.map(n_batch)
@@ -602,7 +573,8 @@ class SimulationResult:
         return mask
 
     def distance_stats(self, window=None) -> dict:
-        """Distance error ``||r_ref - r||`` over ``window = (t_start, t_end)`` s: mean, rms, max (m).
+        """Distance error ``||r_ref - r||`` over ``window = (t_start, t_end)`` s: mean, rms and
+        max (m).
 
         Examples
         --------
@@ -819,9 +791,11 @@ def simulate_batch(scenarios, n_threads: int = 2, lean: bool = False, compile: b
         Return a :class:`BatchSummary` (distance, weight norm, saturation only) instead of full
         results: for large Monte Carlo batches.
     compile : bool
-        Generate C for the run, compile it with the system C compiler and load it (faster;
-        cached under ``cache_dir``, default ``$RBFANALYSIS_CACHE`` or a directory in the system
-        temporary directory).
+        Run the batch in C: the instructions of the same traced ``closed_loop_step`` are
+        emitted as C loops over blocks of 32 scenarios (SIMD across the batch), compiled once
+        with the system C compiler (a few seconds; cached under ``cache_dir``, default
+        ``$RBFANALYSIS_CACHE`` or a directory in the system temporary directory) and run from
+        ``n_threads`` threads. Same arithmetic as the CasADi VM (no FMA contraction).
     cache_dir : path, optional
         Where compiled libraries are kept.
 
@@ -862,7 +836,7 @@ def simulate_batch(scenarios, n_threads: int = 2, lean: bool = False, compile: b
         C, Y = CN.T, Yb.transpose(2, 0, 1).reshape(Yb.shape[2], B * N)
     else:
         U = np.concatenate([s._inputs().T for s in scenarios], axis=1)
-        F = _batch_function(struct, N, B, max(1, int(n_threads)), bool(lean), False, None)
+        F = _batch_function(struct, N, B, max(1, int(n_threads)), bool(lean))
         C, Y = F(C0, U, P)
         C, Y = np.asarray(C), np.asarray(Y)
     if lean:
