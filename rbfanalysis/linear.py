@@ -936,7 +936,7 @@ class FloquetResult:
         ``max |mu|``.
     stable : bool
     closure : float
-        ``max |x(N) - x(0)|`` of the orbit used (small: it is periodic).
+        ``max |x(N) - x(0)|`` of the orbit used, heading modulo 2 pi (small: it is periodic).
     orbit : ndarray (N + 1, 5)
         The periodic orbit in the world frame.
     """
@@ -1023,4 +1023,11 @@ def floquet(robot: RobotParams = PIONEER_2DX, gains: Gains = PAPER_GAINS,
     return FloquetResult(op=op, trajectory=traj, period_steps=N, multipliers=mult,
                          exponents=np.sort(np.exp(logs / N))[::-1], spectral_radius=radius,
                          stable=_stable(radius),
-                         closure=float(np.max(np.abs(orbit[N] - orbit[0]))), orbit=orbit)
+                         closure=_closure(orbit[N], orbit[0]), orbit=orbit)
+
+
+def _closure(x_end, x_start) -> float:
+    """Largest difference of two states, the heading compared modulo 2 pi."""
+    d = np.asarray(x_end, dtype=float) - np.asarray(x_start, dtype=float)
+    d[2] = math.remainder(d[2], 2 * math.pi)
+    return float(np.max(np.abs(d)))
