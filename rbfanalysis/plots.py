@@ -14,7 +14,7 @@ from matplotlib.figure import Figure
 from .simulate import SimulationResult
 
 __all__ = ["plot_speeds", "plot_positions", "plot_trajectory", "plot_distance_error",
-           "save_figure", "paper_figures",
+           "save_figure", "paper_figures", "pareto_figure",
            "plot_poles", "plot_stability_map", "plot_singular_values", "plot_time_responses"]
 
 
@@ -123,6 +123,23 @@ def paper_figures(with_nn: SimulationResult, without_nn: SimulationResult, out_d
         "fig8_distance_error.png": plot_distance_error(with_nn, without_nn),
     }
     return [str(save_figure(fig, out / name)) for name, fig in figs.items()]
+
+
+def pareto_figure(front) -> Figure:
+    """The trade-off of :func:`rbfanalysis.pareto_front`: learning rate eta against the smallest
+    certified ultimate bound on the position error."""
+    fig = Figure(figsize=(6, 4))
+    ax = fig.add_subplot()
+    ok = np.asarray(front.feasible, dtype=bool)
+    ax.plot(front.eta[ok], 1e3 * front.position_bound[ok], "o-", label="certified designs")
+    ax.axhline(1e3 * front.spec.position_bound_target, color="k", ls="--", lw=0.8,
+               label="target")
+    ax.set_xlabel(r"learning rate $\eta$ (= $k_v/\Omega_1$, eq. 46)")
+    ax.set_ylabel(r"ultimate bound on $\|\tilde h\|$ (54), mm")
+    ax.set_title(f"Pareto front ({front.spec.conditions} conditions)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return fig
 
 
 # --- linear analyses (rbfanalysis.linear) -------------------------------------------------------
