@@ -49,7 +49,8 @@ from .symbolic.symbols import (
 __all__ = [
     "EQUALITY_TOL", "OBJECTIVES", "CONDITION_FORMS", "DesignSpec", "DEFAULT_SPEC", "load_spec", "spec_from_dict",
     "Condition", "Certificate", "SolverInfo", "GainDesign", "InfeasibleDesign",
-    "model_error_bound", "synthesize", "certify", "Counterexample", "FalsificationResult",
+    "model_error_bound", "synthesize", "certify", "robust_stability", "STABILITY_POWER",
+    "STABILITY_RADIUS", "Counterexample", "FalsificationResult",
     "falsify", "ParetoFront", "pareto_front",
 ]
 
@@ -547,8 +548,10 @@ def _solve(spec: DesignSpec, slack: bool, extra=None, eta_min: float | None = No
     return ok, zv, sv, info, conds
 
 
-def certify(spec: DesignSpec, gains: Gains) -> Certificate:
-    """Evaluate every condition of ``spec`` for ``gains`` in numpy (independent of any solve)."""
+def certify(spec: DesignSpec, gains: Gains, robust: bool = True) -> Certificate:
+    """Evaluate every condition of ``spec`` for ``gains`` in numpy (independent of any solve);
+    with ``robust``, also the linearized cascade's spectral radius over the uncertainty set
+    (eigenvalues of the symbolic Jacobian at each point's fixed point)."""
     conds, _, g_np, _, bound_np, balls = _compiled(spec)
     z = [getattr(gains, n) for n in _NAMES]
     out = []
@@ -564,6 +567,11 @@ def certify(spec: DesignSpec, gains: Gains) -> Certificate:
             margin = value - c.limit
             holds = margin > 0
         out.append(Condition(c.name, value, c.sense, c.limit, margin, bool(holds)))
+    if robust:
+        rho = robust_stability(spec, gains).spectral_radius
+        worst = float(np.nanmax(rho)) if np.all(np.isfinite(rho)) else math.inf
+        out.append(Condition("linearized loop stable over the uncertainty set: max spectral "
+                             "radius < 1", worst, "<=", 1.0, 1.0 - worst, worst < 1.0))
     return Certificate(tuple(out), (float(balls[0](*z)), float(balls[1](*z))), float(bound_np(*z)))
 
 
@@ -591,19 +599,94 @@ def _explain(spec: DesignSpec, sv: np.ndarray, conds) -> tuple[tuple[str, float,
     return tuple(out)
 
 
-def synthesize(spec: DesignSpec = DEFAULT_SPEC, check_uncertainty=None,
-               max_rounds: int = 5) -> GainDesign | InfeasibleDesign:
+#: Power of the state matrix in the robust-stability constraint: rho(A) <= ||A^m||_F^(1/m).
+STABILITY_POWER = 64
+#: Largest spectral radius accepted over the uncertainty set.
+STABILITY_RADIUS = 0.999
+
+
+def _operating_point(spec: DesignSpec, gains: Gains):
+    from .linear import OperatingPoint
+    from .trajectories import circle
+    return OperatingPoint(robot=spec.robot, gains=gains, trajectory=circle(spec.radius, spec.rate))
+
+
+def robust_stability(spec: DesignSpec, gains: Gains, n_random: int = 16, seed: int = 0):
+    """The linear analyses over the uncertainty set: spectral radius of the linearized cascade
+    (compensator off) at each payload of ``payload_range`` x (vertices, centre and ``n_random``
+    seeded points of the box of relative theta errors).
+
+    Returns :class:`rbfanalysis.UncertaintyResult`.
+    """
+    from .linear import uncertainty_sweep
+    masses = tuple(sorted(set(spec.payload_range)))
+    return uncertainty_sweep(_operating_point(spec, gains), masses=masses,
+                             rel_error=spec.theta_rel_error, n_random=n_random, seed=seed)
+
+
+@lru_cache(maxsize=None)
+def _state_matrix_function():
+    """The symbolic Jacobian A of the cascade (:mod:`rbfanalysis.symbolic.loop`) as one CasADi
+    Function of (state, inputs, params), built once."""
+    from .symbolic.convert import casadi_function
+    from .symbolic.loop import closed_loop_jacobians, loop_symbols
+    syms = loop_symbols()
+    A = closed_loop_jacobians()[0]
+    args = [*syms.state, *syms.inputs, *syms.params]
+    return casadi_function("cascade_state_matrix", A, args), syms
+
+
+def _stability_constraint(spec: DesignSpec, gains: Gains, mass: float, param_error):
+    """A constraint builder excluding gains whose linearized loop is unstable at one point of the
+    uncertainty set: ``||A(gains)^m||_F <= STABILITY_RADIUS^m`` (sufficient for rho(A) below it),
+    with A the symbolic Jacobian of the cascade at the fixed point of the current design."""
+    from .disturbances import Disturbances
+    from .linear import _params, linearize_loop
+    op = _operating_point(spec, gains).replace(
+        disturbances=Disturbances(payload=Payload(mass=mass) if mass > 0 else None,
+                                  param_error=tuple(param_error)))
+    z_eq = linearize_loop(op).z_eq
+    F_A, syms = _state_matrix_function()
+    params = _params(op)
+    gain_index = {name: _NAMES.index(name) for name in ("k_x", "k_y", "l_x", "l_y", "k_v", "k_w")}
+    m_exp = int(math.log2(STABILITY_POWER))
+
+    def build(z):
+        p = [z[gain_index[name]] if name in gain_index else float(params[name])
+             for name in syms.param_names]
+        Am = ca.reshape(F_A(ca.vertcat(*z_eq.tolist(), *[0.0] * len(syms.inputs), *p)), 5, 5)
+        for _ in range(m_exp):
+            Am = ca.mtimes(Am, Am)
+        return ca.sumsqr(Am) <= STABILITY_RADIUS ** (2 * STABILITY_POWER)
+    return build
+
+
+def _uncertainty_constraints(spec: DesignSpec, gains: Gains) -> list:
+    res = robust_stability(spec, gains)
+    rho = res.spectral_radius
+    bad = np.flatnonzero(~(rho < STABILITY_RADIUS))
+    if bad.size == 0:
+        return []
+    # the worst few points (NaN: no fixed point, treated as worst)
+    order = bad[np.argsort(-np.nan_to_num(rho[bad], nan=np.inf))][:3]
+    return [_stability_constraint(spec, gains, float(res.masses[i]), res.param_errors[i])
+            for i in order]
+
+
+def synthesize(spec: DesignSpec = DEFAULT_SPEC, robust: bool = True,
+               max_rounds: int = 6) -> GainDesign | InfeasibleDesign:
     """Choose gains and eta that meet ``spec``; certify them.
 
     Parameters
     ----------
     spec : DesignSpec
         What the design must achieve.
-    check_uncertainty : callable, optional
-        ``check_uncertainty(spec, gains) -> list of constraint builders``: each builder maps the
-        CasADi decision vector to a constraint that excludes the gains found unstable somewhere in
-        the uncertainty set. Called after each solve; the program is solved again with the new
-        constraints until it returns none (or ``max_rounds``).
+    robust : bool
+        Check each solution with the linear analyses over the uncertainty set
+        (:func:`robust_stability`); where the linearized cascade is not stable at some point, add
+        that point as a constraint (:data:`STABILITY_POWER`) and solve again, until the set is
+        covered or ``max_rounds`` solves have been made (then the design is reported with the
+        failing condition in its certificate).
 
     Returns
     -------
@@ -616,36 +699,47 @@ def synthesize(spec: DesignSpec = DEFAULT_SPEC, check_uncertainty=None,
     >>> design.certificate.holds
     True
     """
-    extra: list = []
-    solves = 0
-    total_time = 0.0
-    iters = 0
+    ok, zv, info, extra, checked, sv, conds = _robust_solve(spec, robust, max_rounds)
+    if not ok:
+        if sv is None:
+            return InfeasibleDesign(spec, (("solver", math.nan, "the relaxed program did not "
+                                            "solve either: " + info.status),), info, spec.u_bar)
+        return InfeasibleDesign(spec, _explain(spec, sv, conds), info, spec.u_bar)
+    gains = _gains_from(zv, spec)
+    solver = info
+    cert = certify(spec, gains, robust=robust)
+    return GainDesign(spec, gains, cert, solver, spec.u_bar, checked)
+
+
+def _robust_solve(spec: DesignSpec, robust: bool, max_rounds: int, extra=(),
+                  eta_min: float | None = None):
+    """Solve; with ``robust``, add unstable uncertainty points as constraints and solve again.
+
+    Returns ``(ok, z, info, extra, checked, slacks, conds)``; on failure the slack program's
+    solution explains it (``slacks``; None if that failed too).
+    """
+    extra = list(extra)
+    solves, total_time, iters = 0, 0.0, 0
     checked: tuple = ()
     for _ in range(max_rounds):
-        ok, zv, _, info, conds = _solve(spec, slack=False, extra=extra)
+        ok, zv, _, info, conds = _solve(spec, slack=False, extra=extra, eta_min=eta_min)
         solves += 1
         total_time += info.time
         iters += max(info.iterations, 0)
         if not ok:
-            ok_s, _, sv, info_s, conds = _solve(spec, slack=True, extra=extra)
+            ok_s, _, sv, info_s, conds = _solve(spec, slack=True, extra=extra, eta_min=eta_min)
             info = SolverInfo(info.status, False, iters + max(info_s.iterations, 0),
                               total_time + info_s.time, solves + 1)
-            if not ok_s or sv is None:
-                return InfeasibleDesign(spec, (("solver", math.nan, "the relaxed program did "
-                                                "not solve either: " + info_s.status),),
-                                        info, spec.u_bar)
-            return InfeasibleDesign(spec, _explain(spec, sv, conds), info, spec.u_bar)
-        gains = _gains_from(zv, spec)
-        if check_uncertainty is None:
+            return False, zv, info, extra, checked, (sv if ok_s else None), conds
+        if not robust:
             break
-        new = list(check_uncertainty(spec, gains))
+        new = _uncertainty_constraints(spec, _gains_from(zv, spec))
         checked += (len(new),)
         if not new:
             break
         extra += new
-    cert = certify(spec, gains)
-    solver = SolverInfo(info.status, True, iters, total_time, solves)
-    return GainDesign(spec, gains, cert, solver, spec.u_bar, checked)
+    info = SolverInfo(info.status, True, iters, total_time, solves)
+    return True, zv, info, extra, checked, None, conds
 
 
 # --- falsification -----------------------------------------------------------------------------
@@ -801,24 +895,27 @@ class ParetoFront:
     feasible: np.ndarray
 
 
-def pareto_front(spec: DesignSpec = DEFAULT_SPEC, n_points: int = 20) -> ParetoFront:
+def pareto_front(spec: DesignSpec = DEFAULT_SPEC, n_points: int = 20,
+                 robust: bool = True) -> ParetoFront:
     """The trade-off between learning rate and ultimate bound (epsilon-constraint method).
 
     For ``n_points`` values of ``eta_min`` from 0 up to the largest feasible eta, minimise the
-    position bound subject to ``eta >= eta_min``.
+    position bound subject to ``eta >= eta_min``; with ``robust`` every point is also stable over
+    the uncertainty set (as in :func:`synthesize`) and certified.
     """
     if n_points < 2:
         raise ValueError(f"n_points must be >= 2; got {n_points!r}")
-    top = synthesize(replace(spec, objective="largest_eta"))
-    if not isinstance(top, GainDesign):
+    top_spec = replace(spec, objective="largest_eta")
+    ok, z_top, _, extra, _, _, _ = _robust_solve(top_spec, robust, 6)
+    if not ok:
         raise ValueError("the spec is infeasible: no Pareto front (see synthesize)")
-    eta_top = top.gains.eta
     bound_spec = replace(spec, objective="smallest_bound")
-    grid = np.linspace(0.0, eta_top, n_points)
+    grid = np.linspace(0.0, z_top[6], n_points)
     out = {"eta": [], "bound": [], "k_v": [], "ok": []}
     for e_min in grid:
-        ok, zv, _, _, _ = _solve(bound_spec, slack=False, eta_min=float(e_min))
-        cert = certify(bound_spec, _gains_from(zv, spec)) if ok else None
+        # the robustness constraints found for the fastest learner hold for the whole front
+        ok, zv, _, extra, _, _, _ = _robust_solve(bound_spec, robust, 3, extra, float(e_min))
+        cert = certify(bound_spec, _gains_from(zv, spec), robust=robust) if ok else None
         ok = ok and cert.holds
         out["eta"].append(zv[6] if ok else math.nan)
         out["bound"].append(cert.position_bound if ok else math.nan)
