@@ -193,3 +193,19 @@ def test_cli_design_bad_spec_exits_2(tmp_path, capsys):
     spec.write_text("[design]\ndecay_target = 2.0\n")
     assert main(["design", str(spec)]) == 2
     assert "decay_target" in capsys.readouterr().err
+
+
+def test_default_design_in_the_paper_experiment(design):
+    """The designed gains in the simulated experiment (6 kg, friction, slip, noise; compensator on
+    at 83 s): once the distance error has entered the certified ball it stays there, and the
+    commands stay within the robot's limits without saturating."""
+    res = rbf.simulate(rbf.paper_scenario(gains=design.gains))
+    bound = design.certificate.position_bound
+    inside = np.flatnonzero(res.distance <= bound)
+    assert inside.size and res.t[inside[0]] < 83.0  # the transient from (0, 0) ends before
+    k0 = inside[0]
+    assert np.all(res.distance[k0:] <= bound)
+    robot = design.spec.robot
+    assert np.all(np.abs(res.v_ref[k0:, 0]) <= robot.v_max)
+    assert np.all(np.abs(res.v_ref[k0:, 1]) <= robot.w_max)
+    assert res.saturated[k0:].sum() == 0
