@@ -89,6 +89,7 @@ from .synthesis import (
     pareto_front,
     synthesize,
 )
+from .validate import Check, ValidationReport, validate
 from .trajectories import TRAJECTORY_KINDS, Trajectory, circle, figure_eight, line, setpoint
 from .params import (
     PAPER_GAINS,
@@ -202,6 +203,9 @@ __all__ = [
     "model_error_bound",
     "pareto_front",
     "synthesize",
+    "Check",
+    "ValidationReport",
+    "validate",
     "TRAJECTORY_KINDS",
     "Trajectory",
     "circle",

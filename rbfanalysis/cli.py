@@ -313,6 +313,30 @@ def _cmd_analyze(args) -> int:
     return EXIT_OK
 
 
+# --- validate ----------------------------------------------------------------------------------
+
+def _cmd_validate(args) -> int:
+    from .validate import validate
+
+    out = _out_dir(args)
+    report = validate(n_monte_carlo=args.n_monte_carlo, seed=args.seed)
+    payload = report.to_dict()
+    if out is not None:
+        write_text_atomic(out / "validate.json",
+                          json.dumps(_clean_floats(payload), indent=2, default=_json_default))
+    if args.json:
+        emit_json(payload)
+    else:
+        for c in report.checks:
+            mark = "holds" if c.holds else "FAILS"
+            sys.stdout.write(f"  {mark:5s} {c.form:9s} theory {c.theory:10.4g}  simulated "
+                             f"{c.simulated:10.4g}  {c.name}\n")
+        sys.stdout.write(("every check of the corrected theory holds" if report.passed else
+                          "a check of the corrected theory FAILS")
+                         + f"; printed-paper claims violated: {len(report.printed_violations)}\n")
+    return EXIT_OK if report.passed else EXIT_CHECK_FAILED
+
+
 def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--out", metavar="DIR", help="directory for the files this command writes")
@@ -354,6 +378,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pareto", type=int, metavar="N", default=0,
                    help="also compute an N-point Pareto front (eta vs ultimate bound)")
     p.set_defaults(func=_cmd_design)
+
+    p = sub.add_parser("validate", help="every theory-vs-simulation check")
+    _add_common(p)
+    p.add_argument("--n-monte-carlo", type=int, default=1000, metavar="N",
+                   help="scenarios of the Monte Carlo of the design's uncertainty set")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=_cmd_validate)
 
     p = sub.add_parser("analyze", help="linearized closed-loop analyses (poles, norms, "
                                        "robustness, stability map)")
