@@ -258,7 +258,7 @@ def _deviation_rate(op: OperatingPoint, k1: int = 30, k2: int = 130, size: float
                     initial_state=tuple(z0), tanh_sign=op.tanh_sign)
     pert = base.replace(initial_state=tuple(z0 + size * np.array([1.0, -0.5, 0.3, 0.2, -0.4])))
     try:
-        runs = simulate_batch([replace_disturbance_free(base), replace_disturbance_free(pert)])
+        runs = simulate_batch([_without_disturbances(base), _without_disturbances(pert)])
     except DivergenceError:
         return math.inf
     d = np.linalg.norm(runs[1].state - runs[0].state, axis=1)
@@ -267,7 +267,7 @@ def _deviation_rate(op: OperatingPoint, k1: int = 30, k2: int = 130, size: float
     return float((d[k2] / d[k1]) ** (1.0 / (k2 - k1)))
 
 
-def replace_disturbance_free(sc: Scenario) -> Scenario:
+def _without_disturbances(sc: Scenario) -> Scenario:
     """The scenario with only the parameter error of its disturbances (no noise, slip,
     friction, saturation): the plant that the linear analysis describes."""
     d = sc.disturbances

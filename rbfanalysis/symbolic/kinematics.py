@@ -47,16 +47,25 @@ def tanh_term(h=_h) -> sp.Matrix:
     return sp.Matrix([l_x * sp.tanh(k_x * h[0] / l_x), l_y * sp.tanh(k_y * h[1] / l_y)])
 
 
+def _target(tanh_sign: int) -> sp.Matrix:
+    """``r_ref(k+1) + s L(r~(k)) - r(k)``: where (7) sends the point in one sample."""
+    return (sp.Matrix([r_xref_next, r_yref_next]) + tanh_sign * tanh_term()
+            - sp.Matrix([r_x, r_y]))
+
+
+@lru_cache(maxsize=None)
+def _kinematic_inverse() -> sp.Matrix:
+    J = kinematic_matrix(psi)
+    return J.adjugate() / sp.trigsimp(J.det())  # det J = a: the inverse exists for a != 0
+
+
 @lru_cache(maxsize=None)
 def kinematic_control_law(tanh_sign: int = 1) -> sp.Matrix:
     """The kinematic law (7): the velocity that takes the point to ``r_ref(k+1) + s L(r~(k))``.
 
     The position error ``r~(k) = r_ref(k) - r(k)`` appears as the symbols ``rtilde_x, rtilde_y``.
     """
-    target = sp.Matrix([r_xref_next, r_yref_next]) + tanh_sign * tanh_term()
-    J = kinematic_matrix(psi)
-    J_inv = J.adjugate() / sp.trigsimp(J.det())  # det J = a: the inverse exists for a != 0
-    return J_inv * (target - sp.Matrix([r_x, r_y])) / T0
+    return _kinematic_inverse() * _target(tanh_sign) / T0
 
 
 @lru_cache(maxsize=None)
@@ -66,10 +75,14 @@ def position_error_loop(tanh_sign: int = 1, perfect_tracking: bool = False) -> s
     With imperfect tracking the robot's velocity is ``v^c - e`` (eq. 32), which gives
     ``h~(k+1) = -s L(h~) + H e`` (49); with perfect tracking ``e = 0`` (8).
     """
-    vc = kinematic_control_law(tanh_sign)
-    velocity = vc if perfect_tracking else vc - _e
-    r_next = sp.Matrix([r_x, r_y]) + T0 * kinematic_matrix(psi) * velocity
-    return (sp.Matrix([r_xref_next, r_yref_next]) - r_next).expand().applyfunc(sp.trigsimp)
+    J = kinematic_matrix(psi)
+    # T0 J v^c = (J J^-1) (target): simplify the 2 x 2 product, not the whole expression
+    JJ_inv = (J * _kinematic_inverse()).applyfunc(sp.trigsimp)
+    moved = JJ_inv * _target(tanh_sign)
+    if not perfect_tracking:
+        moved = moved - T0 * J * _e
+    r_next = sp.Matrix([r_x, r_y]) + moved
+    return sp.expand(sp.Matrix([r_xref_next, r_yref_next]) - r_next)
 
 
 @lru_cache(maxsize=None)
