@@ -31,16 +31,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._checks import in_range, integer, nonnegative, positive
 from .plant import Friction
 
 __all__ = ["Payload", "Slip", "Noise", "Disturbances", "payload_theta"]
-
-
-def _nonneg(name, value):
-    value = float(value)
-    if not math.isfinite(value) or value < 0:
-        raise ValueError(f"{name} must be a finite number >= 0; got {value!r}")
-    return value
 
 
 @dataclass(frozen=True)
@@ -77,21 +71,16 @@ class Payload:
 
     def __post_init__(self):
         for name in ("mass", "gyration_radius"):
-            object.__setattr__(self, name, _nonneg(name, getattr(self, name)))
+            object.__setattr__(self, name, nonnegative(name, getattr(self, name)))
         offset = float(self.offset)
         if not math.isfinite(offset):
             raise ValueError(f"offset must be finite; got {offset!r}")
         object.__setattr__(self, "offset", offset)
         for name in ("robot_mass", "robot_gyration_radius"):
-            value = _nonneg(name, getattr(self, name))
-            if value == 0:
-                raise ValueError(f"{name} must be > 0; got 0")
-            object.__setattr__(self, name, value)
+            object.__setattr__(self, name, positive(name, getattr(self, name)))
         for name in ("theta1_mass_share", "theta2_inertia_share"):
-            value = float(getattr(self, name))
-            if not (math.isfinite(value) and 0 < value <= 1):
-                raise ValueError(f"{name} must be in (0, 1]; got {value!r}")
-            object.__setattr__(self, name, value)
+            object.__setattr__(self, name, in_range(name, getattr(self, name), 0.0, 1.0,
+                                                    high_open=False))
 
 
 def payload_theta(theta, payload: Payload) -> np.ndarray:
@@ -140,7 +129,7 @@ class Slip:
 
     def __post_init__(self):
         for name in ("ratio", "std_longitudinal", "std_lateral"):
-            object.__setattr__(self, name, _nonneg(name, getattr(self, name)))
+            object.__setattr__(self, name, nonnegative(name, getattr(self, name)))
 
 
 @dataclass(frozen=True)
@@ -166,7 +155,7 @@ class Noise:
 
     def __post_init__(self):
         for name in ("position", "heading", "linear", "angular"):
-            object.__setattr__(self, name, _nonneg(name, getattr(self, name)))
+            object.__setattr__(self, name, nonnegative(name, getattr(self, name)))
 
 
 @dataclass(frozen=True)
@@ -213,10 +202,7 @@ class Disturbances:
         object.__setattr__(self, "param_error", err)
         if not isinstance(self.saturation, bool):
             raise ValueError(f"saturation must be true or false; got {self.saturation!r}")
-        d = self.delay
-        if isinstance(d, bool) or not float(d).is_integer() or d < 0:
-            raise ValueError(f"delay must be an integer >= 0 (samples); got {d!r}")
-        object.__setattr__(self, "delay", int(d))
+        object.__setattr__(self, "delay", integer("delay", self.delay, 0))
         for name, cls in (("friction", Friction), ("slip", Slip), ("noise", Noise)):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"{name} must be a {cls.__name__}")

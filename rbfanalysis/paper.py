@@ -231,12 +231,11 @@ def printed_equations() -> dict[str, sp.Basic]:
 def _derived_equations() -> dict[str, sp.Basic]:
     M = 3
     ch = lyap.channel_symbols(M)
-    k, Om, e, u = ch.k, ch.Omega, ch.e, ch.u
+    Om, e, u = ch.Omega, ch.e, ch.u
     step = model.discrete_model().rhs
     ratios = model.omega_ratios()
     Y, D, eta_vec = dyn.inverse_dynamics()
     G, v_d = dyn.control_law()
-    v_next_cl = dyn.closed_loop_velocity()
     # (29): what the true plant gives for v_ref, solved from (5) with disturbances
     plant = model.discrete_dynamics_in_omega()
     sol_29 = sp.solve([sp.Eq(l, r) for l, r in zip(plant.lhs, plant.rhs)], [v_ref, omega_ref],
@@ -246,7 +245,6 @@ def _derived_equations() -> dict[str, sp.Basic]:
     model_29 = _D * _vel_next + eta_vec + dyn.delta_29
     sol_vN = sp.solve(list(law_28 - model_29), list(dyn.v_N), dict=True)[0]
     vN_31 = sp.Matrix([sol_vN[dyn.v_N[0]], sol_vN[dyn.v_N[1]]])
-    e_next_def = _vc_next - _vel_next
     vN_33 = vN_31.subs({v_next: v_c_next - _e_next[0], omega_next: omega_c_next - _e_next[1]})
     vN_33 = vN_33.subs({v: v_c - e_v, omega: omega_c - e_omega})
     # (35): ideal compensation in terms of delta_29 = -D T0 delta
@@ -260,7 +258,6 @@ def _derived_equations() -> dict[str, sp.Basic]:
     c = sp.Matrix(sp.symbols("c_1:3", real=True))
     dw_v, _ = lyap.weight_gradient_update(2)
     facts = kin.norm_facts()
-    xi_sq = (ch.xi.T * ch.xi)[0, 0]
     return {
         "4": sp.Matrix(step[:2]),
         "5": model.discrete_dynamics_in_omega().rhs,
@@ -311,7 +308,7 @@ def _derived_equations() -> dict[str, sp.Basic]:
         "56": kin.lyapunov_difference_saturated().subs({sp.sign(rt_x): 1, sp.sign(rt_y): 1}),
         "57": kin.sufficient_condition_large(),
         "58": kin.ultimate_bound_large(),
-    }, {"e_next_def": e_next_def, "xi_sq": xi_sq}
+    }
 
 
 _NOTES: dict[str, tuple[str, str]] = {
@@ -408,7 +405,7 @@ def audit() -> AuditResult:
     ('inconsistent', 'consistent')
     """
     printed = printed_equations()
-    derived, _ = _derived_equations()
+    derived = _derived_equations()
     entries = []
     for eq_id, p_form in printed.items():
         d_form = derived[eq_id]
@@ -416,7 +413,6 @@ def audit() -> AuditResult:
         if eq_id == "46":
             # the printed condition against the derived cancellation requirement: the cross
             # coefficient of (44) evaluated at the printed eta
-            ch = lyap.channel_symbols(3)
             coeff = lyap.cross_term_coefficient(3).subs(eta, p_form)
             solutions = lyap.eq46_solution(3)
             diff = sp.simplify(coeff)

@@ -19,10 +19,11 @@ Omega_4 and Omega_6 columns (see :func:`rbfanalysis.audit`).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+
+from ._checks import finite, in_range, integer, nonnegative, positive
 
 __all__ = [
     "RobotParams",
@@ -36,27 +37,6 @@ __all__ = [
     "ROBOT_PRESETS",
     "PAPER_GAINS",
 ]
-
-
-def _check_finite(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number; got {value!r}")
-    return value
-
-
-def _check_open_interval(name: str, value: float, low: float, high: float) -> float:
-    value = _check_finite(name, value)
-    if not low < value < high:
-        raise ValueError(f"{name} must be in ({low:g}, {high:g}); got {value!r}")
-    return value
-
-
-def _check_positive(name: str, value: float) -> float:
-    value = _check_finite(name, value)
-    if not value > 0:
-        raise ValueError(f"{name} must be > 0; got {value!r}")
-    return value
 
 
 def omega_from_theta(theta, T0: float) -> np.ndarray:
@@ -86,7 +66,7 @@ def omega_from_theta(theta, T0: float) -> np.ndarray:
     th = np.asarray(theta, dtype=float)
     if th.shape != (6,):
         raise ValueError(f"theta must have 6 entries; got shape {th.shape}")
-    T0 = _check_positive("T0", T0)
+    T0 = positive("T0", T0)
     t1, t2, t3, t4, t5, t6 = th
     return np.array([t1 / T0, t2 / T0, t3, t1 / T0 - t4, t5, t2 / T0 - t6])
 
@@ -124,18 +104,18 @@ class RobotParams:
         if len(theta) != 6:
             raise ValueError(f"theta must have 6 entries (theta1..theta6); got {len(theta)}")
         for i, t in enumerate(theta, start=1):
-            _check_finite(f"theta{i}", t)
-        _check_positive("theta1", theta[0])
-        _check_positive("theta2", theta[1])
+            finite(f"theta{i}", t)
+        positive("theta1", theta[0])
+        positive("theta2", theta[1])
         object.__setattr__(self, "theta", theta)
-        a = _check_finite("a", self.a)
+        a = finite("a", self.a)
         if a == 0:
             raise ValueError("a must be non-zero (the point of interest cannot sit on the wheel "
                              "axle: the kinematic matrix of eq. (4) is then singular); got 0")
         object.__setattr__(self, "a", a)
-        object.__setattr__(self, "T0", _check_positive("T0", self.T0))
-        object.__setattr__(self, "v_max", _check_positive("v_max", self.v_max))
-        object.__setattr__(self, "w_max", _check_positive("w_max", self.w_max))
+        object.__setattr__(self, "T0", positive("T0", self.T0))
+        object.__setattr__(self, "v_max", positive("v_max", self.v_max))
+        object.__setattr__(self, "w_max", positive("w_max", self.w_max))
 
     @property
     def Omega(self) -> np.ndarray:
@@ -203,18 +183,12 @@ class Gains:
 
     def __post_init__(self):
         for name in ("k_x", "k_y", "k_v", "k_w"):
-            object.__setattr__(self, name, _check_open_interval(name, getattr(self, name), 0.0, 1.0))
+            object.__setattr__(self, name, in_range(name, getattr(self, name), 0.0, 1.0))
         for name in ("l_x", "l_y", "eta", "Gamma"):
-            object.__setattr__(self, name, _check_positive(name, getattr(self, name)))
-        eps = _check_finite("epsilon", self.epsilon)
-        if eps < 0:
-            raise ValueError(f"epsilon must be >= 0; got {eps!r}")
-        object.__setattr__(self, "epsilon", eps)
+            object.__setattr__(self, name, positive(name, getattr(self, name)))
+        object.__setattr__(self, "epsilon", nonnegative("epsilon", self.epsilon))
         for name in ("M", "t_a", "t_b"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not float(value).is_integer() or value < 1:
-                raise ValueError(f"{name} must be an integer >= 1; got {value!r}")
-            object.__setattr__(self, name, int(value))
+            object.__setattr__(self, name, integer(name, getattr(self, name), 1))
 
     @property
     def pattern_size(self) -> int:

@@ -36,11 +36,11 @@ the per-step numpy objects and the compiled CasADi simulation run the same code.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from ._checks import integer, nonnegative
 from .params import RobotParams
 
 __all__ = [
@@ -123,10 +123,7 @@ class Friction:
 
     def __post_init__(self):
         for name in ("coulomb_v", "viscous_v", "coulomb_w", "viscous_w"):
-            value = float(getattr(self, name))
-            if not math.isfinite(value) or value < 0:
-                raise ValueError(f"{name} must be a finite number >= 0; got {value!r}")
-            object.__setattr__(self, name, value)
+            object.__setattr__(self, name, nonnegative(name, getattr(self, name)))
 
     def as_tuple(self) -> tuple[float, float, float, float]:
         """``(coulomb_v, viscous_v, coulomb_w, viscous_w)``."""
@@ -289,10 +286,7 @@ class Plant:
     def __post_init__(self):
         if self.fidelity not in FIDELITIES:
             raise ValueError(f"fidelity must be one of {FIDELITIES}; got {self.fidelity!r}")
-        if isinstance(self.substeps, bool) or int(self.substeps) != self.substeps \
-                or self.substeps < 1:
-            raise ValueError(f"substeps must be an integer >= 1; got {self.substeps!r}")
-        object.__setattr__(self, "substeps", int(self.substeps))
+        object.__setattr__(self, "substeps", integer("substeps", self.substeps, 1))
 
     def step(self, x, u, slip=(0.0, 0.0)) -> np.ndarray:
         """State at k+1 from the state and the (held) command at k."""

@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import time
 import tomllib
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 
@@ -34,6 +34,7 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
+from ._checks import in_range, integer
 from .disturbances import Payload, payload_theta
 from .params import PIONEER_2DX, ROBOT_PRESETS, Gains, RobotParams
 from .paper import printed_equations
@@ -64,16 +65,6 @@ _NAMES = ("k_x", "k_y", "l_x", "l_y", "k_v", "k_w", "eta")
 
 
 # --- the specification -------------------------------------------------------------------------
-
-def _finite(name, value, low=-math.inf, high=math.inf, low_open=True, high_open=True):
-    value = float(value)
-    ok = math.isfinite(value) and (value > low if low_open else value >= low) and \
-        (value < high if high_open else value <= high)
-    if not ok:
-        lo, hi = ("(" if low_open else "["), (")" if high_open else "]")
-        raise ValueError(f"{name} must be in {lo}{low:g}, {high:g}{hi}; got {value!r}")
-    return value
-
 
 @dataclass(frozen=True)
 class DesignSpec:
@@ -137,21 +128,19 @@ class DesignSpec:
         if not isinstance(self.robot, RobotParams):
             raise ValueError(f"robot must be a RobotParams; got {type(self.robot).__name__}")
         lo, hi = (float(x) for x in self.payload_range)
-        _finite("payload_range[0]", lo, 0, math.inf, low_open=False)
+        in_range("payload_range[0]", lo, 0, math.inf, low_open=False)
         if not (math.isfinite(hi) and hi >= lo):
             raise ValueError(f"payload_range[1] must be >= payload_range[0] = {lo:g}; got {hi!r}")
         object.__setattr__(self, "payload_range", (lo, hi))
         object.__setattr__(self, "theta_rel_error",
-                           _finite("theta_rel_error", self.theta_rel_error, 0, 1, low_open=False))
+                           in_range("theta_rel_error", self.theta_rel_error, 0, 1, low_open=False))
         for name in ("radius", "rate", "max_initial_error", "position_bound_target", "margin"):
-            object.__setattr__(self, name, _finite(name, getattr(self, name), 0))
-        object.__setattr__(self, "decay_target", _finite("decay_target", self.decay_target, 0, 1))
-        if isinstance(self.M, bool) or not float(self.M).is_integer() or self.M < 1:
-            raise ValueError(f"M must be an integer >= 1; got {self.M!r}")
-        object.__setattr__(self, "M", int(self.M))
+            object.__setattr__(self, name, in_range(name, getattr(self, name), 0))
+        object.__setattr__(self, "decay_target", in_range("decay_target", self.decay_target, 0, 1))
+        object.__setattr__(self, "M", integer("M", self.M, 1))
         if self.approx_error_bound is not None:
             object.__setattr__(self, "approx_error_bound",
-                               _finite("approx_error_bound", self.approx_error_bound, 0))
+                               in_range("approx_error_bound", self.approx_error_bound, 0))
         if self.objective not in OBJECTIVES:
             raise ValueError(f"objective must be one of {OBJECTIVES}; got {self.objective!r}")
         if self.conditions not in CONDITION_FORMS:

@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._checks import finite, integer, positive
+
 __all__ = ["TRAJECTORY_KINDS", "Trajectory", "circle", "figure_eight", "line", "setpoint"]
 
 TRAJECTORY_KINDS = ("circle", "figure_eight", "line", "setpoint")
@@ -68,13 +70,9 @@ class Trajectory:
         if self.kind not in TRAJECTORY_KINDS:
             raise ValueError(f"trajectory kind must be one of {TRAJECTORY_KINDS}; "
                              f"got {self.kind!r}")
-        for name in ("radius", "rate", "speed", "heading"):
-            value = float(getattr(self, name))
-            if not math.isfinite(value):
-                raise ValueError(f"trajectory {name} must be finite; got {value!r}")
-            object.__setattr__(self, name, value)
-        if self.radius <= 0:
-            raise ValueError(f"trajectory radius must be > 0; got {self.radius!r}")
+        for name in ("rate", "speed", "heading"):
+            object.__setattr__(self, name, finite(f"trajectory {name}", getattr(self, name)))
+        object.__setattr__(self, "radius", positive("trajectory radius", self.radius))
         center = tuple(float(c) for c in np.ravel(np.asarray(self.center, dtype=float)))
         if len(center) != 2 or not all(math.isfinite(c) for c in center):
             raise ValueError(f"trajectory center must be 2 finite numbers; got {self.center!r}")
@@ -100,9 +98,8 @@ class Trajectory:
 
     def samples(self, n_steps: int, T0: float) -> np.ndarray:
         """``r_ref(k)`` for ``k = 0 .. n_steps + 2``, shape ``(n_steps + 3, 2)``, in m."""
-        if int(n_steps) != n_steps or n_steps < 0:
-            raise ValueError(f"n_steps must be an integer >= 0; got {n_steps!r}")
-        return self.at(np.arange(int(n_steps) + 3) * float(T0))
+        n_steps = integer("n_steps", n_steps, 0)
+        return self.at(np.arange(n_steps + 3) * float(T0))
 
 
 def circle(radius: float = 0.75, rate: float = 0.03 * math.pi, center=(0.0, 0.0)) -> Trajectory:

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._checks import in_range, integer
 from .controllers import InverseDynamicsController, KinematicController
 from .disturbances import Disturbances, Payload
 from .linear import OperatingPoint, analyze, linearize_loop
@@ -352,12 +353,8 @@ def validate(design: GainDesign | None = None, n_monte_carlo: int = 1000, seed: 
     -------
     ValidationReport
     """
-    if isinstance(n_monte_carlo, bool) or int(n_monte_carlo) != n_monte_carlo \
-            or n_monte_carlo < 1:
-        raise ValueError(f"n_monte_carlo must be an integer >= 1; got {n_monte_carlo!r}")
-    if not (math.isfinite(duration) and duration > SETTLE_TIME):
-        raise ValueError(f"duration must be > {SETTLE_TIME:g} s (the settling time); got "
-                         f"{duration!r}")
+    n_monte_carlo = integer("n_monte_carlo", n_monte_carlo, 1)
+    duration = in_range("duration", duration, SETTLE_TIME)  # longer than the settling time
     if design is None:
         design = synthesize(DEFAULT_SPEC)
     if not isinstance(design, GainDesign):

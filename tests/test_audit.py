@@ -20,7 +20,7 @@ from rbfanalysis.symbolic import to_numpy
 from rbfanalysis.symbolic.symbols import (
     Gamma, Omega, Omega_tilde, T0, a, delta_omega, delta_rx, delta_ry, delta_v, e_omega, e_v,
     eta, k_v, k_w, k_x, k_y, l_x, l_y, omega, omega_c, omega_c_next, omega_next, omega_ref, psi,
-    r_x, r_xref_next, r_y, r_yref_next, rt_x, rt_y, theta, v, v_c, v_c_next, v_next, v_ref,
+    r_x, r_y, rt_x, rt_y, theta, v, v_c, v_c_next, v_next, v_ref,
 )
 
 from .conftest import random_theta

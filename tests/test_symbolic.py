@@ -19,7 +19,7 @@ from rbfanalysis.symbolic import model, to_numpy
 from rbfanalysis.symbolic.symbols import (
     Omega, Omega_tilde, T0, a, delta_omega, delta_rx, delta_ry, delta_v, e_omega, e_v, eta,
     k_v, k_w, k_x, k_y, l_x, l_y, omega, omega_c, omega_c_next, omega_ref, psi, r_x,
-    r_xref_next, r_y, r_yref_next, rt_x, rt_y, theta, v, v_c, v_c_next, v_ref,
+    r_y, rt_x, rt_y, theta, v, v_c, v_c_next, v_ref,
 )
 
 from .conftest import random_theta
@@ -267,7 +267,6 @@ def test_lyapunov_difference_position_eq52(rng):
     res = []
     h0, e0 = rng.normal(size=2), rng.normal(size=2)
     for s in (1e-2, 5e-3):
-        rt_next, p = None, None
         th = random_theta(rng)
         robot = _robot(th, a_=0.25)
         gains = rbf.Gains(k_x=0.7, k_y=0.4, l_x=0.1, l_y=0.1)

@@ -15,7 +15,7 @@ import sympy as sp
 
 from .model import discrete_dynamics_in_omega
 from .symbols import (
-    Omega, Omega_tilde, T0, delta_omega, delta_v, e_omega, e_v, k_v, k_w, omega, omega_c,
+    Omega, Omega_tilde, delta_omega, delta_v, e_omega, e_v, k_v, k_w, omega, omega_c,
     omega_c_next, omega_next, omega_ref, v, v_c, v_c_next, v_next, v_ref,
 )
 

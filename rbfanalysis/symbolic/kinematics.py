@@ -15,8 +15,8 @@ import sympy as sp
 
 from .model import kinematic_matrix
 from .symbols import (
-    T0, a, e_omega, e_v, k_x, k_y, l_x, l_y, omega_c, psi, r_x, r_xref_next, r_y, r_yref_next,
-    rt_x, rt_y, v_c,
+    T0, a, e_omega, e_v, k_x, k_y, l_x, l_y, psi, r_x, r_xref_next, r_y, r_yref_next, rt_x,
+    rt_y,
 )
 
 __all__ = [

@@ -12,7 +12,7 @@ import sympy as sp
 
 from .symbols import (
     Omega, T0, a, delta_omega, delta_rx, delta_ry, delta_v, omega, omega_next, omega_ref, psi,
-    r_x, r_y, state, state_next, theta, v, v_next, v_ref,
+    state, state_next, theta, v, v_next, v_ref,
 )
 
 __all__ = [
