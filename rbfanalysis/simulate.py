@@ -9,11 +9,11 @@ friction of :mod:`rbfanalysis.disturbances`.
 The step is written once (``_loop_step``, over a math namespace) and traced into a
 ``casadi.Function`` named ``closed_loop_step``; a run is its ``mapaccum`` over the samples, a batch
 a ``map`` of that over scenarios (all without the interpreter per step). For large batches,
-``simulate_batch(..., compile=True)`` emits the same function's instructions as C vectorised across
-scenarios. ``backend="numpy"`` runs
-the same step in a Python loop on floats (the reference for the tests). Randomness (noise, slip,
-the network's initial weights and centres) is drawn before the run from numpy generators seeded by
-the scenario's ``seed``: the disturbances from ``default_rng([seed, 0])`` and the network from
+``simulate_batch(..., compile=True)`` has CasADi generate C for the run function, compiles it with
+gcc and loads it with ``casadi.external``. ``backend="numpy"`` runs the same step in a Python
+loop on floats (the reference for the tests). Randomness (noise, slip, the network's initial
+weights and centres) is drawn before the run from numpy generators seeded by the scenario's
+``seed``: the disturbances from ``default_rng([seed, 0])`` and the network from
 ``default_rng([seed, 1])``, so runs with and without the compensator see the same disturbances.
 
 A run that diverges (a non-finite value, or a state beyond :data:`STATE_BOUND`) raises
@@ -23,8 +23,15 @@ A run that diverges (a non-finite value, or a state beyond :data:`STATE_BOUND`) 
 from __future__ import annotations
 
 import functools
+import hashlib
 import math
+import os
+import shutil
+import subprocess
+import tempfile
 import tomllib
+import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
@@ -43,6 +50,7 @@ __all__ = [
     "STATE_BOUND",
     "simulate",
     "simulate_batch",
+    "CompileWarning",
     "BatchSummary",
     "scenario_from_dict",
     "load_scenario",
@@ -330,180 +338,113 @@ def _run_function(struct, n_steps, lean=False):
                        ["carry0", "u", "p"], ["carry_final", "y"])
 
 
-_C_BLOCK = 32
-_C_OPS = {
-    "OP_ADD": "{0} + {1}", "OP_SUB": "{0} - {1}", "OP_MUL": "{0} * {1}", "OP_DIV": "{0} / {1}",
-    "OP_NEG": "-{0}", "OP_EXP": "exp({0})", "OP_LOG": "log({0})", "OP_POW": "pow({0}, {1})",
-    "OP_CONSTPOW": "pow({0}, {1})", "OP_SQRT": "sqrt({0})", "OP_SQ": "{0} * {0}",
-    "OP_TWICE": "{0} + {0}", "OP_SIN": "sin({0})", "OP_COS": "cos({0})", "OP_TAN": "tan({0})",
-    "OP_TANH": "tanh({0})", "OP_FABS": "fabs({0})", "OP_FMIN": "fmin({0}, {1})",
-    "OP_FMAX": "fmax({0}, {1})", "OP_SIGN": "({0} < 0 ? -1.0 : ({0} > 0 ? 1.0 : {0}))",
-    "OP_LT": "(double)({0} < {1})", "OP_LE": "(double)({0} <= {1})",
-    "OP_EQ": "(double)({0} == {1})", "OP_NE": "(double)({0} != {1})",
-    "OP_NOT": "(double)(!{0})", "OP_AND": "(double)({0} && {1})",
-    "OP_OR": "(double)({0} || {1})", "OP_IF_ELSE_ZERO": "({0} == 0 ? 0.0 : {1})",
-    "OP_INV": "1.0 / {0}", "OP_ASSIGN": "{0}", "OP_ATAN2": "atan2({0}, {1})",
-    "OP_COPYSIGN": "copysign({0}, {1})",
-}
+class CompileWarning(RuntimeWarning):
+    """``simulate_batch(compile=True)`` could not build its C library and ran in the CasADi VM."""
 
 
-def _batch_c_source(step, n_steps) -> str:
-    """C for a batch of runs of ``step``, vectorised across blocks of scenarios.
+_CC_FLAGS = ("-O3", "-ffp-contract=off", "-shared", "-fPIC")
+"""gcc flags of the generated batch code: no FMA contraction, so the arithmetic is the VM's."""
 
-    Each SX instruction of ``closed_loop_step`` becomes a loop over a block of scenarios, so the
-    compiler can use SIMD across the batch; the arithmetic is the VM's, in the same order, without
-    contraction into FMA, so the numbers match :func:`simulate`.
+
+def _cache_root(cache_dir) -> Path:
+    """``cache_dir``, else ``$RBFANALYSIS_CACHE``, else ``$XDG_CACHE_HOME/rbfanalysis`` (default
+    ``~/.cache/rbfanalysis``): a directory of the user's."""
+    if cache_dir is not None:
+        return Path(cache_dir)
+    if os.environ.get("RBFANALYSIS_CACHE"):
+        return Path(os.environ["RBFANALYSIS_CACHE"])
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "rbfanalysis"
+
+
+def _run_library(struct, n_steps, lean, cache_dir) -> str:
+    """The shared library of ``closed_loop_run``: C from CasADi's code generator, compiled with
+    gcc once and kept under the cache directory, named by the hash of the source and flags.
+
+    Compiles to a temporary name and renames, so concurrent builders never load a partial file.
+    Raises RuntimeError when gcc is missing or fails, OSError when the cache is not writable.
     """
     import casadi as ca
-    names = {getattr(ca, n): n for n in _C_OPS}
-    nc, nu, npar, ny = (step.nnz_in(0), step.nnz_in(1), step.nnz_in(2), step.nnz_out(1))
-    body = []
-    for k in range(step.n_instructions()):
-        op = step.instruction_id(k)
-        i, o = step.instruction_input(k), step.instruction_output(k)
-        if op == ca.OP_CONST:
-            body.append(f"w[{o[0]}][b] = {float(step.instruction_constant(k))!r};")
-        elif op == ca.OP_INPUT:
-            src = ("car", "u", "par")[i[0]]
-            body.append(f"w[{o[0]}][b] = {src}[{i[1]}][b];")
-        elif op == ca.OP_OUTPUT:
-            if o[0] == 0:
-                body.append(f"cnew[{o[1]}][b] = w[{i[0]}][b];")
-            else:
-                body.append(f"Y[((size_t)(b0 + b) * N + k) * {ny} + {o[1]}] = w[{i[0]}][b];")
-        elif op in names:
-            args = [f"w[{j}][b]" for j in i]
-            body.append(f"w[{o[0]}][b] = {_C_OPS[names[op]].format(*args)};")
-        else:
-            raise RuntimeError(f"operation {op} of closed_loop_step has no C translation")
-    L = _C_BLOCK
-    # the instructions in small functions: gcc's optimiser is superlinear in a function's size
-    chunk = 64
-    parts, calls = [], []
-    for j in range(0, len(body), chunk):
-        lines = "\n".join(f"  for (int b = 0; b < {L}; ++b) {line}" for line in body[j:j + chunk])
-        parts.append(f"static __attribute__((noinline)) void part{j // chunk}("
-                     f"double (*restrict w)[{L}], "
-                     f"double (*restrict car)[{L}], double (*restrict cnew)[{L}], "
-                     f"double (*restrict u)[{L}], double (*restrict par)[{L}], "
-                     f"double* restrict Y, int b0, int N, int k) {{\n{lines}\n}}\n")
-        calls.append(f"      part{j // chunk}(w, car, cnew, u, par, Y, b0, N, k);")
-    loop = "\n".join(calls)
-    funcs = "\n".join(parts)
-    return f"""#include <math.h>
-#include <stdlib.h>
-#include <string.h>
-/* generated by rbfanalysis.simulate: {step.n_instructions()} instructions per step */
-{funcs}
-int rbf_batch(int B, int N, const double* C0, const double* U, const double* P,
-              double* CN, double* Y) {{
-  double (*w)[{L}] = malloc(sizeof(double[{L}]) * {max(step.sz_w(), 1)});
-  double (*car)[{L}] = malloc(sizeof(double[{L}]) * {nc});
-  double (*cnew)[{L}] = malloc(sizeof(double[{L}]) * {nc});
-  double (*u)[{L}] = malloc(sizeof(double[{L}]) * {nu});
-  double (*par)[{L}] = malloc(sizeof(double[{L}]) * {npar});
-  if (!w || !car || !cnew || !u || !par) return 1;
-  for (int b0 = 0; b0 < B; b0 += {L}) {{
-    for (int b = 0; b < {L}; ++b) {{
-      for (int j = 0; j < {nc}; ++j) car[j][b] = C0[(size_t)(b0 + b) * {nc} + j];
-      for (int j = 0; j < {npar}; ++j) par[j][b] = P[(size_t)(b0 + b) * {npar} + j];
-    }}
-    for (int k = 0; k < N; ++k) {{
-      for (int b = 0; b < {L}; ++b)
-        for (int j = 0; j < {nu}; ++j) u[j][b] = U[((size_t)(b0 + b) * {nu} + j) * N + k];
-{loop}
-      memcpy(car, cnew, sizeof(double[{L}]) * {nc});
-    }}
-    for (int b = 0; b < {L}; ++b)
-      for (int j = 0; j < {nc}; ++j) CN[(size_t)(b0 + b) * {nc} + j] = car[j][b];
-  }}
-  free(w); free(car); free(cnew); free(u); free(par);
-  return 0;
-}}
-"""
-
-
-_C_FLAGS = ("-O2", "-march=native", "-ffp-contract=off", "-fno-math-errno")
-"""Compiler flags of the batch kernel: no FMA contraction, so that the arithmetic is the VM's."""
-
-
-@functools.lru_cache(maxsize=16)
-def _batch_library(struct, lean, cache_dir):
-    """The compiled batch kernel of ``struct`` (ctypes), cached by the hash of its source."""
-    import ctypes
-    import hashlib
-    import os
-    import shutil
-    import subprocess
-    import tempfile
-    step = _step_function(struct, lean)
-    src = _batch_c_source(step, None)
-    cc = shutil.which("gcc") or shutil.which("cc")
-    if cc is None:
-        raise RuntimeError("compile=True needs a C compiler (gcc or cc) on the PATH")
-    cache = Path(cache_dir if cache_dir is not None else
-                 os.environ.get("RBFANALYSIS_CACHE",
-                                Path(tempfile.gettempdir()) / f"rbfanalysis-{os.getuid()}"))
-    cache.mkdir(parents=True, exist_ok=True)
-    digest = hashlib.sha256((src + " ".join(_C_FLAGS)).encode()).hexdigest()[:16]
-    lib = cache / f"rbf_batch_{digest}.so"
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        raise RuntimeError("gcc is not on the PATH")
+    cg = ca.CodeGenerator("closed_loop_run.c", {"with_header": False})
+    cg.add(_run_function(struct, n_steps, lean))
+    src = cg.dump()
+    digest = hashlib.sha256("\n".join([src, *_CC_FLAGS]).encode()).hexdigest()[:20]
+    cache = _cache_root(cache_dir)
+    lib = cache / f"closed_loop_run_{digest}.so"
     if not lib.exists():
-        with tempfile.TemporaryDirectory(dir=cache) as tmp:
-            c_file = Path(tmp) / "rbf_batch.c"
-            c_file.write_text(src)
-            part = Path(tmp) / "lib.so"
-            subprocess.run([cc, *_C_FLAGS, "-shared", "-fPIC", "-o", str(part), str(c_file),
-                            "-lm"],
-                           check=True, capture_output=True)
-            part.replace(lib)
-    dll = ctypes.CDLL(str(lib))
-    dp = ctypes.POINTER(ctypes.c_double)
-    dll.rbf_batch.argtypes = [ctypes.c_int, ctypes.c_int, dp, dp, dp, dp, dp]
-    dll.rbf_batch.restype = ctypes.c_int
-    return dll, step.nnz_out(1)
-
-
-def _run_compiled(struct, lean, cache_dir, scenarios, C0, P, n_steps, n_threads):
-    """Run the batch in the compiled kernel; C0 (B, nc), P (B, np). Each thread draws its
-    scenarios' input sequences (numpy releases the GIL while drawing) and runs its share."""
-    import ctypes
-    from concurrent.futures import ThreadPoolExecutor
-    dll, ny = _batch_library(struct, lean, cache_dir)
-    B = C0.shape[0]
-    L = _C_BLOCK
-    n_chunks = max(1, min(int(n_threads), -(-B // L)))
-    per = -(-(-(-B // L)) // n_chunks) * L           # scenarios per chunk, a multiple of L
-    pad = per * n_chunks - B
-    if pad:
-        C0 = np.concatenate([C0, np.repeat(C0[-1:], pad, axis=0)])
-        P = np.concatenate([P, np.repeat(P[-1:], pad, axis=0)])
-        scenarios = list(scenarios) + [scenarios[-1]] * pad
-    C0, P = (np.ascontiguousarray(a, dtype=float) for a in (C0, P))
-    CN = np.empty_like(C0)
-    Y = np.empty((C0.shape[0], n_steps, ny))
-    dp = ctypes.POINTER(ctypes.c_double)
-
-    def work(j):
-        sl = slice(j * per, (j + 1) * per)
-        U = np.empty((per, _N_INPUT, n_steps))
-        for i, s in enumerate(scenarios[sl]):
-            s._inputs(U[i])
-        args = [C0[sl], U, P[sl], CN[sl], Y[sl]]      # row blocks of C-contiguous arrays
-        rc = dll.rbf_batch(per, n_steps, *(a.ctypes.data_as(dp) for a in args))
-        if rc:
-            raise MemoryError("the compiled batch kernel could not allocate its work memory")
-
-    with ThreadPoolExecutor(n_chunks) as pool:    # ctypes releases the GIL during the call
-        list(pool.map(work, range(n_chunks)))
-    return CN[:B], Y[:B]
+        cache.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=cache, prefix=".build-") as tmp:
+            c_file, part = Path(tmp) / "closed_loop_run.c", Path(tmp) / "closed_loop_run.so"
+            c_file.write_text(src, encoding="utf-8")
+            proc = subprocess.run([gcc, *_CC_FLAGS, "-o", str(part), str(c_file), "-lm"],
+                                  capture_output=True, text=True)
+            if proc.returncode:
+                raise RuntimeError(f"gcc failed: {proc.stderr.strip()[-2000:]}")
+            os.replace(part, lib)
+    return str(lib)
 
 
 @functools.lru_cache(maxsize=32)
-def _batch_function(struct, n_steps, n_batch, n_threads, lean):
-    run = _run_function(struct, n_steps, lean)
+def _batch_function(struct, n_steps, n_batch, n_threads, lean, library=None):
+    """The ``map`` over a batch of ``closed_loop_run``: the VM's, or the compiled one loaded
+    from ``library`` with ``casadi.external``."""
+    import casadi as ca
+    if library is None:
+        run = _run_function(struct, n_steps, lean)
+    else:
+        run = ca.external("closed_loop_run", library)
     if n_threads > 1:
         return run.map(n_batch, "thread", n_threads)
     return run.map(n_batch)
+
+
+_CHUNK = 64
+"""Scenarios per call of a mapped run function. CasADi builds (and hashes) the sparsity of a
+map's inputs, which grows with the batch (seconds for a map over 1,000 runs of 2,500 samples),
+so a batch runs as maps over chunks of at most this many scenarios."""
+
+
+def _batch_inputs(scenarios, n_steps) -> np.ndarray:
+    """The input sequences of a batch side by side, (14, B N), column-major."""
+    U = np.empty((len(scenarios) * n_steps, _N_INPUT)).T
+    for j, s in enumerate(scenarios):
+        s._inputs(U[:, j * n_steps:(j + 1) * n_steps])
+    return U
+
+
+def _evaluate(F, args, outs):
+    """``outs = F(*args)`` on column-major numpy arrays, in place, through CasADi's
+    ``FunctionBuffer`` (the conversion to and from ``DM`` takes seconds for a large batch)."""
+    buf, trigger = F.buffer()
+    args = [np.asfortranarray(a, dtype=float) for a in args]
+    for i, a in enumerate(args):
+        buf.set_arg(i, memoryview(a.T).toreadonly())
+    for i, o in enumerate(outs):
+        buf.set_res(i, memoryview(o.T))
+    trigger()
+
+
+def _run_batch(struct, n_steps, lean, library, n_threads, scenarios, C0, P):
+    """Final carries (nc, B) and outputs (ny, B N) of a batch, chunk by chunk; the inputs of the
+    next chunk are drawn while CasADi runs the current one (it releases the GIL)."""
+    B = C0.shape[1]
+    ny = len(_LEAN) if lean else sum(n for _, n in _Y_NAMES)
+    C, Y = np.empty((B, C0.shape[0])).T, np.empty((B * n_steps, ny)).T
+    with ThreadPoolExecutor(1) as pool:
+        running = None
+        for b0 in range(0, B, _CHUNK):
+            b1 = min(B, b0 + _CHUNK)
+            F = _batch_function(struct, n_steps, b1 - b0, n_threads, lean, library)
+            U = _batch_inputs(scenarios[b0:b1], n_steps)
+            cols = slice(b0 * n_steps, b1 * n_steps)
+            if running is not None:
+                running.result()
+            running = pool.submit(_evaluate, F, (C0[:, b0:b1], U, P[:, b0:b1]),
+                                  (C[:, b0:b1], Y[:, cols]))
+        running.result()
+    return C, Y
 
 
 # --- results -------------------------------------------------------------------------------------
@@ -791,13 +732,15 @@ def simulate_batch(scenarios, n_threads: int = 2, lean: bool = False, compile: b
         Return a :class:`BatchSummary` (distance, weight norm, saturation only) instead of full
         results: for large Monte Carlo batches.
     compile : bool
-        Run the batch in C: the instructions of the same traced ``closed_loop_step`` are
-        emitted as C loops over blocks of 32 scenarios (SIMD across the batch), compiled once
-        with the system C compiler (a few seconds; cached under ``cache_dir``, default
-        ``$RBFANALYSIS_CACHE`` or a directory in the system temporary directory) and run from
-        ``n_threads`` threads. Same arithmetic as the CasADi VM (no FMA contraction).
+        Run the batch as C: CasADi's code generator writes C for the run function
+        (``closed_loop_run``, the ``fold`` of ``closed_loop_step`` over the samples), the system
+        ``gcc`` compiles it once (about a second; ``-ffp-contract=off``, so the numbers are the
+        VM's), and ``casadi.external`` loads it for the same threaded ``map``. The library is kept
+        in ``cache_dir`` under the hash of its source. Without gcc, or when the build fails, the
+        batch runs in the VM with a :class:`CompileWarning`.
     cache_dir : path, optional
-        Where compiled libraries are kept.
+        Where compiled libraries are kept (default ``$RBFANALYSIS_CACHE``, else
+        ``$XDG_CACHE_HOME/rbfanalysis``, else ``~/.cache/rbfanalysis``).
 
     Returns
     -------
@@ -830,15 +773,19 @@ def simulate_batch(scenarios, n_threads: int = 2, lean: bool = False, compile: b
     B = len(scenarios)
     P = np.column_stack([s._param_vector() for s in scenarios])
     C0 = np.column_stack([s._carry0() for s in scenarios])
+    n_threads = max(1, int(n_threads))
+    library = None
     if compile:
-        CN, Yb = _run_compiled(struct, bool(lean), None if cache_dir is None else str(cache_dir),
-                               scenarios, C0.T, P.T, N, n_threads)
-        C, Y = CN.T, Yb.transpose(2, 0, 1).reshape(Yb.shape[2], B * N)
-    else:
-        U = np.concatenate([s._inputs().T for s in scenarios], axis=1)
-        F = _batch_function(struct, N, B, max(1, int(n_threads)), bool(lean))
-        C, Y = F(C0, U, P)
-        C, Y = np.asarray(C), np.asarray(Y)
+        try:
+            library = _run_library(struct, N, bool(lean),
+                                   None if cache_dir is None else str(cache_dir))
+            _batch_function(struct, N, min(B, _CHUNK), n_threads, bool(lean), library)
+        except (RuntimeError, OSError) as exc:
+            library = None
+            warnings.warn(f"simulate_batch(compile=True) could not build the C library ({exc}); "
+                          f"running the batch in the CasADi virtual machine", CompileWarning,
+                          stacklevel=2)
+    C, Y = _run_batch(struct, N, bool(lean), library, n_threads, scenarios, C0, P)
     if lean:
         Yb = Y.reshape(len(_LEAN), B, N)
         for j, s in enumerate(scenarios):

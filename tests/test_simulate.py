@@ -1,19 +1,28 @@
 """Simulation: batched == single, numpy backend == CasADi, golden run, divergence, scenarios."""
 
+import importlib.util
 import math
 import shutil
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import rbfanalysis as rbf
+from rbfanalysis.simulate import CompileWarning
 
-sys.path.insert(0, str(Path(__file__).parent / "data"))  # noqa: E402  (the golden generator)
-from make_golden import golden_scenario  # noqa: E402
+DATA = Path(__file__).parent / "data"
 
-sys.path.pop(0)
+
+def _load_golden_generator():
+    """tests/data/make_golden.py as a module, loaded from its path (sys.path stays as it is)."""
+    spec = importlib.util.spec_from_file_location("make_golden", DATA / "make_golden.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+golden_scenario = _load_golden_generator().golden_scenario
 
 SHORT = rbf.paper_scenario(duration=40.0).replace(t_on=10.0)
 
@@ -42,7 +51,7 @@ def test_numpy_backend_equals_casadi():
 
 
 def test_golden_run():
-    ref = np.load(Path(__file__).parent / "data" / "golden_run.npz")
+    ref = np.load(DATA / "golden_run.npz")
     res = rbf.simulate(golden_scenario())
     # a change in any block shows; 1e-10 leaves room for libm differences between machines
     for name in ref.files:
@@ -51,13 +60,44 @@ def test_golden_run():
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(shutil.which("gcc") is None and shutil.which("cc") is None,
-                    reason="no C compiler")
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="no gcc")
 def test_compiled_batch_equals_single(tmp_path):
-    scs = [SHORT, SHORT.replace(seed=4)]
+    scs = [SHORT, SHORT.replace(seed=4), SHORT.replace(controller="kinematic")]
     comp = rbf.simulate_batch(scs, compile=True, cache_dir=tmp_path, lean=True)
+    full = rbf.simulate_batch(scs, compile=True, cache_dir=tmp_path)
     for j, sc in enumerate(scs):
-        np.testing.assert_allclose(comp.distance[j], rbf.simulate(sc).distance, atol=1e-9)
+        single = rbf.simulate(sc)
+        np.testing.assert_allclose(comp.distance[j], single.distance, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(comp.final_state[j], single.final_state, rtol=0, atol=1e-9)
+        for name in ("state", "v_N", "command", "weights_norm"):
+            np.testing.assert_allclose(getattr(full[j], name), getattr(single, name), rtol=0,
+                                       atol=1e-9, err_msg=name)
+    # one library per run function (lean and full), named by the hash of the source; no leftovers
+    libs = sorted(tmp_path.iterdir())
+    assert len(libs) == 2 and all(p.name.startswith("closed_loop_run_") for p in libs)
+    assert all(p.suffix == ".so" for p in libs)
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="no gcc")
+def test_compiled_batch_reuses_the_cached_library(tmp_path):
+    sc = SHORT.replace(duration=5.0)
+    rbf.simulate_batch([sc], compile=True, cache_dir=tmp_path, lean=True)
+    (lib,) = tmp_path.iterdir()
+    built = lib.stat().st_mtime_ns
+    rbf.simulate_batch([sc.replace(seed=1)], compile=True, cache_dir=tmp_path, lean=True)
+    assert [p.name for p in tmp_path.iterdir()] == [lib.name]
+    assert lib.stat().st_mtime_ns == built
+
+
+def test_compile_failure_falls_back_to_the_vm(tmp_path):
+    # a cache "directory" that is a file: the library cannot be built or kept
+    blocker = tmp_path / "not_a_directory"
+    blocker.write_text("")
+    scs = [SHORT.replace(duration=5.0), SHORT.replace(duration=5.0, seed=2)]
+    with pytest.warns(CompileWarning, match="virtual machine"):
+        comp = rbf.simulate_batch(scs, compile=True, cache_dir=blocker / "cache", lean=True)
+    vm = rbf.simulate_batch(scs, lean=True)
+    np.testing.assert_array_equal(comp.distance, vm.distance)
 
 
 def test_divergence_is_reported_with_the_step():
