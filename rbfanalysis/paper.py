@@ -22,10 +22,11 @@ from .symbolic import kinematics as kin
 from .symbolic import lyapunov as lyap
 from .symbolic import model
 from .symbolic.symbols import (
-    Gamma, Omega, Omega_tilde, T0, a, delta_omega, delta_rx, delta_ry, delta_v, e_omega, e_v,
-    eta, k_v, k_w, k_x, k_y, l_x, l_y, omega, omega_c, omega_c_next, omega_next, omega_ref,
-    psi, r_x, r_xref_next, r_y, r_yref_next, rt_x, rt_y, theta, v, v_c, v_c_next, v_next,
-    v_ref,
+    a, D_mat, delta_omega, delta_rx, delta_ry, delta_v, delta_vel, e_next_vec, e_omega, e_v, e_vec,
+    eta, Gamma, h_vec, k_v, K_vel, k_w, k_x, K_xy, k_y, l_x, l_y, Omega, omega, omega_c,
+    omega_c_next, omega_next, omega_ref, Omega_tilde_vec, Omega_vec, psi, r_x, r_xref_next, r_y,
+    r_yref_next, rt_x, rt_y, T0, theta, v, v_c, v_c_next, v_next, v_ref, vel, vel_c, vel_c_next,
+    vel_next,
 )
 
 __all__ = ["AuditEntry", "AuditResult", "audit", "audit_table_text", "audit_table_markdown",
@@ -113,21 +114,8 @@ def _entry(eq_id, printed, derived, note_ok, note_bad) -> AuditEntry:
 # --- the printed equations -------------------------------------------------------------------
 
 _O1, _O2, _O3, _O4, _O5, _O6 = Omega
-_Om = sp.Matrix(Omega)
-_Omt = sp.Matrix(Omega_tilde)
-_vel = sp.Matrix([v, omega])
-_vel_next = sp.Matrix([v_next, omega_next])
-_vc = sp.Matrix([v_c, omega_c])
-_vc_next = sp.Matrix([v_c_next, omega_c_next])
-_e = sp.Matrix([e_v, e_omega])
-_h = sp.Matrix([rt_x, rt_y])
-_K = sp.diag(k_v, k_w)
-_Kxy = sp.diag(k_x, k_y)
-_D = sp.diag(_O1, _O2)
-_delta = sp.Matrix([delta_v, delta_omega])
 _J = model.kinematic_matrix(psi)
 _L = kin.tanh_term()
-_e_next = sp.Matrix(sp.symbols("e_v(k+1) e_omega(k+1)", real=True))
 
 
 def _printed_regressor(next_velocity):
@@ -137,11 +125,11 @@ def _printed_regressor(next_velocity):
 
 
 def _printed_eta():
-    return sp.Matrix([[0, 0, -omega**2, v, 0, 0], [0, 0, 0, 0, v * omega, omega]]) * _Om
+    return sp.Matrix([[0, 0, -omega**2, v, 0, 0], [0, 0, 0, 0, v * omega, omega]]) * Omega_vec
 
 
 def _printed_sigma():
-    return _vc_next + _K * (_vc - _vel)
+    return vel_c_next + K_vel * (vel_c - vel)
 
 
 @lru_cache(maxsize=None)
@@ -162,9 +150,9 @@ def printed_equations() -> dict[str, sp.Basic]:
     c = sp.Matrix(sp.symbols("c_1:3", real=True))
     xi_S = sp.Matrix(sp.symbols("xi_1:3", positive=True))
     s_v = sp.Symbol("s_v", real=True)
-    e_next_v = _e_next[0]
+    e_next_v = e_next_vec[0]
     return {
-        "4": T0 * _J * _vel + sp.Matrix([r_x, r_y]) + sp.Matrix([delta_rx, delta_ry]),
+        "4": T0 * _J * vel + sp.Matrix([r_x, r_y]) + sp.Matrix([delta_rx, delta_ry]),
         "5": sp.Matrix([_O3 / _O1 * omega**2 + _O4 / _O1 * v + v_ref / _O1 + delta_v,
                         -_O5 / _O2 * v * omega + _O6 / _O2 * omega + omega_ref / _O2
                         + delta_omega]),
@@ -175,27 +163,27 @@ def printed_equations() -> dict[str, sp.Basic]:
         * (sp.Matrix([r_xref_next, r_yref_next]) + _L - sp.Matrix([r_x, r_y])),
         "8": -_L,
         "9": _L,
-        "10": _printed_regressor(_vel_next) * _Om,
-        "12": _D * _vel_next + _printed_eta(),
+        "10": _printed_regressor(vel_next) * Omega_vec,
+        "12": D_mat * vel_next + _printed_eta(),
         "13": _printed_eta(),
-        "14": dyn.control_law()[0] * _Om,
+        "14": dyn.control_law()[0] * Omega_vec,
         "15": _printed_regressor(_printed_sigma()),
         "16": _printed_sigma(),
-        "17": _D * dyn.sigma() + dyn.inverse_dynamics()[2],
+        "17": D_mat * dyn.sigma() + dyn.inverse_dynamics()[2],
         "18": dyn.control_law()[1] + dyn.v_N,
         "20": sp.exp(((S - c).T * (S - c))[0, 0] / (2 * Gamma**2)),
         "21": dyn.w_xi,
         "26": -eta * e_next_v * s_v * xi_S,
-        "27": dyn.control_law()[0] * _Om + dyn.control_law()[0] * _Omt,
-        "28": _D * dyn.sigma() + dyn.control_law()[0] * _Omt + dyn.inverse_dynamics()[2]
+        "27": dyn.control_law()[0] * Omega_vec + dyn.control_law()[0] * Omega_tilde_vec,
+        "28": D_mat * dyn.sigma() + dyn.control_law()[0] * Omega_tilde_vec + dyn.inverse_dynamics()[2]
         + dyn.v_N,
-        "29": _D * _vel_next + dyn.inverse_dynamics()[2] + _delta,
-        "31": _D * (_vel_next - dyn.sigma()) - (dyn.control_law()[0] * _Omt - dyn.delta_29),
-        "33": (-_D * (_e_next + _K * _e) - (dyn.control_law()[0] * _Omt - dyn.delta_29)).subs(
+        "29": D_mat * vel_next + dyn.inverse_dynamics()[2] + delta_vel,
+        "31": D_mat * (vel_next - dyn.sigma()) - (dyn.control_law()[0] * Omega_tilde_vec - dyn.delta_29),
+        "33": (-D_mat * (e_next_vec + K_vel * e_vec) - (dyn.control_law()[0] * Omega_tilde_vec - dyn.delta_29)).subs(
             {v: v_c - e_v, omega: omega_c - e_omega}),
         "34": dyn.wstar_xi,  # w~^T xi + w^T xi
-        "35": dyn.control_law()[0] * _Omt + dyn.delta_29,
-        "36": -_K * _e - _D.inv() * (dyn.wstar_xi - dyn.w_xi),
+        "35": dyn.control_law()[0] * Omega_tilde_vec + dyn.delta_29,
+        "36": -K_vel * e_vec - D_mat.inv() * (dyn.wstar_xi - dyn.w_xi),
         "37": -k * e - u / Om,
         "38": e**2 + (ch.w_tilde.T * ch.w_tilde)[0, 0],
         "40": k**2 * e**2 + 2 * e * k * u / Om + rho,
@@ -209,17 +197,17 @@ def printed_equations() -> dict[str, sp.Basic]:
         "47": (1 - k**2) * lyap._abs_e**2 - lyap.u_bar**2 / Om**2
         - eta**2 * lyap.norm_xi_sq * lyap._abs_e**2,
         "48": sp.sqrt(lyap.u_bar / (1 - k**2 - eta**2)) / Om,
-        "49": -_L + H * _e,
-        "50": -_Kxy * _h + H * _e,
-        "51": (_h.T * _h)[0, 0] / 2,
-        "52": (_e.T * H.T * H * _e - 2 * _e.T * H.T * _Kxy * _h + _h.T * _Kxy.T * _Kxy * _h
-               - _h.T * _h)[0, 0],
+        "49": -_L + H * e_vec,
+        "50": -K_xy * h_vec + H * e_vec,
+        "51": (h_vec.T * h_vec)[0, 0] / 2,
+        "52": (e_vec.T * H.T * H * e_vec - 2 * e_vec.T * H.T * K_xy * h_vec + h_vec.T * K_xy.T * K_xy * h_vec
+               - h_vec.T * h_vec)[0, 0],
         "53": norm_IK2 * kin.norm_h**2 - kin.norm_H**2 * kin.norm_e**2
         - 2 * kin.norm_H * kin.norm_K * kin.norm_e * kin.norm_h,
         "54": ((1 - kin.norm_K) * kin.norm_H * kin.norm_e / norm_IK2).subs(kin.norm_facts()),
         "55": L_printed,
-        "56": (_e.T * H.T * H * _e - 2 * _e.T * H.T * L_printed + L_printed.T * L_printed
-               - _h.T * _h)[0, 0],
+        "56": (e_vec.T * H.T * H * e_vec - 2 * e_vec.T * H.T * L_printed + L_printed.T * L_printed
+               - h_vec.T * h_vec)[0, 0],
         "57": kin.norm_h**2 - (kin.norm_e**2 * kin.norm_H**2 + 2 * kin.norm_e * kin.norm_H
                                * kin.norm_L + kin.norm_L**2),
         "58": kin.norm_e * kin.norm_H + kin.norm_L,
@@ -241,11 +229,11 @@ def _derived_equations() -> dict[str, sp.Basic]:
     sol_29 = sp.solve([sp.Eq(l, r) for l, r in zip(plant.lhs, plant.rhs)], [v_ref, omega_ref],
                       dict=True)[0]
     # (31), (33): solve the closed loop (28) = (29) for v_N, with the lumped delta_29
-    law_28 = _D * dyn.sigma() + G * _Omt + eta_vec + dyn.v_N
-    model_29 = _D * _vel_next + eta_vec + dyn.delta_29
+    law_28 = D_mat * dyn.sigma() + G * Omega_tilde_vec + eta_vec + dyn.v_N
+    model_29 = D_mat * vel_next + eta_vec + dyn.delta_29
     sol_vN = sp.solve(list(law_28 - model_29), list(dyn.v_N), dict=True)[0]
     vN_31 = sp.Matrix([sol_vN[dyn.v_N[0]], sol_vN[dyn.v_N[1]]])
-    vN_33 = vN_31.subs({v_next: v_c_next - _e_next[0], omega_next: omega_c_next - _e_next[1]})
+    vN_33 = vN_31.subs({v_next: v_c_next - e_next_vec[0], omega_next: omega_c_next - e_next_vec[1]})
     vN_33 = vN_33.subs({v: v_c - e_v, omega: omega_c - e_omega})
     # (35): ideal compensation in terms of delta_29 = -D T0 delta
     ideal = dyn.ideal_compensation()
@@ -267,8 +255,8 @@ def _derived_equations() -> dict[str, sp.Basic]:
         "7": kin.kinematic_control_law(1),
         "8": kin.position_error_loop(1, perfect_tracking=True),
         "9": kin.position_error_loop(1, perfect_tracking=True),
-        "10": Y * _Om,
-        "12": D * _vel_next + eta_vec,
+        "10": Y * Omega_vec,
+        "12": D * vel_next + eta_vec,
         "13": eta_vec,
         "14": v_d,
         "15": G,
@@ -278,8 +266,8 @@ def _derived_equations() -> dict[str, sp.Basic]:
         "20": lyap.gaussian(S, c),
         "21": dyn.v_N.subs({dyn.v_N[0]: dyn.w_xi[0], dyn.v_N[1]: dyn.w_xi[1]}),
         "26": dw_v,
-        "27": G * (_Om + _Omt),
-        "28": G * (_Om + _Omt) + dyn.v_N,
+        "27": G * (Omega_vec + Omega_tilde_vec),
+        "28": G * (Omega_vec + Omega_tilde_vec) + dyn.v_N,
         "29": sp.Matrix([sol_29[v_ref], sol_29[omega_ref]]),
         "31": vN_31,
         "33": vN_33,
@@ -290,7 +278,7 @@ def _derived_equations() -> dict[str, sp.Basic]:
         "38": lyap.lyapunov_velocity(ch),
         "40": sp.expand(e37**2),
         "41": u**2 / Om**2,
-        "42": _K.T * _K - sp.eye(2),
+        "42": K_vel.T * K_vel - sp.eye(2),
         "43": w_tilde_next,
         "44": dV,
         "45": -dV,
@@ -298,7 +286,7 @@ def _derived_equations() -> dict[str, sp.Basic]:
         "47": lyap.velocity_sufficient_condition(M),
         "48": lyap.velocity_ball_radius(M).subs(lyap.norm_xi_sq, M),
         "49": kin.position_error_loop(1),
-        "50": kin.linearized_position_loop(1)[0] * _h + kin.linearized_position_loop(1)[1] * _e,
+        "50": kin.linearized_position_loop(1)[0] * h_vec + kin.linearized_position_loop(1)[1] * e_vec,
         "51": kin.lyapunov_position(),
         "52": kin.lyapunov_difference_position(),
         "53": kin.sufficient_condition_small().subs(kin.lambda_min, facts[kin.lambda_min]),

@@ -15,8 +15,8 @@ import sympy as sp
 
 from .model import discrete_dynamics_in_omega
 from .symbols import (
-    Omega, Omega_tilde, delta_omega, delta_v, e_omega, e_v, k_v, k_w, omega, omega_c,
-    omega_c_next, omega_next, omega_ref, v, v_c, v_c_next, v_next, v_ref,
+    delta_omega, delta_v, e_omega, e_v, K_vel, Omega, omega, omega_c, omega_next, omega_ref,
+    Omega_tilde, Omega_vec, v, v_c, v_next, v_ref, vel, vel_c, vel_c_next, vel_next,
 )
 
 __all__ = [
@@ -36,18 +36,10 @@ v_N = sp.Matrix(sp.symbols("v_N omega_N", real=True))
 v_N_star = sp.Matrix(sp.symbols("v_N^* omega_N^*", real=True))
 #: w^T(k) xi(S(k)) and w*^T xi(S(k)) per channel (v, omega), so that v_N = w_xi (eq. 21).
 w_xi = sp.Matrix(sp.symbols("w_v^Txi w_omega^Txi", real=True))
-wstar_xi = sp.Matrix(sp.symbols("w*_v^Txi w*_omega^Txi", real=True))
+wstar_xi = sp.Matrix(sp.symbols("w*vel^Txi w*_omega^Txi", real=True))
 #: The lumped disturbance of eq. (29).
 delta_29 = sp.Matrix(sp.symbols("delta_29v delta_29omega", real=True))
 
-_v = sp.Matrix([v, omega])
-_v_next = sp.Matrix([v_next, omega_next])
-_v_c = sp.Matrix([v_c, omega_c])
-_v_c_next = sp.Matrix([v_c_next, omega_c_next])
-_e = sp.Matrix([e_v, e_omega])
-_K = sp.diag(k_v, k_w)
-_delta = sp.Matrix([delta_v, delta_omega])
-_Om = sp.Matrix(Omega)
 
 
 @lru_cache(maxsize=None)
@@ -68,11 +60,11 @@ def inverse_dynamics() -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
            for lhs, rhs in zip(model.lhs, model.rhs)]
     (sol,) = sp.solve(eqs, [v_ref, omega_ref], dict=True)
     u = sp.Matrix([sp.expand(sol[v_ref]), sp.expand(sol[omega_ref])])
-    Y = u.jacobian(_Om)
-    if sp.simplify(Y * _Om - u) != sp.zeros(2, 1):  # the inverse must be linear in Omega
+    Y = u.jacobian(Omega_vec)
+    if sp.simplify(Y * Omega_vec - u) != sp.zeros(2, 1):  # the inverse must be linear in Omega
         raise ArithmeticError("inverse dynamics is not linear in Omega")
     D = sp.diag(Omega[0], Omega[1])
-    return Y, D, sp.expand(Y * _Om - D * _v_next)
+    return Y, D, sp.expand(Y * Omega_vec - D * vel_next)
 
 
 def regressor(next_velocity) -> sp.Matrix:
@@ -84,7 +76,7 @@ def regressor(next_velocity) -> sp.Matrix:
 
 def sigma() -> sp.Matrix:
     """The velocity target of eq. (16): ``v^c(k+1) + K (v^c(k) - v(k))``."""
-    return _v_c_next + _K * (_v_c - _v)
+    return vel_c_next + K_vel * (vel_c - vel)
 
 
 @lru_cache(maxsize=None)
@@ -95,7 +87,7 @@ def control_law() -> tuple[sp.Matrix, sp.Matrix]:
     ``v_d = G Omega`` (eq. 14), which equals ``D sigma + eta`` (eq. 17).
     """
     G = regressor(sigma())
-    return G, sp.expand(G * _Om)
+    return G, sp.expand(G * Omega_vec)
 
 
 @lru_cache(maxsize=None)
@@ -103,7 +95,7 @@ def closed_loop_velocity() -> sp.Matrix:
     """v(k+1) of the true plant (5) driven by ``v_ref = v_d + v_N`` (eq. 18), where v_d uses the
     nominal parameters ``Omega + Omega_tilde`` (eq. 27) and the plant the true Omega."""
     G, _ = control_law()
-    v_d = G * (_Om + sp.Matrix(Omega_tilde))
+    v_d = G * (Omega_vec + sp.Matrix(Omega_tilde))
     u = v_d + v_N
     model = discrete_dynamics_in_omega()
     return sp.simplify(model.rhs.subs({v_ref: u[0], omega_ref: u[1]}))
@@ -113,8 +105,8 @@ def closed_loop_velocity() -> sp.Matrix:
 def ideal_compensation() -> sp.Matrix:
     """The compensator output that makes the loop behave as designed, e(k+1) = -K e(k): the
     derived form of eq. (35), ``-G Omega_tilde - D T0 delta`` (= ``delta_29 - G Omega_tilde``)."""
-    e_next = _v_c_next - closed_loop_velocity()
-    target = -_K * (_v_c - _v)
+    e_next = vel_c_next - closed_loop_velocity()
+    target = -K_vel * (vel_c - vel)
     sol = sp.solve(list(e_next - target), list(v_N), dict=True)[0]
     return sp.simplify(sp.Matrix([sol[v_N[0]], sol[v_N[1]]]))
 
@@ -126,7 +118,7 @@ def closed_loop_velocity_error() -> sp.Eq:
     With ``v_N = w^T xi`` and the ideal compensation written as ``w*^T xi``, the derivation gives
     ``e(k+1) = -K e(k) + D^{-1} w_tilde^T xi`` with ``w_tilde = w* - w``.
     """
-    e_next = _v_c_next - closed_loop_velocity()
+    e_next = vel_c_next - closed_loop_velocity()
     # express v(k) through the error e = v^c - v, and the ideal compensation through w*^T xi
     e_next = e_next.subs({v: v_c - e_v, omega: omega_c - e_omega})
     ideal = ideal_compensation().subs({v: v_c - e_v, omega: omega_c - e_omega})

@@ -15,8 +15,8 @@ import sympy as sp
 
 from .model import kinematic_matrix
 from .symbols import (
-    T0, a, e_omega, e_v, k_x, k_y, l_x, l_y, psi, r_x, r_xref_next, r_y, r_yref_next, rt_x,
-    rt_y,
+    a, e_omega, e_v, e_vec, h_vec, k_x, K_xy, k_y, l_x, l_y, psi, r_x, r_xref_next, r_y,
+    r_yref_next, rt_x, rt_y, T0,
 )
 
 __all__ = [
@@ -32,9 +32,6 @@ __all__ = [
 norm_h, norm_e, norm_H, norm_K, norm_L = sp.symbols("|h~| |e| |H| |K_xy| |L|", nonnegative=True)
 lambda_min = sp.Symbol("lambda_min(I-K_xy^2)", positive=True)
 
-_h = sp.Matrix([rt_x, rt_y])
-_e = sp.Matrix([e_v, e_omega])
-K_xy = sp.diag(k_x, k_y)
 
 
 def H_matrix() -> sp.Matrix:
@@ -42,7 +39,7 @@ def H_matrix() -> sp.Matrix:
     return T0 * kinematic_matrix(psi)
 
 
-def tanh_term(h=_h) -> sp.Matrix:
+def tanh_term(h=h_vec) -> sp.Matrix:
     """The saturated correction L(h~) of eqs. (7)-(9)."""
     return sp.Matrix([l_x * sp.tanh(k_x * h[0] / l_x), l_y * sp.tanh(k_y * h[1] / l_y)])
 
@@ -80,7 +77,7 @@ def position_error_loop(tanh_sign: int = 1, perfect_tracking: bool = False) -> s
     JJ_inv = (J * _kinematic_inverse()).applyfunc(sp.trigsimp)
     moved = JJ_inv * _target(tanh_sign)
     if not perfect_tracking:
-        moved = moved - T0 * J * _e
+        moved = moved - T0 * J * e_vec
     r_next = sp.Matrix([r_x, r_y]) + moved
     return sp.expand(sp.Matrix([r_xref_next, r_yref_next]) - r_next)
 
@@ -90,10 +87,10 @@ def linearized_position_loop(tanh_sign: int = 1) -> tuple[sp.Matrix, sp.Matrix]:
     """Jacobians of (49) at h~ = 0, e = 0: ``(A, B)`` with ``h~(k+1) = A h~ + B e`` (eq. 50)."""
     f = position_error_loop(tanh_sign)
     at0 = {rt_x: 0, rt_y: 0, e_v: 0, e_omega: 0}
-    return (sp.simplify(f.jacobian(_h).subs(at0)), sp.simplify(f.jacobian(_e).subs(at0)))
+    return (sp.simplify(f.jacobian(h_vec).subs(at0)), sp.simplify(f.jacobian(e_vec).subs(at0)))
 
 
-def lyapunov_position(h=_h) -> sp.Expr:
+def lyapunov_position(h=h_vec) -> sp.Expr:
     """The Lyapunov candidate (51), ``V = h~^T h~ / 2``."""
     return (sp.Matrix(h).T * sp.Matrix(h))[0, 0] / 2
 
@@ -102,8 +99,8 @@ def lyapunov_position(h=_h) -> sp.Expr:
 def lyapunov_difference_position() -> sp.Expr:
     """V(k+1) - V(k) of (51) along the linearized loop (50): the derived form of eq. (52)."""
     A, B = linearized_position_loop()
-    h_next = A * _h + B * _e
-    return sp.expand(lyapunov_position(h_next) - lyapunov_position(_h))
+    h_next = A * h_vec + B * e_vec
+    return sp.expand(lyapunov_position(h_next) - lyapunov_position(h_vec))
 
 
 def saturated_tanh_term() -> sp.Matrix:
@@ -116,8 +113,8 @@ def saturated_tanh_term() -> sp.Matrix:
 @lru_cache(maxsize=None)
 def lyapunov_difference_saturated() -> sp.Expr:
     """V(k+1) - V(k) of (51) for saturated corrections, the derived form of eq. (56)."""
-    h_next = -saturated_tanh_term() + H_matrix() * _e
-    return sp.expand(lyapunov_position(h_next) - lyapunov_position(_h))
+    h_next = -saturated_tanh_term() + H_matrix() * e_vec
+    return sp.expand(lyapunov_position(h_next) - lyapunov_position(h_vec))
 
 
 def norm_facts() -> dict[sp.Symbol, sp.Expr]:

@@ -15,6 +15,8 @@ __all__ = [
     "v_next", "omega_next", "r_xref", "r_yref", "r_xref_next", "r_yref_next", "k_x", "k_y",
     "l_x", "l_y", "k_v", "k_w", "eta", "v_c", "omega_c", "v_c_next", "omega_c_next", "e_v",
     "e_omega", "rt_x", "rt_y", "Omega_tilde", "Gamma", "state", "state_next",
+    "vel", "vel_next", "vel_c", "vel_c_next", "e_vec", "e_next_vec", "h_vec", "K_vel", "K_xy",
+    "D_mat", "delta_vel", "Omega_vec", "Omega_tilde_vec",
 ]
 
 _real = dict(real=True)
@@ -47,3 +49,22 @@ k_x, k_y, l_x, l_y, k_v, k_w, eta, Gamma = sp.symbols(
 v_c, omega_c = sp.symbols("v^c_ref omega^c_ref", **_real)
 v_c_next, omega_c_next = sp.symbols("v^c_ref(k+1) omega^c_ref(k+1)", **_real)
 e_v, e_omega = sp.symbols("e_v e_omega", **_real)
+
+# --- the paper's vectors and matrices, built once from the symbols above --------------------------
+#: v(k) = [v, omega], v(k+1), v^c(k), v^c(k+1), e(k) = v^c - v (32), e(k+1).
+vel = sp.Matrix([v, omega])
+vel_next = sp.Matrix([v_next, omega_next])
+vel_c = sp.Matrix([v_c, omega_c])
+vel_c_next = sp.Matrix([v_c_next, omega_c_next])
+e_vec = sp.Matrix([e_v, e_omega])
+e_next_vec = sp.Matrix(sp.symbols("e_v(k+1) e_omega(k+1)", real=True))
+#: h~(k) = r_ref(k) - r(k), the position error of (8).
+h_vec = sp.Matrix([rt_x, rt_y])
+#: K = diag(k_v, k_omega) of (16), K_xy = diag(k_x, k_y) of (50), D = diag(Omega_1, Omega_2).
+K_vel = sp.diag(k_v, k_w)
+K_xy = sp.diag(k_x, k_y)
+D_mat = sp.diag(Omega[0], Omega[1])
+#: delta = [delta_v, delta_omega] of (2); Omega and Omega_tilde as column vectors.
+delta_vel = sp.Matrix([delta_v, delta_omega])
+Omega_vec = sp.Matrix(Omega)
+Omega_tilde_vec = sp.Matrix(Omega_tilde)
