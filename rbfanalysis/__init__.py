@@ -65,6 +65,7 @@ from .plots import (
 from .simulate import (
     STATE_BOUND,
     BatchSummary,
+    CompileWarning,
     DivergenceError,
     Scenario,
     SimulationResult,
@@ -182,6 +183,7 @@ __all__ = [
     "pareto_figure",
     "STATE_BOUND",
     "BatchSummary",
+    "CompileWarning",
     "DivergenceError",
     "Scenario",
     "SimulationResult",

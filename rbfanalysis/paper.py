@@ -21,6 +21,7 @@ from .symbolic import dynamics as dyn
 from .symbolic import kinematics as kin
 from .symbolic import lyapunov as lyap
 from .symbolic import model
+from .symbolic.symbols import latex
 from .symbolic.symbols import (
     a, D_mat, delta_omega, delta_rx, delta_ry, delta_v, delta_vel, e_next_vec, e_omega, e_v, e_vec,
     eta, Gamma, h_vec, k_v, K_vel, k_w, k_x, K_xy, k_y, l_x, l_y, Omega, omega, omega_c,
@@ -65,8 +66,8 @@ class AuditEntry:
         """The JSON form of the DESIGN contract (plus LaTeX of each form)."""
         return {"id": self.id, "status": self.status, "printed": sp.sstr(self.printed),
                 "derived": sp.sstr(self.derived), "difference": sp.sstr(self.difference),
-                "note": self.note, "printed_latex": sp.latex(self.printed),
-                "derived_latex": sp.latex(self.derived)}
+                "note": self.note, "printed_latex": latex(self.printed),
+                "derived_latex": latex(self.derived)}
 
 
 @dataclass(frozen=True)
@@ -151,6 +152,7 @@ def printed_equations() -> dict[str, sp.Basic]:
     xi_S = sp.Matrix(sp.symbols("xi_1:3", positive=True))
     s_v = sp.Symbol("s_v", real=True)
     e_next_v = e_next_vec[0]
+    G = dyn.control_law()[0]  # (15) as derived: (27)-(33) are audited for their algebra
     return {
         "4": T0 * _J * vel + sp.Matrix([r_x, r_y]) + sp.Matrix([delta_rx, delta_ry]),
         "5": sp.Matrix([_O3 / _O1 * omega**2 + _O4 / _O1 * v + v_ref / _O1 + delta_v,
@@ -166,7 +168,7 @@ def printed_equations() -> dict[str, sp.Basic]:
         "10": _printed_regressor(vel_next) * Omega_vec,
         "12": D_mat * vel_next + _printed_eta(),
         "13": _printed_eta(),
-        "14": dyn.control_law()[0] * Omega_vec,
+        "14": G * Omega_vec,
         "15": _printed_regressor(_printed_sigma()),
         "16": _printed_sigma(),
         "17": D_mat * dyn.sigma() + dyn.inverse_dynamics()[2],
@@ -174,12 +176,12 @@ def printed_equations() -> dict[str, sp.Basic]:
         "20": sp.exp(((S - c).T * (S - c))[0, 0] / (2 * Gamma**2)),
         "21": dyn.w_xi,
         "26": -eta * e_next_v * s_v * xi_S,
-        "27": dyn.control_law()[0] * Omega_vec + dyn.control_law()[0] * Omega_tilde_vec,
-        "28": D_mat * dyn.sigma() + dyn.control_law()[0] * Omega_tilde_vec + dyn.inverse_dynamics()[2]
+        "27": G * Omega_vec + G * Omega_tilde_vec,
+        "28": D_mat * dyn.sigma() + G * Omega_tilde_vec + dyn.inverse_dynamics()[2]
         + dyn.v_N,
         "29": D_mat * vel_next + dyn.inverse_dynamics()[2] + delta_vel,
-        "31": D_mat * (vel_next - dyn.sigma()) - (dyn.control_law()[0] * Omega_tilde_vec - dyn.delta_29),
-        "33": (-D_mat * (e_next_vec + K_vel * e_vec) - (dyn.control_law()[0] * Omega_tilde_vec - dyn.delta_29)).subs(
+        "31": D_mat * (vel_next - dyn.sigma()) - (G * Omega_tilde_vec - dyn.delta_29),
+        "33": (-D_mat * (e_next_vec + K_vel * e_vec) - (G * Omega_tilde_vec - dyn.delta_29)).subs(
             {v: v_c - e_v, omega: omega_c - e_omega}),
         "34": dyn.wstar_xi,  # w~^T xi + w^T xi
         "35": dyn.control_law()[0] * Omega_tilde_vec + dyn.delta_29,
@@ -200,7 +202,8 @@ def printed_equations() -> dict[str, sp.Basic]:
         "49": -_L + H * e_vec,
         "50": -K_xy * h_vec + H * e_vec,
         "51": (h_vec.T * h_vec)[0, 0] / 2,
-        "52": (e_vec.T * H.T * H * e_vec - 2 * e_vec.T * H.T * K_xy * h_vec + h_vec.T * K_xy.T * K_xy * h_vec
+        "52": (e_vec.T * H.T * H * e_vec - 2 * e_vec.T * H.T * K_xy * h_vec
+               + h_vec.T * K_xy.T * K_xy * h_vec
                - h_vec.T * h_vec)[0, 0],
         "53": norm_IK2 * kin.norm_h**2 - kin.norm_H**2 * kin.norm_e**2
         - 2 * kin.norm_H * kin.norm_K * kin.norm_e * kin.norm_h,
@@ -246,6 +249,7 @@ def _derived_equations() -> dict[str, sp.Basic]:
     c = sp.Matrix(sp.symbols("c_1:3", real=True))
     dw_v, _ = lyap.weight_gradient_update(2)
     facts = kin.norm_facts()
+    A_50, B_50 = kin.linearized_position_loop(1)
     return {
         "4": sp.Matrix(step[:2]),
         "5": model.discrete_dynamics_in_omega().rhs,
@@ -286,7 +290,7 @@ def _derived_equations() -> dict[str, sp.Basic]:
         "47": lyap.velocity_sufficient_condition(M),
         "48": lyap.velocity_ball_radius(M).subs(lyap.norm_xi_sq, M),
         "49": kin.position_error_loop(1),
-        "50": kin.linearized_position_loop(1)[0] * h_vec + kin.linearized_position_loop(1)[1] * e_vec,
+        "50": A_50 * h_vec + B_50 * e_vec,
         "51": kin.lyapunov_position(),
         "52": kin.lyapunov_difference_position(),
         "53": kin.sufficient_condition_small().subs(kin.lambda_min, facts[kin.lambda_min]),
@@ -434,6 +438,6 @@ def audit_table_markdown(result: AuditResult) -> str:
     """The audit as a Markdown table (with the printed and derived forms in LaTeX)."""
     lines = ["| eq. | status | printed | derived | note |", "|---|---|---|---|---|"]
     for e in result.entries:
-        lines.append(f"| ({e.id}) | {e.status} | ${sp.latex(e.printed)}$ | "
-                     f"${sp.latex(e.derived)}$ | {e.note} |")
+        lines.append(f"| ({e.id}) | {e.status} | ${latex(e.printed)}$ | "
+                     f"${latex(e.derived)}$ | {e.note} |")
     return "\n".join(lines) + "\n"

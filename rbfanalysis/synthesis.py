@@ -48,7 +48,8 @@ from .symbolic.symbols import (
 )
 
 __all__ = [
-    "EQUALITY_TOL", "OBJECTIVES", "CONDITION_FORMS", "DesignSpec", "DEFAULT_SPEC", "load_spec", "spec_from_dict",
+    "EQUALITY_TOL", "OBJECTIVES", "CONDITION_FORMS", "DesignSpec", "DEFAULT_SPEC", "load_spec",
+    "spec_from_dict",
     "Condition", "Certificate", "SolverInfo", "GainDesign", "InfeasibleDesign",
     "model_error_bound", "synthesize", "certify", "robust_stability", "STABILITY_POWER",
     "STABILITY_RADIUS", "Counterexample", "FalsificationResult",
@@ -172,7 +173,8 @@ class DesignSpec:
 
 
 DEFAULT_SPEC = DesignSpec()
-"""The paper's robot and experiment: Pioneer 2-DX, payload 0-6 kg, theta within 10 %, circle (59)."""
+"""The paper's robot and experiment: Pioneer 2-DX, payload 0-6 kg, theta within 10 %, circle
+(59)."""
 
 _SPEC_KEYS = {f for f in DesignSpec.__dataclass_fields__ if f != "robot"}
 _ROBOT_KEYS = {"preset", "theta", "a", "T0", "v_max", "w_max"}
@@ -784,8 +786,11 @@ def falsify(design: GainDesign, starts: int = 8, seed: int = 0) -> Falsification
     maximised over ``|e| >= ball (48)``, ``0 < xi_i <= 1``, ``|w_tilde^T xi| <= u_bar``. Position
     loop: Delta V of V = h~^T h~ / 2 along the derived (49), maximised over
     ``||h~|| >= bound (54)`` and ``||e|| <=`` the velocity ball. Each search region reaches out to
-    100 times the ball's radius; each start runs IPOPT for at most 500 iterations. The balls are those of the design's
-    condition form (corrected or printed), so a printed, wrong bound is exposed.
+    100 times the ball's radius; each start runs IPOPT for at most 500 iterations. The balls are
+    those of the design's condition form (corrected or printed), so a printed, wrong bound is
+    exposed. A maximiser counts only if it re-evaluates (in numpy, after moving it back onto the
+    constraints that the solver meets only to its tolerance) as outside the ball with Delta V > 0;
+    ``best`` holds that re-evaluated Delta V (None if no start converged).
     """
     spec, g = design.spec, design.gains
     rng = np.random.default_rng(seed)
@@ -816,12 +821,14 @@ def falsify(design: GainDesign, starts: int = 8, seed: int = 0) -> Falsification
         return opti, expr, [e, xi, wt], init
 
     val, point = _maximize(build_velocity, starts, rng)
-    best["velocity"] = val
-    # keep only what re-evaluates as a counterexample outside the ball (solver tolerances)
-    if point is not None and val > 1e-12 and abs(point[0][0]) > r_v \
-            and abs(float(point[2] @ point[1])) <= design.u_bar * (1 + 1e-9) \
-            and float(dV_fn(np.concatenate([[point[0][0], g.k_v, Om1, g.eta], point[2],
-                                            point[1]]))) > 0:
+    # keep only what re-evaluates as a point outside the ball within the constraints
+    ok = point is not None and abs(point[0][0]) > r_v \
+        and abs(float(point[2] @ point[1])) <= design.u_bar * (1 + 1e-9)
+    if ok:
+        val = float(dV_fn(np.concatenate([[point[0][0], g.k_v, Om1, g.eta], point[2],
+                                          point[1]])))
+    best["velocity"] = val if ok else None
+    if ok and val > 1e-12:
         found.append(Counterexample("velocity", {"e": float(point[0][0]),
                                                  "xi": point[1].tolist(),
                                                  "w_tilde": point[2].tolist()}, val, r_v))
@@ -848,9 +855,19 @@ def falsify(design: GainDesign, starts: int = 8, seed: int = 0) -> Falsification
         return opti, expr, [h, e, ps], init
 
     val, point = _maximize(build_position, starts, rng)
-    best["position"] = val
-    if point is not None and val > 1e-12 and np.linalg.norm(point[0]) > r_h \
-            and np.linalg.norm(point[1]) <= e_max * (1 + 1e-9):
+    ok = point is not None
+    if ok:
+        # back onto the constraints (IPOPT's tolerance), then Delta V re-evaluated there
+        h, e = point[0], point[1]
+        h = h * max(1.0, r_h * (1 + 1e-4) / max(np.linalg.norm(h), 1e-300))
+        e = e * min(1.0, e_max / max(np.linalg.norm(e), 1e-300))
+        h1 = np.asarray(h_next_fn(np.concatenate([h, e, point[2], [g.k_x, g.k_y, g.l_x, g.l_y,
+                                                                    spec.robot.a,
+                                                                    spec.robot.T0]]))).ravel()
+        val = float((h1 @ h1 - h @ h) / 2)
+        point = [h, e, point[2]]
+    best["position"] = val if ok else None
+    if ok and val > 1e-12:
         found.append(Counterexample("position", {"h": point[0].tolist(), "e": point[1].tolist(),
                                                  "psi": float(point[2][0])}, val, r_h))
     return FalsificationResult(tuple(found), starts, best)

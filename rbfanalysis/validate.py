@@ -299,7 +299,7 @@ def _linear_checks(robot: RobotParams, gains: Gains) -> list[Check]:
     return out
 
 
-# --- Monte Carlo of a design's uncertainty set ------------------------------------------------------
+# --- Monte Carlo of a design's uncertainty set -------------------------------------------------
 
 def _monte_carlo(design: GainDesign, n: int, seed: int, duration: float) -> list[Check]:
     spec = design.spec

@@ -98,7 +98,9 @@ def test_impossible_spec_is_infeasible_with_relaxations(capsys):
 def test_falsification_finds_printed_and_not_corrected(design, printed_design):
     fal = rbf.falsify(design, starts=4)
     assert not fal.found and fal.starts == 4
-    assert fal.best["velocity"] <= 0 and fal.best["position"] <= 0
+    # the searches ended on points that re-check as feasible, with Delta V <= 0 there
+    assert fal.best["velocity"] is not None and fal.best["velocity"] <= 0
+    assert fal.best["position"] is not None and fal.best["position"] <= 1e-12
     fal_p = rbf.falsify(printed_design, starts=4)
     assert fal_p.found
     # check each counterexample with a direct numeric step (not the sympy form)

@@ -20,6 +20,7 @@ from .lyapunov import (
     velocity_ultimate_bound, weight_gradient_update,
 )
 from .model import continuous_model, discrete_model, omega_ratios, omega_solution
+from .symbols import latex
 
 __all__ = [
     "casadi_function", "to_casadi", "to_numpy",
@@ -29,5 +30,5 @@ __all__ = [
     "position_error_loop", "ultimate_bound_large", "ultimate_bound_small",
     "centre_gradient_update", "eq46_solution", "lyapunov_difference_velocity",
     "velocity_ball_radius", "velocity_ultimate_bound", "weight_gradient_update",
-    "continuous_model", "discrete_model", "omega_ratios", "omega_solution",
+    "continuous_model", "discrete_model", "omega_ratios", "omega_solution", "latex",
 ]

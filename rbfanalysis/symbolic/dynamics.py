@@ -36,7 +36,7 @@ v_N = sp.Matrix(sp.symbols("v_N omega_N", real=True))
 v_N_star = sp.Matrix(sp.symbols("v_N^* omega_N^*", real=True))
 #: w^T(k) xi(S(k)) and w*^T xi(S(k)) per channel (v, omega), so that v_N = w_xi (eq. 21).
 w_xi = sp.Matrix(sp.symbols("w_v^Txi w_omega^Txi", real=True))
-wstar_xi = sp.Matrix(sp.symbols("w*vel^Txi w*_omega^Txi", real=True))
+wstar_xi = sp.Matrix(sp.symbols("w*_v^Txi w*_omega^Txi", real=True))
 #: The lumped disturbance of eq. (29).
 delta_29 = sp.Matrix(sp.symbols("delta_29v delta_29omega", real=True))
 

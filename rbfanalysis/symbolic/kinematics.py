@@ -28,7 +28,8 @@ __all__ = [
     "ultimate_bound_large", "norm_dref", "norm_h0", "command_bound",
 ]
 
-#: Norm symbols: ||h~(k)||, ||e(k)||, ||H||, ||K_xy||, ||L||, and the least eigenvalue of I - K_xy^2.
+#: Norm symbols: ||h~(k)||, ||e(k)||, ||H||, ||K_xy||, ||L||, and the least eigenvalue of
+#: I - K_xy^2.
 norm_h, norm_e, norm_H, norm_K, norm_L = sp.symbols("|h~| |e| |H| |K_xy| |L|", nonnegative=True)
 lambda_min = sp.Symbol("lambda_min(I-K_xy^2)", positive=True)
 

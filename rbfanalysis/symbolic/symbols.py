@@ -16,7 +16,7 @@ __all__ = [
     "l_x", "l_y", "k_v", "k_w", "eta", "v_c", "omega_c", "v_c_next", "omega_c_next", "e_v",
     "e_omega", "rt_x", "rt_y", "Omega_tilde", "Gamma", "state", "state_next",
     "vel", "vel_next", "vel_c", "vel_c_next", "e_vec", "e_next_vec", "h_vec", "K_vel", "K_xy",
-    "D_mat", "delta_vel", "Omega_vec", "Omega_tilde_vec",
+    "D_mat", "delta_vel", "Omega_vec", "Omega_tilde_vec", "latex",
 ]
 
 _real = dict(real=True)
@@ -68,3 +68,33 @@ D_mat = sp.diag(Omega[0], Omega[1])
 delta_vel = sp.Matrix([delta_v, delta_omega])
 Omega_vec = sp.Matrix(Omega)
 Omega_tilde_vec = sp.Matrix(Omega_tilde)
+
+
+# --- LaTeX -------------------------------------------------------------------------------------
+#: LaTeX for the symbol names that sympy's printer cannot split on its own (by symbol name).
+_TEX = {
+    "v(k+1)": r"v(k+1)", "omega(k+1)": r"\omega(k+1)", "r_x(k+1)": r"r_x(k+1)",
+    "r_y(k+1)": r"r_y(k+1)", "psi(k+1)": r"\psi(k+1)",
+    "v^c_ref": r"v^c_{ref}", "omega^c_ref": r"\omega^c_{ref}",
+    "v^c_ref(k+1)": r"v^c_{ref}(k+1)", "omega^c_ref(k+1)": r"\omega^c_{ref}(k+1)",
+    "r_xref": r"r_{x,ref}", "r_yref": r"r_{y,ref}",
+    "r_xref(k+1)": r"r_{x,ref}(k+1)", "r_yref(k+1)": r"r_{y,ref}(k+1)",
+    "r_xref(k+2)": r"r_{x,ref}(k+2)", "r_yref(k+2)": r"r_{y,ref}(k+2)",
+    "e_v(k+1)": r"e_v(k+1)", "e_omega(k+1)": r"e_\omega(k+1)",
+    "w_v^Txi": r"\mathbf{w}_v^T\xi", "w_omega^Txi": r"\mathbf{w}_\omega^T\xi",
+    "w*_v^Txi": r"\mathbf{w}_v^{*T}\xi", "w*_omega^Txi": r"\mathbf{w}_\omega^{*T}\xi",
+    "v_N^*": r"v_N^*", "omega_N^*": r"\omega_N^*",
+    "delta_29v": r"\delta_{29,v}", "delta_29omega": r"\delta_{29,\omega}",
+    "ubar": r"\bar{u}", "|xi|^2": r"\|\xi\|^2", "|e|": r"\|e\|", "|h~|": r"\|\tilde{h}\|",
+    "|H|": r"\|H\|", "|K_xy|": r"\|K_{xy}\|", "|L|": r"\|L\|",
+    "|Deltar_ref|": r"\|\Delta r_{ref}\|", "|h~_0|": r"\|\tilde{h}_0\|",
+    "lambda_min(I-K_xy^2)": r"\lambda_{min}(I - K_{xy}^2)", "k_max": r"k_{max}",
+    **{f"Omegatilde_{i}": rf"\tilde{{\Omega}}_{i}" for i in range(1, 7)},
+}
+
+
+def latex(expr) -> str:
+    """LaTeX of a derived expression, with readable names for the package's symbols."""
+    free = expr.free_symbols if hasattr(expr, "free_symbols") else set()
+    names = {s: _TEX[s.name] for s in free if s.name in _TEX}
+    return sp.latex(expr, symbol_names=names)
