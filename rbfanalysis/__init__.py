@@ -103,6 +103,7 @@ from .params import (
     RobotParams,
     eta_from_eq46,
     omega_from_theta,
+    robot_from_table,
 )
 
 __version__ = "0.1.0"
@@ -124,6 +125,7 @@ __all__ = [
     "RobotParams",
     "eta_from_eq46",
     "omega_from_theta",
+    "robot_from_table",
     "CONTROLLER_KINDS",
     "UPDATE_SIGNS",
     "ControllerStack",

@@ -19,7 +19,7 @@ Omega_4 and Omega_6 columns (see :func:`rbfanalysis.audit`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -36,6 +36,7 @@ __all__ = [
     "PIONEER_3DX",
     "ROBOT_PRESETS",
     "PAPER_GAINS",
+    "robot_from_table",
 ]
 
 
@@ -233,3 +234,29 @@ def _paper_gains() -> Gains:
 
 PAPER_GAINS = _paper_gains()
 """Default gains for the paper's experiment: eta and k_w from eq. (46) with k_v = 0.5."""
+
+
+def robot_from_table(value, where: str = "robot") -> RobotParams:
+    """A robot from a configuration file: a preset name, or a table with ``preset`` (default
+    ``"pioneer_2dx"``) and overrides of :class:`RobotParams` fields.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> rbf.robot_from_table({"preset": "pioneer_3dx", "a": 0.15}).a
+    0.15
+    """
+    if isinstance(value, str):
+        value = {"preset": value}
+    if not isinstance(value, dict):
+        raise ValueError(f"{where} must be a preset name or a table")
+    table = dict(value)
+    preset = table.pop("preset", "pioneer_2dx")
+    if preset not in ROBOT_PRESETS:
+        raise ValueError(f"{where}.preset must be one of {sorted(ROBOT_PRESETS)}; got {preset!r}")
+    known = {f.name for f in fields(RobotParams)}
+    for key in table:
+        if key not in known:
+            raise ValueError(f"unknown field {where}.{key} (accepted: preset, "
+                             f"{', '.join(sorted(known))})")
+    return replace(ROBOT_PRESETS[preset], **table) if table else ROBOT_PRESETS[preset]

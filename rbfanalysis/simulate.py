@@ -39,7 +39,7 @@ import numpy as np
 
 from .controllers import CONTROLLER_KINDS, UPDATE_SIGNS, _controller_step, _params, init_rbf
 from .disturbances import Disturbances, Noise, Payload, Slip
-from .params import PAPER_GAINS, PIONEER_2DX, ROBOT_PRESETS, Gains, RobotParams
+from .params import PAPER_GAINS, PIONEER_2DX, Gains, RobotParams, robot_from_table
 from .plant import CASADI_OPS, FIDELITIES, NUMPY_OPS, Friction, _plant_step
 from .trajectories import Trajectory
 
@@ -845,26 +845,7 @@ def scenario_from_dict(data: dict) -> Scenario:
         if key not in known:
             raise ValueError(f"unknown field {key} (accepted: {', '.join(sorted(known))})")
     kw = {}
-    robot = data.pop("robot", "pioneer_2dx")
-    if isinstance(robot, str):
-        if robot not in ROBOT_PRESETS:
-            raise ValueError(f"robot must be one of {sorted(ROBOT_PRESETS)}; got {robot!r}")
-        kw["robot"] = ROBOT_PRESETS[robot]
-    elif isinstance(robot, dict):
-        robot = dict(robot)
-        preset = robot.pop("preset", "pioneer_2dx")
-        if preset not in ROBOT_PRESETS:
-            raise ValueError(f"robot.preset must be one of {sorted(ROBOT_PRESETS)}; "
-                             f"got {preset!r}")
-        base = ROBOT_PRESETS[preset]
-        merged = {f.name: getattr(base, f.name) for f in fields(RobotParams)}
-        for key in robot:
-            if key not in merged:
-                raise ValueError(f"unknown field robot.{key}")
-        merged.update(robot)
-        kw["robot"] = _from_table(RobotParams, merged, "robot")
-    else:
-        raise ValueError("robot must be a preset name or a table")
+    kw["robot"] = robot_from_table(data.pop("robot", "pioneer_2dx"))
     kw["trajectory"] = _from_table(Trajectory, data.pop("trajectory"), "trajectory")
     gains = data.pop("gains", {})
     if not isinstance(gains, dict):

@@ -36,7 +36,7 @@ import sympy as sp
 
 from ._checks import in_range, integer
 from .disturbances import Payload, payload_theta
-from .params import PIONEER_2DX, ROBOT_PRESETS, Gains, RobotParams
+from .params import PIONEER_2DX, Gains, RobotParams, robot_from_table
 from .paper import printed_equations
 from .symbolic import dynamics as dyn
 from .symbolic import kinematics as kin
@@ -177,7 +177,6 @@ DEFAULT_SPEC = DesignSpec()
 (59)."""
 
 _SPEC_KEYS = {f for f in DesignSpec.__dataclass_fields__ if f != "robot"}
-_ROBOT_KEYS = {"preset", "theta", "a", "T0", "v_max", "w_max"}
 
 
 def spec_from_dict(data: dict) -> DesignSpec:
@@ -187,14 +186,7 @@ def spec_from_dict(data: dict) -> DesignSpec:
     unknown = set(data) - {"robot", "design"}
     if unknown:
         raise ValueError(f"unknown table(s) {sorted(unknown)}; expected 'robot' and 'design'")
-    robot_tab = dict(data.get("robot", {}))
-    bad = set(robot_tab) - _ROBOT_KEYS
-    if bad:
-        raise ValueError(f"unknown robot key(s) {sorted(bad)}; accepted: {sorted(_ROBOT_KEYS)}")
-    preset = robot_tab.pop("preset", "pioneer_2dx")
-    if preset not in ROBOT_PRESETS:
-        raise ValueError(f"robot.preset must be one of {sorted(ROBOT_PRESETS)}; got {preset!r}")
-    robot = replace(ROBOT_PRESETS[preset], **robot_tab) if robot_tab else ROBOT_PRESETS[preset]
+    robot = robot_from_table(data.get("robot", "pioneer_2dx"))
     design = dict(data.get("design", {}))
     bad = set(design) - _SPEC_KEYS
     if bad:
