@@ -88,6 +88,7 @@ from .synthesis import (
     load_spec,
     model_error_bound,
     pareto_front,
+    robust_stability,
     synthesize,
 )
 from .validate import Check, ValidationReport, validate
@@ -206,6 +207,7 @@ __all__ = [
     "load_spec",
     "model_error_bound",
     "pareto_front",
+    "robust_stability",
     "synthesize",
     "Check",
     "ValidationReport",

@@ -211,3 +211,15 @@ def test_default_design_in_the_paper_experiment(design):
     assert np.all(np.abs(res.v_ref[k0:, 0]) <= robot.v_max)
     assert np.all(np.abs(res.v_ref[k0:, 1]) <= robot.w_max)
     assert res.saturated[k0:].sum() == 0
+
+
+def test_uncertainty_points_become_constraints(design):
+    """Without the robust step the program's optimum is unstable somewhere in the uncertainty set
+    (checked by the eigenvalues of the linearized cascade); the robust synthesis added those
+    points as constraints and its design is stable over the whole set."""
+    plain = rbf.synthesize(robust=False)
+    rho_plain = rbf.robust_stability(plain.spec, plain.gains).spectral_radius
+    assert np.nanmax(rho_plain) > 1
+    assert design.uncertainty_checked[0] > 0 and design.uncertainty_checked[-1] == 0
+    rho = rbf.robust_stability(design.spec, design.gains).spectral_radius
+    assert np.all(rho < 1)
