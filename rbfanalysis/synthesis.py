@@ -108,6 +108,11 @@ class DesignSpec:
     margin : float
         Margin the solver keeps on every inequality, relative to its limit (absolute where the
         limit is 0), > 0.
+    position_gain_range : tuple of float
+        Range allowed for k_x and k_y, within [0, 1]. With the printed tanh sign of (7) every
+        certified quantity improves as k_x, k_y -> 0, so the objectives drive them to the lower
+        end (a deadbeat position loop, commands ``(r_ref(k+1) - r(k)) / T0``); raise the lower end
+        to keep a softer loop.
     """
 
     robot: RobotParams = PIONEER_2DX
@@ -124,6 +129,7 @@ class DesignSpec:
     weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
     conditions: str = "corrected"
     margin: float = 1e-3
+    position_gain_range: tuple[float, float] = (0.0, 1.0)
 
     def __post_init__(self):
         if not isinstance(self.robot, RobotParams):
@@ -147,6 +153,10 @@ class DesignSpec:
         if self.conditions not in CONDITION_FORMS:
             raise ValueError(f"conditions must be one of {CONDITION_FORMS}; got "
                              f"{self.conditions!r}")
+        lo_k, hi_k = (float(x) for x in self.position_gain_range)
+        in_range("position_gain_range[0]", lo_k, 0.0, 1.0, low_open=False)
+        in_range("position_gain_range[1]", hi_k, lo_k, 1.0, high_open=False)
+        object.__setattr__(self, "position_gain_range", (lo_k, hi_k))
         w = tuple(float(x) for x in self.weights)
         if len(w) != 3 or not all(math.isfinite(x) and x >= 0 for x in w):
             raise ValueError(f"weights must be 3 numbers >= 0; got {self.weights!r}")
@@ -191,7 +201,7 @@ def spec_from_dict(data: dict) -> DesignSpec:
     bad = set(design) - _SPEC_KEYS
     if bad:
         raise ValueError(f"unknown design key(s) {sorted(bad)}; accepted: {sorted(_SPEC_KEYS)}")
-    for key in ("payload_range", "weights"):
+    for key in ("payload_range", "weights", "position_gain_range"):
         if key in design:
             design[key] = tuple(design[key])
     return DesignSpec(robot=robot, **design)
@@ -324,9 +334,11 @@ def _conditions(spec: DesignSpec) -> list[_ConditionForm]:
         _ConditionForm("eq46_w: eta = k_w/Omega_2", eta - eq46.subs({ch.k: k_w, ch.Omega: Om[1]}),
                        "==", 0.0),
     ]
-    for name, k in (("k_x", k_x), ("k_y", k_y), ("k_v", k_v), ("k_w", k_w)):
-        conds.append(_ConditionForm(f"{name} > 0", k, ">=", 0.0))
-        conds.append(_ConditionForm(f"{name} < 1", k, "<=", 1.0))
+    lo, hi = spec.position_gain_range
+    for name, k, low, high in (("k_x", k_x, lo, hi), ("k_y", k_y, lo, hi),
+                               ("k_v", k_v, 0.0, 1.0), ("k_w", k_w, 0.0, 1.0)):
+        conds.append(_ConditionForm(f"{name} > {low:g}", k, ">=", low))
+        conds.append(_ConditionForm(f"{name} < {high:g}", k, "<=", high))
     conds += [
         _ConditionForm("lyapunov_v (47): 1 - k_v^2 - eta^2 M > 0" if spec.conditions ==
                        "corrected" else "lyapunov_v (48): q_v - eta^2 > 0",

@@ -144,6 +144,8 @@ def test_pareto_front_trades_learning_rate_for_bound():
     (dict(objective="best"), "objective"),
     (dict(conditions="mine"), "conditions"),
     (dict(position_bound_target=-1.0), "position_bound_target"),
+    (dict(position_gain_range=(0.5, 0.2)), "position_gain_range"),
+    (dict(position_gain_range=(0.0, 1.5)), "position_gain_range"),
 ])
 def test_spec_validation(kwargs, match):
     with pytest.raises(ValueError, match=match):
@@ -223,3 +225,10 @@ def test_uncertainty_points_become_constraints(design):
     assert design.uncertainty_checked[0] > 0 and design.uncertainty_checked[-1] == 0
     rho = rbf.robust_stability(design.spec, design.gains).spectral_radius
     assert np.all(rho < 1)
+
+
+def test_position_gain_range_is_respected():
+    design = rbf.synthesize(rbf.DesignSpec(position_gain_range=(0.3, 0.7)))
+    assert isinstance(design, rbf.GainDesign) and design.certificate.holds
+    for k in (design.gains.k_x, design.gains.k_y):
+        assert 0.3 < k < 0.7
