@@ -27,25 +27,27 @@ from .experiment import (
 )
 from .linear import (
     DIRECTIONS,
-    FloquetResult,
     FrequencyResponse,
     FrozenCompensator,
     LinearLoop,
     OperatingPoint,
     PoleAnalysis,
     PoleSweep,
-    StabilityMap,
     TimeResponses,
-    UncertaintyResult,
     analyze,
     closed_loop_nlsys,
-    floquet,
     frequency_response,
     linearize_loop,
     pole_sweep,
     promised_poles,
-    stability_map,
     time_responses,
+)
+from .robustness import (
+    FloquetResult,
+    StabilityMap,
+    UncertaintyResult,
+    floquet,
+    stability_map,
     uncertainty_sweep,
 )
 from .plant import FIDELITIES, Friction, Plant, continuous_rhs, euler_step, rk4_step

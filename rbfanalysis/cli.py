@@ -231,10 +231,8 @@ def _parse_gains(text: str | None):
 
 def _cmd_analyze(args) -> int:
     from .disturbances import Disturbances, Payload
-    from .linear import (
-        OperatingPoint, analyze, floquet, frequency_response, pole_sweep, stability_map,
-        time_responses, uncertainty_sweep,
-    )
+    from .linear import OperatingPoint, analyze, frequency_response, pole_sweep, time_responses
+    from .robustness import floquet, stability_map, uncertainty_sweep
     from .params import PIONEER_2DX
     from .trajectories import circle, line, setpoint
 

@@ -613,7 +613,7 @@ def robust_stability(spec: DesignSpec, gains: Gains, n_random: int = 16, seed: i
 
     Returns :class:`rbfanalysis.UncertaintyResult`.
     """
-    from .linear import uncertainty_sweep
+    from .robustness import uncertainty_sweep
     masses = tuple(sorted(set(spec.payload_range)))
     return uncertainty_sweep(_operating_point(spec, gains), masses=masses,
                              rel_error=spec.theta_rel_error, n_random=n_random, seed=seed)
