@@ -76,17 +76,16 @@ from .simulate import (
     simulate,
     simulate_batch,
 )
+from .falsification import Counterexample, FalsificationResult, falsify
 from .synthesis import (
     DEFAULT_SPEC,
     Certificate,
     Condition,
     DesignSpec,
-    FalsificationResult,
     GainDesign,
     InfeasibleDesign,
     ParetoFront,
     certify,
-    falsify,
     load_spec,
     model_error_bound,
     pareto_front,
@@ -200,6 +199,7 @@ __all__ = [
     "Certificate",
     "Condition",
     "DesignSpec",
+    "Counterexample",
     "FalsificationResult",
     "GainDesign",
     "InfeasibleDesign",

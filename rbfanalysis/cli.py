@@ -159,7 +159,8 @@ def _cmd_simulate(args) -> int:
 
 def _cmd_design(args) -> int:
     from .plots import pareto_figure, save_figure
-    from .synthesis import DEFAULT_SPEC, GainDesign, falsify, load_spec, pareto_front, synthesize
+    from .falsification import falsify
+    from .synthesis import DEFAULT_SPEC, GainDesign, load_spec, pareto_front, synthesize
 
     spec = load_spec(args.spec) if args.spec is not None else DEFAULT_SPEC
     out = _out_dir(args)
