@@ -353,9 +353,10 @@ _NOTES: dict[str, tuple[str, str]] = {
                "the e^2 term has q of (42) with the wrong sign and the k cross term the wrong "
                "sign"),
     "45": ("", "the k cross term enters with the opposite sign (it follows (44))"),
-    "46": ("", "with the corrected (37) the cross terms are -2(k/Omega + eta) e w~^T xi: no "
-               "eta > 0 cancels them; the printed eta = k/Omega works only with the sign error of "
-               "(37). The corrected bound keeps the cross term"),
+    "46": ("", "with the corrected (37) and the update (43) the cross terms are -2(k/Omega + "
+               "eta) e w~^T xi: no eta > 0 cancels them; the printed eta = k/Omega cancels them "
+               "only with the sign error of (37) (or with the printed sign of (26), which the "
+               "gradient (23)-(25) contradicts). The corrected bound (48) keeps the cross term"),
     "47": ("", "the cross term does not cancel: (1-k^2-eta^2||xi||^2) e^2 - 2(k/Omega+eta)|e| "
                "ubar - ubar^2/Omega^2 > 0"),
     "48": ("", "radius ubar (k/O + eta + sqrt((k/O+eta)^2 + (1-k^2-eta^2 M)/O^2)) / (1-k^2-eta^2 "
