@@ -442,3 +442,12 @@ def test_audit_json_contract():
     for e in d["equations"]:
         assert {"id", "status", "printed", "derived", "difference", "note"} <= set(e)
         assert isinstance(e["id"], str)
+
+
+def test_readme_lists_every_finding():
+    """The README's table of findings is the audit's (regenerate it when a note changes)."""
+    from pathlib import Path
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    for e in AUDIT.entries:
+        if e.status == "inconsistent":
+            assert f"| ({e.id}) | {e.note} |" in readme, e.id
