@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._checks import integer, nonnegative, positive
 from .controllers import CONTROLLER_KINDS, UPDATE_SIGNS, _controller_step, _params, init_rbf
 from .disturbances import Disturbances, Noise, Payload, Slip
 from .params import PAPER_GAINS, PIONEER_2DX, Gains, RobotParams, robot_from_table
@@ -140,25 +141,15 @@ class Scenario:
                           ("trajectory", Trajectory), ("gains", Gains)):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"{name} must be a {cls.__name__}")
-        duration = float(self.duration)
-        if not math.isfinite(duration) or duration <= 0:
-            raise ValueError(f"duration must be a finite number > 0 (s); got {self.duration!r}")
+        duration = positive("duration", self.duration)
         object.__setattr__(self, "duration", duration)
         if round(duration / self.robot.T0) < 1:
             raise ValueError(f"duration must cover at least one sample of {self.robot.T0} s")
-        seed = self.seed
-        if isinstance(seed, bool) or not float(seed).is_integer() or seed < 0:
-            raise ValueError(f"seed must be an integer >= 0; got {seed!r}")
-        object.__setattr__(self, "seed", int(seed))
+        object.__setattr__(self, "seed", integer("seed", self.seed, 0))
         if self.fidelity not in FIDELITIES:
             raise ValueError(f"fidelity must be one of {FIDELITIES}; got {self.fidelity!r}")
-        if isinstance(self.substeps, bool) or int(self.substeps) != self.substeps \
-                or self.substeps < 1:
-            raise ValueError(f"substeps must be an integer >= 1; got {self.substeps!r}")
-        t_on = float(self.t_on)
-        if not math.isfinite(t_on) or t_on < 0:
-            raise ValueError(f"t_on must be a finite number >= 0 (s); got {self.t_on!r}")
-        object.__setattr__(self, "t_on", t_on)
+        object.__setattr__(self, "substeps", integer("substeps", self.substeps, 1))
+        object.__setattr__(self, "t_on", nonnegative("t_on", self.t_on))
         x0 = tuple(float(v) for v in np.ravel(np.asarray(self.initial_state, dtype=float)))
         if len(x0) != 5 or not all(math.isfinite(v) for v in x0):
             raise ValueError(f"initial_state must be 5 finite numbers; got {self.initial_state!r}")
