@@ -127,13 +127,26 @@ def paper_figures(with_nn: SimulationResult, without_nn: SimulationResult, out_d
 
 def pareto_figure(front) -> Figure:
     """The trade-off of :func:`rbfanalysis.pareto_front`: learning rate eta against the smallest
-    certified ultimate bound on the position error."""
+    certified ultimate bound on the position error.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> fig = rbf.pareto_figure(rbf.pareto_front(n_points=3))
+    >>> fig.axes[0].get_xlabel()[:13]
+    'learning rate'
+    """
     fig = Figure(figsize=(6, 4))
     ax = fig.add_subplot()
     ok = np.asarray(front.feasible, dtype=bool)
     ax.plot(front.eta[ok], 1e3 * front.position_bound[ok], "o-", label="certified designs")
-    ax.axhline(1e3 * front.spec.position_bound_target, color="k", ls="--", lw=0.8,
-               label="target")
+    target = 1e3 * front.spec.position_bound_target
+    if ok.any() and target > 3 * np.nanmax(1e3 * front.position_bound[ok]):
+        # far above the front: a line there would flatten the curve; say it instead
+        ax.text(0.02, 0.95, f"target: {target:g} mm", transform=ax.transAxes, va="top",
+                fontsize=8)
+    else:
+        ax.axhline(target, color="k", ls="--", lw=0.8, label="target")
     ax.set_xlabel(r"learning rate $\eta$ (= $k_v/\Omega_1$, eq. 46)")
     ax.set_ylabel(r"ultimate bound on $\|\tilde h\|$ (54), mm")
     ax.set_title(f"Pareto front ({front.spec.conditions} conditions)")
