@@ -102,9 +102,19 @@ def _cmd_reproduce(args) -> int:
     out = Path(args.out if args.out is not None else DEFAULT_OUT)
     if out.exists() and not out.is_dir():
         raise BadInput(f"--out must be a directory; {out} is a file")
+    if args.designed and args.gains:
+        raise BadInput("--designed and --gains exclude each other")
+    if args.designed:
+        from .synthesis import GainDesign, synthesize
+        design = synthesize()
+        if not isinstance(design, GainDesign):  # pragma: no cover - the default spec is feasible
+            raise BadInput("--designed: the default design spec is infeasible")
+        gains = design.gains
+    else:
+        gains = _parse_gains(args.gains)
     try:
         res = reproduce(update_sign=args.update_sign, duration=args.duration,
-                        fidelity=args.fidelity, seed=args.seed)
+                        fidelity=args.fidelity, seed=args.seed, gains=gains)
     except DivergenceError as exc:
         sys.stderr.write(f"rbfanalysis reproduce: {exc}\n")
         return EXIT_CHECK_FAILED
@@ -362,6 +372,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="sign of the weight update (default: the derived one)")
     p.add_argument("--fidelity", choices=("euler", "continuous"), default="euler")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--gains", metavar="NAME=VALUE,...",
+                   help="override PAPER_GAINS, e.g. k_x=0.3,k_v=0.4 (k_w and eta are not "
+                        "adjusted to eq. 46)")
+    p.add_argument("--designed", action="store_true",
+                   help="use the gains of the built-in synthesis (rbfanalysis design)")
     p.set_defaults(func=_cmd_reproduce)
 
     p = sub.add_parser("simulate", help="one run from a TOML scenario; writes a CSV")

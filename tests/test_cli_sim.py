@@ -80,3 +80,25 @@ saturation = false
     capsys.readouterr()
     assert main(["simulate", str(sc), "--out", str(tmp_path)]) == 1
     assert "diverged at step" in capsys.readouterr().err
+
+
+def test_reproduce_with_designed_and_given_gains(tmp_path, capsys):
+    import rbfanalysis as rbf
+
+    assert main(["reproduce", "--designed", "--duration", "100", "--json",
+                 "--out", str(tmp_path / "d")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    design = rbf.synthesize().gains
+    assert out["gains"]["k_v"] == pytest.approx(design.k_v, rel=1e-12)
+    assert main(["reproduce", "--gains", "k_x=0.3,k_v=0.4", "--duration", "100", "--json",
+                 "--out", str(tmp_path / "g")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["gains"]["k_x"] == 0.3 and out["gains"]["k_v"] == 0.4
+
+
+@pytest.mark.parametrize("argv,field", [(["--gains", "k_x=2"], "k_x"),
+                                        (["--gains", "kx=0.3"], "--gains"),
+                                        (["--gains", "k_x=0.3", "--designed"], "--designed")])
+def test_reproduce_bad_gains_exit_2(tmp_path, capsys, argv, field):
+    assert main(["reproduce", *argv, "--out", str(tmp_path)]) == 2
+    assert field in capsys.readouterr().err
