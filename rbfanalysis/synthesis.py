@@ -477,7 +477,7 @@ def _initial_guess(spec: DesignSpec) -> np.ndarray:
 def _objective(spec: DesignSpec, z, bound_ca):
     Om1 = float(spec.robot.Omega[0])
     b = bound_ca(z) / spec.position_bound_target
-    kmax = z[7] + z[4] + z[5]  # sum of the loops' contraction factors
+    decay = z[7] + z[4] + z[5]  # the position and velocity loops' contraction factors
     # l_x, l_y enter no corrected condition: keep them at the largest initial error, where the
     # tanh of (7) is still near its linear range
     reg = 1e-4 * ((z[2] - spec.max_initial_error) ** 2 + (z[3] - spec.max_initial_error) ** 2)
@@ -486,9 +486,9 @@ def _objective(spec: DesignSpec, z, bound_ca):
     if spec.objective == "smallest_bound":
         return b + reg
     if spec.objective == "fastest_decay":
-        return kmax + 1e-3 * b + reg
+        return decay + 1e-3 * b + reg
     w1, w2, w3 = spec.weights
-    return w1 * b + w2 * kmax - w3 * z[6] * Om1 + reg
+    return w1 * b + w2 * decay - w3 * z[6] * Om1 + reg
 
 
 def _required_margin(spec: DesignSpec, c: _ConditionForm) -> float:
