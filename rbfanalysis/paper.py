@@ -106,8 +106,12 @@ def _simplify(expr):
 def _entry(eq_id, printed, derived, note_ok, note_bad) -> AuditEntry:
     # sign() would be rewritten as Piecewise by simplify: keep such differences as they are
     diff = printed - derived
-    diff = sp.expand(diff) if diff.has(sp.sign) else _simplify(diff)
-    ok = _is_zero(diff)
+    if diff.has(sp.sign):
+        diff = sp.expand(diff)
+        ok = _is_zero(diff)
+    else:
+        diff = _simplify(diff)  # already simplified: zero shows as zero
+        ok = all(x == 0 for x in diff) if isinstance(diff, sp.MatrixBase) else diff == 0
     return AuditEntry(eq_id, printed, derived, diff, CONSISTENT if ok else INCONSISTENT,
                       note_ok if ok else note_bad)
 

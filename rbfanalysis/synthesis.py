@@ -230,6 +230,7 @@ def _ideal_compensation_fn():
     return to_numpy(expr, args)
 
 
+@lru_cache(maxsize=32)
 def model_error_bound(spec: DesignSpec) -> float:
     """Largest ideal compensation (35), derived, over the uncertainty set on the steady circle.
 
