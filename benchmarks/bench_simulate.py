@@ -36,7 +36,7 @@ def python_control_loop(sc: rbf.Scenario):
     cv, bv, cw, bw = d.friction.as_tuple()
     vmax, wmax = (robot.v_max, robot.w_max) if d.saturation else (np.inf, np.inf)
     s_tanh = float(sc.tanh_sign)
-    us = 1.0 if sc.update_sign == "derived" else -1.0
+    us = -1.0 if sc.update_law == "printed" else 1.0
     eta = g.eta
     eta_c = 0.1 * g.eta if sc.centre_rate is None else sc.centre_rate
     sgn = np.asarray(sc.sign_dv, dtype=float)
@@ -149,7 +149,7 @@ def main(argv=None):
     if args.duration is not None:
         sc = sc.replace(duration=args.duration)
     N = sc.n_steps
-    U = sc._inputs()          # the same pre-drawn reference, noise, slip, switch-on sequences
+    U = sc.inputs()          # the same pre-drawn reference, noise, slip, switch-on sequences
 
     # (a) python-control
     loop, x0 = python_control_loop(sc)

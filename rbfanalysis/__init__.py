@@ -1,223 +1,36 @@
 """rbfanalysis: the RBF neural compensator of Rossomando, Soria and Carelli (2011), derived,
-audited, analysed and simulated.
+audited, analysed, tuned and simulated.
 
-Use as ``import rbfanalysis as rbf``; every public name is re-exported here one by one.
+Use as ``import rbfanalysis as rbf``. The public API is flat, like python-control's: every
+module lists its public names in ``__all__`` and they are re-exported here (the package's
+``__all__`` is their union, so nothing else leaks).
 """
 
 from . import symbolic
-from .paper import AuditEntry, AuditResult, audit, audit_table_markdown, audit_table_text
-from .controllers import (
-    CONTROLLER_KINDS,
-    UPDATE_SIGNS,
-    ControllerStack,
-    InverseDynamicsController,
-    KinematicController,
-    RBFCompensator,
-    init_rbf,
-)
-from .disturbances import Disturbances, Noise, Payload, Slip, payload_theta
-from .experiment import (
-    LAP,
-    PAPER_DISTURBANCES,
-    PAPER_DURATION,
-    PAPER_T_ON,
-    ReproduceResult,
-    paper_scenario,
-    reproduce,
-)
-from .linear import (
-    DIRECTIONS,
-    FrequencyResponse,
-    FrozenCompensator,
-    LinearLoop,
-    OperatingPoint,
-    PoleAnalysis,
-    PoleSweep,
-    TimeResponses,
-    analyze,
-    closed_loop_nlsys,
-    frequency_response,
-    linearize_loop,
-    pole_sweep,
-    promised_poles,
-    time_responses,
-)
-from .robustness import (
-    FloquetResult,
-    StabilityMap,
-    UncertaintyResult,
-    floquet,
-    stability_map,
-    uncertainty_sweep,
-)
-from .plant import FIDELITIES, Friction, Plant, continuous_rhs, euler_step, rk4_step
-from .plots import (
-    paper_figures,
-    plot_distance_error,
-    plot_positions,
-    plot_poles,
-    plot_stability_map,
-    plot_singular_values,
-    plot_time_responses,
-    plot_speeds,
-    plot_trajectory,
-    pareto_figure,
-    save_figure,
-)
-from .simulate import (
-    STATE_BOUND,
-    BatchSummary,
-    CompileWarning,
-    DivergenceError,
-    Scenario,
-    SimulationResult,
-    load_scenario,
-    scenario_from_dict,
-    simulate,
-    simulate_batch,
-)
-from .falsification import Counterexample, FalsificationResult, falsify
-from .synthesis import (
-    DEFAULT_SPEC,
-    Certificate,
-    Condition,
-    DesignSpec,
-    GainDesign,
-    InfeasibleDesign,
-    ParetoFront,
-    certify,
-    load_spec,
-    model_error_bound,
-    pareto_front,
-    robust_stability,
-    synthesize,
-)
-from .validate import Check, ValidationReport, validate
-from .trajectories import TRAJECTORY_KINDS, Trajectory, circle, figure_eight, line, setpoint
-from .params import (
-    PAPER_GAINS,
-    PIONEER_2DX,
-    PIONEER_2DX_NO_COMPUTER,
-    PIONEER_3DX,
-    PIONEER_3DX_LASER,
-    ROBOT_PRESETS,
-    Gains,
-    RobotParams,
-    eta_from_eq46,
-    omega_from_theta,
-    robot_from_table,
-)
+from .params import *  # noqa: F401,F403 (each module's __all__ is its public API)
+from .disturbances import *  # noqa: F401,F403
+from .plant import *  # noqa: F401,F403
+from .trajectories import *  # noqa: F401,F403
+from .compensator import *  # noqa: F401,F403
+from .controllers import *  # noqa: F401,F403
+from .scenario import *  # noqa: F401,F403
+from .simulate import *  # noqa: F401,F403
+from .experiment import *  # noqa: F401,F403
+from .linear import *  # noqa: F401,F403
+from .robustness import *  # noqa: F401,F403
+from .synthesis import *  # noqa: F401,F403
+from .falsification import *  # noqa: F401,F403
+from .validate import *  # noqa: F401,F403
+from .paper import *  # noqa: F401,F403
+from .plots import *  # noqa: F401,F403
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
-__all__ = [
-    "symbolic",
-    "AuditEntry",
-    "AuditResult",
-    "audit",
-    "audit_table_markdown",
-    "audit_table_text",
-    "PAPER_GAINS",
-    "PIONEER_2DX",
-    "PIONEER_2DX_NO_COMPUTER",
-    "PIONEER_3DX",
-    "PIONEER_3DX_LASER",
-    "ROBOT_PRESETS",
-    "Gains",
-    "RobotParams",
-    "eta_from_eq46",
-    "omega_from_theta",
-    "robot_from_table",
-    "CONTROLLER_KINDS",
-    "UPDATE_SIGNS",
-    "ControllerStack",
-    "InverseDynamicsController",
-    "KinematicController",
-    "RBFCompensator",
-    "init_rbf",
-    "Disturbances",
-    "Noise",
-    "Payload",
-    "Slip",
-    "payload_theta",
-    "LAP",
-    "PAPER_DISTURBANCES",
-    "PAPER_DURATION",
-    "PAPER_T_ON",
-    "ReproduceResult",
-    "paper_scenario",
-    "reproduce",
-    "DIRECTIONS",
-    "FloquetResult",
-    "FrequencyResponse",
-    "FrozenCompensator",
-    "LinearLoop",
-    "OperatingPoint",
-    "PoleAnalysis",
-    "PoleSweep",
-    "StabilityMap",
-    "TimeResponses",
-    "UncertaintyResult",
-    "analyze",
-    "closed_loop_nlsys",
-    "floquet",
-    "frequency_response",
-    "linearize_loop",
-    "pole_sweep",
-    "promised_poles",
-    "stability_map",
-    "time_responses",
-    "uncertainty_sweep",
-    "FIDELITIES",
-    "Friction",
-    "Plant",
-    "continuous_rhs",
-    "euler_step",
-    "rk4_step",
-    "paper_figures",
-    "plot_distance_error",
-    "plot_positions",
-    "plot_poles",
-    "plot_stability_map",
-    "plot_singular_values",
-    "plot_time_responses",
-    "plot_speeds",
-    "plot_trajectory",
-    "save_figure",
-    "pareto_figure",
-    "STATE_BOUND",
-    "BatchSummary",
-    "CompileWarning",
-    "DivergenceError",
-    "Scenario",
-    "SimulationResult",
-    "load_scenario",
-    "scenario_from_dict",
-    "simulate",
-    "simulate_batch",
-    "DEFAULT_SPEC",
-    "Certificate",
-    "Condition",
-    "DesignSpec",
-    "Counterexample",
-    "FalsificationResult",
-    "GainDesign",
-    "InfeasibleDesign",
-    "ParetoFront",
-    "certify",
-    "falsify",
-    "load_spec",
-    "model_error_bound",
-    "pareto_front",
-    "robust_stability",
-    "synthesize",
-    "Check",
-    "ValidationReport",
-    "validate",
-    "TRAJECTORY_KINDS",
-    "Trajectory",
-    "circle",
-    "figure_eight",
-    "line",
-    "setpoint",
-]
+PUBLIC_MODULES = ("params", "disturbances", "plant", "trajectories", "compensator", "controllers",
+                  "scenario", "simulate", "experiment", "linear", "robustness", "synthesis",
+                  "falsification", "validate", "paper", "plots")
+"""The modules whose ``__all__`` make up the package's API (the names above, star-imported)."""
+
+__all__ = ["symbolic", "PUBLIC_MODULES", "__version__"] + [
+    name for module in PUBLIC_MODULES
+    for name in __import__(f"{__name__}.{module}", fromlist=["__all__"]).__all__]

@@ -92,6 +92,7 @@ def _cmd_audit(args) -> int:
 # --- reproduce / simulate ----------------------------------------------------------------------
 
 DEFAULT_OUT = "rbfanalysis-out"
+_LAW_OF_SIGN = {"derived": "gradient", "printed": "printed"}
 
 
 def _cmd_reproduce(args) -> int:
@@ -113,7 +114,8 @@ def _cmd_reproduce(args) -> int:
     else:
         gains = _parse_gains(args.gains)
     try:
-        res = reproduce(update_sign=args.update_sign, duration=args.duration,
+        res = reproduce(update_law=args.update_law or _LAW_OF_SIGN[args.update_sign],
+                        duration=args.duration,
                         fidelity=args.fidelity, seed=args.seed, gains=gains)
     except DivergenceError as exc:
         sys.stderr.write(f"rbfanalysis reproduce: {exc}\n")
@@ -139,7 +141,8 @@ def _cmd_reproduce(args) -> int:
 
 
 def _cmd_simulate(args) -> int:
-    from .simulate import DivergenceError, load_scenario, simulate
+    from .scenario import load_scenario
+    from .simulate import DivergenceError, simulate
 
     scenario = load_scenario(args.scenario)
     out = Path(args.out if args.out is not None else DEFAULT_OUT)
@@ -369,7 +372,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_common(p)
     p.add_argument("--duration", type=float, default=250.0, help="run length in s (> 83)")
     p.add_argument("--update-sign", choices=("derived", "printed"), default="derived",
-                   help="sign of the weight update (default: the derived one)")
+                   help="sign of the weight update (default: the derived one); see also "
+                        "--update-law")
+    p.add_argument("--update-law", choices=("gradient", "printed", "projection"),
+                   help="the compensator's learning law (overrides --update-sign; "
+                        "'projection' needs --gains weight_bound)")
     p.add_argument("--fidelity", choices=("euler", "continuous"), default="euler")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--gains", metavar="NAME=VALUE,...",

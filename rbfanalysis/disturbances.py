@@ -109,6 +109,17 @@ def payload_theta(theta, payload: Payload) -> np.ndarray:
     return th
 
 
+def _clip_bound(value) -> float:
+    """A clipping level in standard deviations: > 0, possibly infinite."""
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"bound must be a number > 0 (inf for none); got {value!r}") from None
+    if not value > 0:  # NaN fails too
+        raise ValueError(f"bound must be a number > 0 (inf for none); got {value!r}")
+    return value
+
+
 @dataclass(frozen=True)
 class Slip:
     """Wheel slip, the delta_rx, delta_ry of eq. (1), m/s.
@@ -121,15 +132,20 @@ class Slip:
         Standard deviation of a random longitudinal slip velocity, m/s (>= 0), white per sample.
     std_lateral : float
         Standard deviation of a random lateral (skid) slip velocity, m/s (>= 0).
+    bound : float
+        Each random slip velocity is clipped at ``bound`` standard deviations (> 0; infinite:
+        Gaussian). A bounded disturbance is what a worst-case bound can cover.
     """
 
     ratio: float = 0.0
     std_longitudinal: float = 0.0
     std_lateral: float = 0.0
+    bound: float = math.inf
 
     def __post_init__(self):
         for name in ("ratio", "std_longitudinal", "std_lateral"):
             object.__setattr__(self, name, nonnegative(name, getattr(self, name)))
+        object.__setattr__(self, "bound", _clip_bound(self.bound))
 
 
 @dataclass(frozen=True)
@@ -146,16 +162,21 @@ class Noise:
         Standard deviation on v, m/s (>= 0).
     angular : float
         Standard deviation on w, rad/s (>= 0).
+    bound : float
+        Each draw is clipped at ``bound`` standard deviations (> 0; infinite: Gaussian). Real
+        sensors reject outliers; a worst-case bound can cover only bounded noise.
     """
 
     position: float = 0.0
     heading: float = 0.0
     linear: float = 0.0
     angular: float = 0.0
+    bound: float = math.inf
 
     def __post_init__(self):
         for name in ("position", "heading", "linear", "angular"):
             object.__setattr__(self, name, nonnegative(name, getattr(self, name)))
+        object.__setattr__(self, "bound", _clip_bound(self.bound))
 
 
 @dataclass(frozen=True)
@@ -218,9 +239,9 @@ class Disturbances:
 
     def draw(self, rng: np.random.Generator, n_steps: int):
         """Pre-drawn random sequences: measurement noise (n, 5) and body-frame slip (n, 2)."""
-        nz = self.noise
+        nz, sl = self.noise, self.slip
         std = np.array([nz.position, nz.position, nz.heading, nz.linear, nz.angular])
-        noise = rng.standard_normal((n_steps, 5)) * std
-        sl = self.slip
-        slip = rng.standard_normal((n_steps, 2)) * np.array([sl.std_longitudinal, sl.std_lateral])
+        noise = np.clip(rng.standard_normal((n_steps, 5)), -nz.bound, nz.bound) * std
+        slip = np.clip(rng.standard_normal((n_steps, 2)), -sl.bound, sl.bound) \
+            * np.array([sl.std_longitudinal, sl.std_lateral])
         return noise, slip

@@ -53,7 +53,8 @@ import numpy as np
 from .disturbances import Disturbances, Noise, Payload, Slip
 from .params import PAPER_GAINS, PIONEER_2DX, Gains
 from .plant import Friction
-from .simulate import Scenario, SimulationResult, simulate_batch
+from .scenario import Scenario
+from .simulate import SimulationResult, simulate_batch
 from .trajectories import circle
 
 __all__ = [
@@ -86,7 +87,7 @@ PAPER_DISTURBANCES = Disturbances(
 """The default disturbances of the reproduced experiment (see the module docstring)."""
 
 
-def paper_scenario(with_nn: bool = True, update_sign: str = "derived",
+def paper_scenario(with_nn: bool = True, update_law: str = "gradient",
                    gains: Gains = PAPER_GAINS, disturbances: Disturbances = PAPER_DISTURBANCES,
                    duration: float = PAPER_DURATION, seed: int = 0,
                    fidelity: str = "euler") -> Scenario:
@@ -102,7 +103,7 @@ def paper_scenario(with_nn: bool = True, update_sign: str = "derived",
     return Scenario(robot=PIONEER_2DX, disturbances=disturbances, trajectory=circle(),
                     controller="rbf" if with_nn else "inverse_dynamics", gains=gains,
                     duration=duration, seed=seed, fidelity=fidelity, t_on=PAPER_T_ON,
-                    initial_state=(0.0, 0.0, 0.0, 0.0, 0.0), update_sign=update_sign)
+                    initial_state=(0.0, 0.0, 0.0, 0.0, 0.0), update_law=update_law)
 
 
 @dataclass(frozen=True)
@@ -154,7 +155,10 @@ class ReproduceResult:
                       ("k_x", "k_y", "l_x", "l_y", "k_v", "k_w", "eta", "M", "t_a", "t_b",
                        "Gamma", "epsilon")},
             "scenario": {"t_on": t_on, "duration": T, "fidelity": sc.fidelity,
-                         "update_sign": sc.update_sign, "tanh_sign": sc.tanh_sign,
+                         "update_law": sc.update_law,
+                         # the name before the learning laws (kept for scripts)
+                         "update_sign": "printed" if sc.update_law == "printed" else "derived",
+                         "tanh_sign": sc.tanh_sign,
                          "seed": sc.seed, "theta_nominal": list(sc.robot.theta),
                          "theta_true": list(sc.true_robot.theta),
                          "disturbances": _describe(sc.disturbances)},
@@ -169,7 +173,7 @@ def _describe(d: Disturbances) -> dict:
     return out
 
 
-def reproduce(update_sign: str = "derived", duration: float = PAPER_DURATION,
+def reproduce(update_law: str = "gradient", duration: float = PAPER_DURATION,
               fidelity: str = "euler", seed: int = 0,
               disturbances: Disturbances = PAPER_DISTURBANCES,
               gains: Gains = PAPER_GAINS) -> ReproduceResult:
@@ -182,8 +186,8 @@ def reproduce(update_sign: str = "derived", duration: float = PAPER_DURATION,
     >>> res.window[1]
     100.0
     """
-    with_sc = paper_scenario(True, update_sign, gains, disturbances, duration, seed, fidelity)
-    without_sc = paper_scenario(False, update_sign, gains, disturbances, duration, seed, fidelity)
+    with_sc = paper_scenario(True, update_law, gains, disturbances, duration, seed, fidelity)
+    without_sc = paper_scenario(False, update_law, gains, disturbances, duration, seed, fidelity)
     if duration <= PAPER_T_ON:
         raise ValueError(f"duration must exceed the switch-on time {PAPER_T_ON} s; "
                          f"got {duration!r}")

@@ -34,7 +34,7 @@ from functools import lru_cache
 import control as ct
 import numpy as np
 
-from .controllers import _rbf_activation, _rbf_output
+from .compensator import rbf_activation, rbf_output
 from .controllers import InverseDynamicsController, KinematicController
 from .disturbances import Disturbances
 from .params import PAPER_GAINS, PIONEER_2DX, Gains, RobotParams
@@ -413,8 +413,8 @@ def closed_loop_nlsys(op: OperatingPoint) -> ct.NonlinearIOSystem:
         vN = np.zeros(2)
         if comp is not None:
             S = list(x[5:5 + n_vn]) + [y[3], y[4]] + list(x[5 + n_vn:]) + list(vc_next)
-            xi = _rbf_activation(np, S, comp.centres, g.Gamma)
-            vN = np.array(_rbf_output(comp.weights, xi), dtype=float)
+            xi = rbf_activation(np, S, comp.centres, g.Gamma)
+            vN = np.array(rbf_output(comp.weights, xi), dtype=float)
         return y, vc, cmd + vN, vN
 
     def update(t, x, u, params):

@@ -19,6 +19,7 @@ Omega_4 and Omega_6 columns (see :func:`rbfanalysis.audit`).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
@@ -167,6 +168,9 @@ class Gains:
     epsilon : float
         Dead zone of step (d): no update while the velocity error norm is below it (>= 0),
         in the units of the velocity error.
+    weight_bound : tuple of 2 float
+        Radius W of the ball onto which the learning law ``"projection"`` projects each
+        channel's weights (v, omega), in command units (m/s, rad/s) (> 0; infinite: no bound).
     """
 
     k_x: float = 0.5
@@ -181,6 +185,7 @@ class Gains:
     t_b: int = 2
     Gamma: float = 1.0
     epsilon: float = 0.0
+    weight_bound: tuple[float, float] = (math.inf, math.inf)
 
     def __post_init__(self):
         for name in ("k_x", "k_y", "k_v", "k_w"):
@@ -190,11 +195,23 @@ class Gains:
         object.__setattr__(self, "epsilon", nonnegative("epsilon", self.epsilon))
         for name in ("M", "t_a", "t_b"):
             object.__setattr__(self, name, integer(name, getattr(self, name), 1))
+        object.__setattr__(self, "weight_bound", _bounds("weight_bound", self.weight_bound))
 
     @property
     def pattern_size(self) -> int:
         """Length of the input pattern S(k) of eq. (19): 2 (t_a - 1) + 2 t_b + 2."""
         return 2 * (self.t_a - 1) + 2 * self.t_b + 2
+
+
+def _bounds(name: str, value) -> tuple[float, float]:
+    """Two bounds > 0, each finite or infinite (infinite: no bound)."""
+    try:
+        pair = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be two numbers > 0 (inf for none); got {value!r}") from None
+    if len(pair) != 2 or not all(v > 0 for v in pair):  # NaN fails v > 0
+        raise ValueError(f"{name} must be two numbers > 0 (inf for none); got {value!r}")
+    return pair
 
 
 PIONEER_2DX = RobotParams(

@@ -29,9 +29,8 @@ The disturbances are the slip velocities ``d_rx, d_ry`` of eq. (1) (m/s, an inpu
 and the friction accelerations ``d_v, d_w`` of eq. (2) (m/s^2, rad/s^2), Coulomb plus viscous,
 ``d_v = -(c_v sign(v) + b_v v)`` and ``d_w = -(c_w sign(w) + b_w w)``.
 
-The functions with a leading underscore are written once over a small math namespace
-(:data:`NUMPY_OPS` for numbers and numpy arrays, :data:`CASADI_OPS` for ``casadi.SX``) so that
-the per-step numpy objects and the compiled CasADi simulation run the same code.
+The arithmetic is written once in :mod:`rbfanalysis._kernels` (over numpy and CasADi), so the
+per-step functions here and the compiled simulation run the same code.
 """
 
 from __future__ import annotations
@@ -41,6 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._checks import integer, nonnegative
+from ._kernels import FIDELITIES, NUMPY, plant_rhs, plant_step
 from .params import RobotParams
 
 __all__ = [
@@ -51,52 +51,6 @@ __all__ = [
     "continuous_rhs",
     "rk4_step",
 ]
-
-FIDELITIES = ("euler", "continuous", "kinematic")
-"""Plant fidelities accepted by :class:`Plant` and the scenarios."""
-
-
-class _NumpyOps:
-    """Math namespace for floats and numpy arrays (elementwise)."""
-
-    name = "numpy"
-    cos = staticmethod(np.cos)
-    sin = staticmethod(np.sin)
-    tanh = staticmethod(np.tanh)
-    exp = staticmethod(np.exp)
-    sqrt = staticmethod(np.sqrt)
-    sign = staticmethod(np.sign)
-    fmin = staticmethod(np.minimum)
-    fmax = staticmethod(np.maximum)
-
-    @staticmethod
-    def if_else(cond, a, b):
-        return np.where(cond, a, b)
-
-    @staticmethod
-    def ge(a, b):
-        return np.asarray(a) >= b
-
-
-class _CasadiOps:
-    """Math namespace for ``casadi.SX`` scalars (imported lazily)."""
-
-    name = "casadi"
-
-    def __getattr__(self, item):
-        import casadi as ca
-        table = {"cos": ca.cos, "sin": ca.sin, "tanh": ca.tanh, "exp": ca.exp, "sqrt": ca.sqrt,
-                 "sign": ca.sign, "fmin": ca.fmin, "fmax": ca.fmax,
-                 "if_else": lambda c, a, b: ca.if_else(c, a, b),
-                 "ge": lambda a, b: a >= b}
-        if item not in table:
-            raise AttributeError(item)
-        return table[item]
-
-
-NUMPY_OPS = _NumpyOps()
-CASADI_OPS = _CasadiOps()
-
 
 @dataclass(frozen=True)
 class Friction:
@@ -128,57 +82,6 @@ class Friction:
     def as_tuple(self) -> tuple[float, float, float, float]:
         """``(coulomb_v, viscous_v, coulomb_w, viscous_w)``."""
         return (self.coulomb_v, self.viscous_v, self.coulomb_w, self.viscous_w)
-
-
-# --- backend-generic kernels (lists of scalars) ------------------------------------------------
-
-def _rhs(xp, x, u, th, a, slip, fric):
-    """Right-hand side of eqs. (1)-(2) with slip ``(d_rx, d_ry)`` and friction coefficients."""
-    _, _, psi, v, w = x
-    t1, t2, t3, t4, t5, t6 = th
-    cv, bv, cw, bw = fric
-    c, s = xp.cos(psi), xp.sin(psi)
-    d_v = -(cv * xp.sign(v) + bv * v)
-    d_w = -(cw * xp.sign(w) + bw * w)
-    return [v * c - a * w * s + slip[0],
-            v * s + a * w * c + slip[1],
-            w,
-            t3 / t1 * w * w - t4 / t1 * v + u[0] / t1 + d_v,
-            -t5 / t2 * v * w - t6 / t2 * w + u[1] / t2 + d_w]
-
-
-def _euler(xp, x, u, th, a, T0, slip, fric):
-    f = _rhs(xp, x, u, th, a, slip, fric)
-    return [xi + T0 * fi for xi, fi in zip(x, f)]
-
-
-def _rk4(xp, x, u, th, a, T0, slip, fric, substeps):
-    h = T0 / substeps
-    for _ in range(substeps):
-        k1 = _rhs(xp, x, u, th, a, slip, fric)
-        k2 = _rhs(xp, [xi + h / 2 * ki for xi, ki in zip(x, k1)], u, th, a, slip, fric)
-        k3 = _rhs(xp, [xi + h / 2 * ki for xi, ki in zip(x, k2)], u, th, a, slip, fric)
-        k4 = _rhs(xp, [xi + h * ki for xi, ki in zip(x, k3)], u, th, a, slip, fric)
-        x = [xi + h / 6 * (p + 2 * q + 2 * r + s) for xi, p, q, r, s in zip(x, k1, k2, k3, k4)]
-    return x
-
-
-def _kinematic(xp, x, u, a, T0, slip):
-    rx, ry, psi, _, _ = x
-    c, s = xp.cos(psi), xp.sin(psi)
-    return [rx + T0 * (u[0] * c - a * u[1] * s + slip[0]),
-            ry + T0 * (u[0] * s + a * u[1] * c + slip[1]),
-            psi + T0 * u[1], u[0], u[1]]
-
-
-def _plant_step(xp, fidelity, substeps, x, u, th, a, T0, slip, fric):
-    if fidelity == "euler":
-        return _euler(xp, x, u, th, a, T0, slip, fric)
-    if fidelity == "continuous":
-        return _rk4(xp, x, u, th, a, T0, slip, fric, substeps)
-    if fidelity == "kinematic":
-        return _kinematic(xp, x, u, a, T0, slip)
-    raise ValueError(f"fidelity must be one of {FIDELITIES}; got {fidelity!r}")
 
 
 # --- public numpy functions --------------------------------------------------------------------
@@ -220,7 +123,7 @@ def continuous_rhs(x, u, theta, a, slip=(0.0, 0.0), friction: Friction | None = 
     3.2384
     """
     fric = (friction or Friction()).as_tuple()
-    return np.array(_rhs(NUMPY_OPS, list(_vec("x", x, 5)), list(_vec("u", u, 2)),
+    return np.array(plant_rhs(NUMPY, list(_vec("x", x, 5)), list(_vec("u", u, 2)),
                          tuple(_vec("theta", theta, 6)), float(a),
                          list(_vec("slip", slip, 2)), fric), dtype=float)
 
@@ -250,9 +153,10 @@ def rk4_step(x, u, theta, a, T0, substeps: int = 10, slip=(0.0, 0.0),
     0.10046
     """
     fric = (friction or Friction()).as_tuple()
-    return np.array(_rk4(NUMPY_OPS, list(_vec("x", x, 5)), list(_vec("u", u, 2)),
-                         tuple(_vec("theta", theta, 6)), float(a), float(T0),
-                         list(_vec("slip", slip, 2)), fric, int(substeps)), dtype=float)
+    return np.array(plant_step(NUMPY, "continuous", integer("substeps", substeps, 1),
+                               list(_vec("x", x, 5)), list(_vec("u", u, 2)),
+                               tuple(_vec("theta", theta, 6)), float(a), float(T0),
+                               list(_vec("slip", slip, 2)), fric), dtype=float)
 
 
 @dataclass(frozen=True)
@@ -291,7 +195,7 @@ class Plant:
     def step(self, x, u, slip=(0.0, 0.0)) -> np.ndarray:
         """State at k+1 from the state and the (held) command at k."""
         r = self.robot
-        return np.array(_plant_step(NUMPY_OPS, self.fidelity, self.substeps,
+        return np.array(plant_step(NUMPY, self.fidelity, self.substeps,
                                     list(_vec("x", x, 5)), list(_vec("u", u, 2)), r.theta,
                                     r.a, r.T0, list(_vec("slip", slip, 2)),
                                     self.friction.as_tuple()), dtype=float)

@@ -32,7 +32,8 @@ from .linear import OperatingPoint, analyze, linearize_loop
 from .params import PAPER_GAINS, Gains, RobotParams
 from .paper import printed_equations
 from .plant import Plant, euler_step
-from .simulate import DivergenceError, Scenario, simulate_batch
+from .scenario import Scenario
+from .simulate import DivergenceError, simulate_batch
 from .symbolic import kinematics as kin
 from .symbolic import lyapunov as lyap
 from .symbolic.convert import to_numpy

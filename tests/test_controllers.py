@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import rbfanalysis as rbf
-from rbfanalysis.controllers import _rbf_activation, _rbf_output, _rbf_update
-from rbfanalysis.plant import NUMPY_OPS
+from rbfanalysis._kernels import NUMPY
+from rbfanalysis.compensator import rbf_activation, rbf_output, rbf_update
 
 NOMINAL = rbf.Disturbances(saturation=False)
 G = rbf.PAPER_GAINS
@@ -68,10 +68,10 @@ def test_rbf_activation_and_output_against_numpy():
     S = rng.normal(size=8)
     C = rng.normal(size=(10, 8))
     W = rng.normal(size=(10, 2))
-    xi = np.array(_rbf_activation(NUMPY_OPS, list(S), C.tolist(), 0.7))
+    xi = np.array(rbf_activation(NUMPY, list(S), C.tolist(), 0.7))
     expected = np.exp(-np.sum((S - C) ** 2, axis=1) / (2 * 0.7 ** 2))
     np.testing.assert_allclose(xi, expected, rtol=1e-14)
-    np.testing.assert_allclose(_rbf_output(W.tolist(), list(xi)), W.T @ expected, rtol=1e-13)
+    np.testing.assert_allclose(rbf_output(W.tolist(), list(xi)), W.T @ expected, rtol=1e-13)
 
 
 def test_rbf_update_is_the_gradient_step():
@@ -83,8 +83,9 @@ def test_rbf_update_is_the_gradient_step():
     e = np.array([0.3, -0.2])
     sgn = np.array([1.0, 1.0])
     xi = np.exp(-np.sum((S - C) ** 2, axis=1) / (2 * Gamma ** 2))
-    W1, C1 = _rbf_update(W.tolist(), C.tolist(), list(xi), list(S), list(e), list(sgn), eta,
-                         eta_c, Gamma, 1.0)
+    free = (np.inf, np.inf)  # no projection
+    W1, C1 = rbf_update(NUMPY, W.tolist(), C.tolist(), list(xi), list(S), list(e), list(sgn),
+                        eta, eta_c, Gamma, 1.0, free, free)
     # weights: dw = +eta e sign xi (derived from J = e^T e / 2 with de/dv = -1)
     np.testing.assert_allclose(W1, W + eta * np.outer(xi, e * sgn), rtol=1e-14)
     # centres: dc_i = -eta_c dJ/dc_i with dv_N/dc_i by central finite differences
@@ -102,8 +103,8 @@ def test_rbf_update_is_the_gradient_step():
     # central differences: truncation ~h^2, round-off ~1e-16/h: agree to 1e-8
     np.testing.assert_allclose(np.array(C1) - C, -eta_c * grad, rtol=0, atol=1e-8)
     # the printed sign flips both updates
-    W2, C2 = _rbf_update(W.tolist(), C.tolist(), list(xi), list(S), list(e), list(sgn), eta,
-                         eta_c, Gamma, -1.0)
+    W2, C2 = rbf_update(NUMPY, W.tolist(), C.tolist(), list(xi), list(S), list(e), list(sgn),
+                        eta, eta_c, Gamma, -1.0, free, free)
     np.testing.assert_allclose(np.array(W2) - W, -(np.array(W1) - W), rtol=1e-13)
 
 
@@ -157,8 +158,10 @@ def test_single_blocks():
 def test_controller_validation():
     with pytest.raises(ValueError, match="tanh_sign"):
         rbf.KinematicController(rbf.PIONEER_2DX, G, tanh_sign=0)
-    with pytest.raises(ValueError, match="update_sign"):
-        rbf.ControllerStack(rbf.PIONEER_2DX, G, update_sign="paper")
+    with pytest.raises(ValueError, match="update_law"):
+        rbf.ControllerStack(rbf.PIONEER_2DX, G, update_law="paper")
+    with pytest.raises(ValueError, match="weight_bound"):
+        rbf.ControllerStack(rbf.PIONEER_2DX, G, update_law="projection")
     with pytest.raises(ValueError, match="controller"):
         rbf.ControllerStack(rbf.PIONEER_2DX, G, kind="pid")
     with pytest.raises(ValueError, match="centre_rate"):

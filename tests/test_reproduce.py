@@ -42,7 +42,7 @@ def test_halving_holds_for_other_seeds(seed):
 
 def test_printed_update_sign_does_not_reduce_the_error():
     try:
-        res = rbf.reproduce(update_sign="printed")
+        res = rbf.reproduce(update_law="printed")
     except rbf.DivergenceError:
         return                              # diverging is not reducing the error either
     w, wo = res.with_nn.distance_stats(res.window), res.without_nn.distance_stats(res.window)

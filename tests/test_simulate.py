@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import rbfanalysis as rbf
-from rbfanalysis.simulate import CompileWarning
+from rbfanalysis import CompileWarning
 
 DATA = Path(__file__).parent / "data"
 
@@ -29,7 +29,7 @@ SHORT = rbf.paper_scenario(duration=40.0).replace(t_on=10.0)
 
 def test_batched_equals_single():
     scs = [SHORT, SHORT.replace(seed=3), SHORT.replace(controller="inverse_dynamics"),
-           SHORT.replace(controller="kinematic"), SHORT.replace(update_sign="printed")]
+           SHORT.replace(controller="kinematic"), SHORT.replace(update_law="printed")]
     batch = rbf.simulate_batch(scs)
     for sc, b in zip(scs, batch):
         s = rbf.simulate(sc)
@@ -190,7 +190,9 @@ coulomb_v = 0.02
     ({"duration": 10.0, "trajectory": {"kind": "circle"}, "robot": "roomba"}, "robot"),
     ({"duration": 10.0, "trajectory": {"kind": "circle"},
       "disturbances": {"payload": {"mass": math.nan}}}, "mass"),
-    ({"duration": 10.0, "trajectory": {"kind": "circle"}, "update_sign": "x"}, "update_sign"),
+    ({"duration": 10.0, "trajectory": {"kind": "circle"}, "update_law": "x"}, "update_law"),
+    ({"duration": 10.0, "trajectory": {"kind": "circle"}, "update_sign": "printed"},
+     "renamed update_law"),
 ])
 def test_bad_scenarios_name_the_field(data, field):
     with pytest.raises(ValueError, match=field):

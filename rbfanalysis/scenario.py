@@ -1,0 +1,332 @@
+"""What one closed-loop run needs (:class:`Scenario`), its TOML form, and its flat vectors.
+
+A scenario fixes the nominal robot (the controller's model), what makes the simulated robot
+differ from it (:mod:`rbfanalysis.disturbances`), the reference, the controller stack and its
+settings, and the seeds. Randomness (noise, slip, the network's initial weights and centres) is
+drawn before the run from numpy generators seeded by ``seed``: the disturbances from
+``default_rng([seed, 0])`` and the network from ``default_rng([seed, 1])``, so runs with and
+without the compensator see the same disturbances.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+
+import numpy as np
+
+from ._checks import integer, nonnegative, positive
+from ._kernels import FIDELITIES, NUMPY
+from ._layout import INPUTS, PARAMS, Structure, carry_layout
+from ._loop import initial_accumulators, pack_controller
+from .compensator import UPDATE_LAWS, init_rbf, project_weights
+from .controllers import CONTROLLER_KINDS, SWITCH_TOL, controller_params
+from .disturbances import Disturbances, Noise, Payload, Slip
+from .params import PAPER_GAINS, PIONEER_2DX, Gains, RobotParams, robot_from_table
+from .plant import Friction
+from .trajectories import Trajectory
+
+__all__ = ["Scenario", "scenario_from_dict", "load_scenario"]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything one closed-loop run needs.
+
+    Parameters
+    ----------
+    robot : RobotParams
+        The nominal robot, the controller's model (the true plant is this with the disturbances).
+    disturbances : Disturbances
+        Payload, parameter error, friction, slip, noise, saturation, delay.
+    trajectory : Trajectory
+        The reference r_ref(k).
+    controller : str
+        ``"kinematic"``, ``"inverse_dynamics"`` or ``"rbf"``.
+    gains : Gains
+        Controller gains.
+    duration : float
+        Simulated time, s (> 0); ``round(duration / T0)`` samples.
+    seed : int
+        Seed of the noise, slip and network initialisation (>= 0).
+    fidelity : str
+        ``"euler"``, ``"continuous"`` or ``"kinematic"`` (see :mod:`rbfanalysis.plant`).
+    substeps : int
+        RK4 steps per sample for the continuous plant (>= 1).
+    t_on : float
+        Switch-on time of the compensator, s (>= 0).
+    initial_state : tuple of 5 float
+        ``[r_x, r_y, psi, v, w]`` at k = 0.
+    tanh_sign : int
+        Sign of the tanh term of (7): +1 (default, printed (7)) or -1.
+    update_law : str
+        The compensator's learning law, one of :data:`rbfanalysis.UPDATE_LAWS` (default
+        ``"gradient"``; ``"projection"`` needs a finite ``gains.weight_bound``).
+    centre_rate : float, optional
+        Learning rate of the centres (default ``0.1 * gains.eta``).
+    sign_dv : tuple of 2 float
+        ``sign(dv/dv_N)`` per channel (+1 from the model).
+    centre_bound : tuple of 2 float
+        The box of the centres under ``"projection"``, m/s and rad/s.
+    weight_scale : float
+        Standard deviation of the initial weights.
+    centre_spread : tuple of 2 float
+        Half-range of the initial centres for linear (m/s) and angular (rad/s) entries.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> sc = rbf.Scenario(duration=5.0)
+    >>> sc.n_steps, sc.controller, sc.update_law
+    (50, 'rbf', 'gradient')
+    """
+
+    robot: RobotParams = PIONEER_2DX
+    disturbances: Disturbances = field(default_factory=Disturbances)
+    trajectory: Trajectory = field(default_factory=Trajectory)
+    controller: str = "rbf"
+    gains: Gains = PAPER_GAINS
+    duration: float = 100.0
+    seed: int = 0
+    fidelity: str = "euler"
+    substeps: int = 10
+    t_on: float = 0.0
+    initial_state: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
+    tanh_sign: int = 1
+    update_law: str = "gradient"
+    centre_rate: float | None = None
+    sign_dv: tuple[float, float] = (1.0, 1.0)
+    centre_bound: tuple[float, float] = (1.0, 3.0)
+    weight_scale: float = 1e-3
+    centre_spread: tuple[float, float] = (0.2, 0.5)
+
+    def __post_init__(self):
+        for name, cls in (("robot", RobotParams), ("disturbances", Disturbances),
+                          ("trajectory", Trajectory), ("gains", Gains)):
+            if not isinstance(getattr(self, name), cls):
+                raise ValueError(f"{name} must be a {cls.__name__}; got "
+                                 f"{type(getattr(self, name)).__name__}")
+        duration = positive("duration", self.duration)
+        object.__setattr__(self, "duration", duration)
+        if round(duration / self.robot.T0) < 1:
+            raise ValueError(f"duration must cover at least one sample of {self.robot.T0} s")
+        object.__setattr__(self, "seed", integer("seed", self.seed, 0))
+        if self.fidelity not in FIDELITIES:
+            raise ValueError(f"fidelity must be one of {FIDELITIES}; got {self.fidelity!r}")
+        object.__setattr__(self, "substeps", integer("substeps", self.substeps, 1))
+        object.__setattr__(self, "t_on", nonnegative("t_on", self.t_on))
+        try:
+            x0 = tuple(float(v) for v in np.ravel(np.asarray(self.initial_state, dtype=float)))
+        except (TypeError, ValueError):
+            x0 = ()
+        if len(x0) != 5 or not all(math.isfinite(v) for v in x0):
+            raise ValueError(f"initial_state must be 5 finite numbers; got {self.initial_state!r}")
+        object.__setattr__(self, "initial_state", x0)
+        for name in ("sign_dv", "centre_bound", "centre_spread"):
+            try:
+                object.__setattr__(self, name, tuple(float(s) for s in getattr(self, name)))
+            except (TypeError, ValueError):
+                raise ValueError(f"{name} must be two numbers; got {getattr(self, name)!r}") \
+                    from None
+        if self.update_law not in UPDATE_LAWS:
+            raise ValueError(f"update_law must be one of {UPDATE_LAWS}; got {self.update_law!r}")
+        # the controller settings are validated where the controller's parameters are made
+        controller_params(self.robot, self.gains, self.controller, self.tanh_sign,
+                          self.update_law, self.centre_rate, self.sign_dv, self.centre_bound)
+        init_rbf(self.gains, 0, self.weight_scale, self.centre_spread)
+
+    @property
+    def n_steps(self) -> int:
+        """Number of samples N."""
+        return int(round(self.duration / self.robot.T0))
+
+    @property
+    def true_robot(self) -> RobotParams:
+        """The simulated robot: nominal theta with payload and parameter error."""
+        return self.robot.with_theta(self.disturbances.true_theta(self.robot.theta))
+
+    @property
+    def structure(self) -> Structure:
+        """What fixes the shapes of the compiled run (shared by the scenarios of a batch)."""
+        g = self.gains
+        return Structure(g.M, g.t_a, g.t_b, self.disturbances.delay, self.fidelity,
+                         int(self.substeps))
+
+    def replace(self, **changes) -> Scenario:
+        """A copy with some fields changed."""
+        return replace(self, **changes)
+
+    def controller_parameters(self) -> dict:
+        """The scalar parameters of the controller stack (the nominal model's)."""
+        return controller_params(self.robot, self.gains, self.controller, self.tanh_sign,
+                                 self.update_law, self.centre_rate, self.sign_dv,
+                                 self.centre_bound)
+
+    def parameters(self, acc_start: int = 0) -> np.ndarray:
+        """The numeric parameters of the run, laid out as :data:`rbfanalysis._layout.PARAMS`;
+        metrics accumulate from sample ``acc_start`` on."""
+        d = self.disturbances
+        limits = (self.robot.v_max, self.robot.w_max) if d.saturation else (math.inf,) * 2
+        return np.array(PARAMS.pack({
+            "theta": self.true_robot.theta, "friction": d.friction.as_tuple(),
+            "slip_ratio": d.slip.ratio, "limits": limits, "acc_start": float(acc_start),
+            **self.controller_parameters()}), dtype=float)
+
+    def inputs(self, out: np.ndarray | None = None) -> np.ndarray:
+        """The input sequences (N, 14), laid out as :data:`rbfanalysis._layout.INPUTS`:
+        ``r_ref(k..k+2)``, noise, body-frame slip, switch-on flag.
+
+        Written channel by channel into ``out`` of shape (14, N) when given; the result is the
+        (N, 14) transposed view.
+        """
+        N, T0 = self.n_steps, self.robot.T0
+        if out is None:
+            out = np.empty((INPUTS.size, N))
+        sl = INPUTS.slices
+        ref = self.trajectory.samples(N, T0)
+        for j, name in enumerate(("ref0", "ref1", "ref2")):
+            out[sl[name]] = ref[j:N + j].T
+        noise, slip = self.disturbances.draw(np.random.default_rng([self.seed, 0]), N)
+        out[sl["noise"]], out[sl["slip_body"]] = noise.T, slip.T
+        out[sl["on"]] = ((np.arange(N) * T0 >= self.t_on - SWITCH_TOL) if self.controller == "rbf"
+                         else 0.0)
+        return out.T
+
+    def initial_carry(self) -> np.ndarray:
+        """The carried state at k = 0 (:func:`rbfanalysis._layout.carry_layout`)."""
+        st = self.structure
+        W, C = init_rbf(self.gains, [self.seed, 1], self.weight_scale, self.centre_spread)
+        W = project_weights(NUMPY, W.tolist(), self.controller_parameters()["weight_bound"])
+        P = st.pattern_size
+        cs = {"W": W, "C": C.tolist(), "xi": [0.0] * st.M, "S": [0.0] * P, "prev_on": 0.0,
+              "vN_hist": [[0.0, 0.0]] * (st.t_a - 1), "v_hist": [[0.0, 0.0]] * (st.t_b - 1)}
+        acc = {f"acc_{name}": value for name, value in initial_accumulators().items()}
+        return np.array(carry_layout(st).pack({
+            "x": self.initial_state, "buf_cmd": [0.0] * (2 * st.delay),
+            "buf_vN": [0.0] * (2 * st.delay), "k": 0.0, **pack_controller(cs), **acc}),
+            dtype=float)
+
+
+# --- TOML scenarios ------------------------------------------------------------------------------
+
+def _from_table(cls, table, where):
+    if not isinstance(table, dict):
+        raise ValueError(f"{where} must be a table; got {type(table).__name__}")
+    known = {f.name for f in fields(cls)}
+    for key in table:
+        if key not in known:
+            raise ValueError(f"unknown field {where}.{key} (accepted: {', '.join(sorted(known))})")
+    try:
+        return cls(**table)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{where}: {exc}") from None
+
+
+def scenario_from_dict(data: dict) -> Scenario:
+    """A :class:`Scenario` from a dict (the parsed TOML); unknown or missing fields raise.
+
+    Required: ``duration`` and a ``[trajectory]`` table with ``kind``. ``robot`` is a preset name
+    (``"pioneer_2dx"``, ...) or a table (``preset`` plus overrides of RobotParams fields);
+    ``[gains]`` overrides :data:`rbfanalysis.PAPER_GAINS`; ``[disturbances]`` may hold
+    ``payload``, ``friction``, ``slip``, ``noise`` tables and ``param_error``, ``saturation``,
+    ``delay``.
+
+    Parameters
+    ----------
+    data : dict
+        The parsed TOML document.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ValueError
+        Naming the field that is missing, unknown or out of range.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> sc = rbf.scenario_from_dict({"duration": 5.0, "trajectory": {"kind": "line"}})
+    >>> sc.trajectory.kind, sc.n_steps
+    ('line', 50)
+    >>> rbf.scenario_from_dict({"trajectory": {"kind": "line"}})
+    Traceback (most recent call last):
+    ...
+    ValueError: missing field: duration
+    """
+    if not isinstance(data, dict):
+        raise ValueError("scenario must be a table")
+    data = dict(data)
+    known = {f.name for f in fields(Scenario)}
+    for key in data:
+        if key not in known:
+            hint = " (renamed update_law)" if key == "update_sign" else ""
+            raise ValueError(f"unknown field {key}{hint} (accepted: {', '.join(sorted(known))})")
+    for req in ("duration", "trajectory"):
+        if req not in data:
+            raise ValueError(f"missing field: {req}")
+    if not isinstance(data["trajectory"], dict) or "kind" not in data["trajectory"]:
+        raise ValueError("missing field: trajectory.kind")
+    kw = {}
+    kw["robot"] = robot_from_table(data.pop("robot", "pioneer_2dx"))
+    kw["trajectory"] = _from_table(Trajectory, data.pop("trajectory"), "trajectory")
+    gains = data.pop("gains", {})
+    if not isinstance(gains, dict):
+        raise ValueError("gains must be a table")
+    merged = {f.name: getattr(PAPER_GAINS, f.name) for f in fields(Gains)}
+    for key in gains:
+        if key not in merged:
+            raise ValueError(f"unknown field gains.{key}")
+    merged.update(gains)
+    kw["gains"] = _from_table(Gains, merged, "gains")
+    dist = data.pop("disturbances", {})
+    if not isinstance(dist, dict):
+        raise ValueError("disturbances must be a table")
+    dist = dict(dist)
+    for name, cls in (("payload", Payload), ("friction", Friction), ("slip", Slip),
+                      ("noise", Noise)):
+        if name in dist:
+            dist[name] = _from_table(cls, dist[name], f"disturbances.{name}")
+    kw["disturbances"] = _from_table(Disturbances, dist, "disturbances")
+    for key, accepted in (("controller", CONTROLLER_KINDS), ("update_law", UPDATE_LAWS),
+                          ("fidelity", FIDELITIES)):
+        if key in data and data[key] not in accepted:
+            raise ValueError(f"{key} must be one of {accepted}; got {data[key]!r}")
+    kw.update(data)
+    try:
+        return Scenario(**kw)
+    except TypeError as exc:
+        raise ValueError(f"scenario: {exc}") from None
+
+
+def load_scenario(path) -> Scenario:
+    """Read a scenario from a TOML file (see :func:`scenario_from_dict`); never evaluates code.
+
+    Parameters
+    ----------
+    path : path-like
+        The TOML file.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ValueError
+        If the file cannot be read, is not TOML, or describes no valid scenario.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"cannot read scenario file {path}: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"scenario file {path} is not valid TOML: {exc}") from None
+    return scenario_from_dict(data)
