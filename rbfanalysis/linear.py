@@ -29,7 +29,6 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass, field, replace
-from functools import lru_cache
 
 import control as ct
 import numpy as np
@@ -39,10 +38,11 @@ from .controllers import InverseDynamicsController, KinematicController
 from .disturbances import Disturbances
 from .params import PAPER_GAINS, PIONEER_2DX, Gains, RobotParams
 from .plant import euler_step
-from .symbolic.convert import to_numpy
-from .symbolic.loop import (
-    INPUT_NAMES, OUTPUT_NAMES, closed_loop_jacobians, closed_loop_map, loop_symbols,
+from ._cascade import (
+    DIST, POS, evaluate, fixed_points, functions, is_stable, jacobians, loop_params,
+    reference_frame, structure,
 )
+from .symbolic.loop import INPUT_NAMES, OUTPUT_NAMES
 from .trajectories import Trajectory, circle
 
 __all__ = [
@@ -66,8 +66,6 @@ __all__ = [
 DIRECTIONS = ("forward", "backward")
 """Direction of travel at the fixed point: facing the reference's velocity, or reversing."""
 
-_DIST = slice(0, 4)   # d_rx, d_ry, d_v, d_w
-_POS = slice(0, 2)    # rt_x, rt_y
 
 
 # --- inputs -------------------------------------------------------------------------------------
@@ -178,140 +176,6 @@ class OperatingPoint:
         return replace(self, **changes)
 
 
-# --- lambdified symbolic loop --------------------------------------------------------------------
-
-def _structure(op: OperatingPoint) -> tuple[int, int, int, int]:
-    if op.compensator is None:
-        return (op.tanh_sign, 0, 1, 1)
-    return (op.tanh_sign, op.compensator.M, op.gains.t_a, op.gains.t_b)
-
-
-@lru_cache(maxsize=8)
-def _functions(tanh_sign: int, M: int, t_a: int, t_b: int) -> dict:
-    """The one-step map, outputs and Jacobians as vectorised numpy functions (cached)."""
-    s = loop_symbols(M, t_a, t_b)
-    args = list(s.state) + list(s.inputs) + list(s.params)
-    z_next, out = closed_loop_map(tanh_sign, M, t_a, t_b)
-    A, B, C, D = closed_loop_jacobians(tanh_sign, M, t_a, t_b)
-    fns = {}
-    for name, mat in (("F", z_next), ("G", out), ("A", A), ("B", B), ("C", C), ("D", D)):
-        fns[name] = (to_numpy(list(mat), args), mat.shape)
-    fns["symbols"] = s
-    return fns
-
-
-def _evaluate(fns: dict, name: str, z, u, params: dict) -> np.ndarray:
-    """Evaluate a lambdified matrix at a batch: z (n, nz), u (n, 9); params scalars or (n,)."""
-    fn, shape = fns[name]
-    s = fns["symbols"]
-    z = np.atleast_2d(z)
-    u = np.atleast_2d(u)
-    n = max(z.shape[0], u.shape[0], *(np.size(params[k]) for k in s.param_names))
-    vals = fn(*z.T, *u.T, *(params[k] for k in s.param_names))
-    flat = np.stack([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in vals], axis=-1)
-    return flat.reshape((n,) + shape)
-
-
-def _reference_frame(traj: Trajectory, T0, rate=None, speed=None) -> dict:
-    """References r_ref(0..2) and the rigid motion that maps r_ref(k+1) back onto r_ref(k);
-    ``rate`` or ``speed`` (arrays) override the trajectory's."""
-    T0 = np.asarray(T0, dtype=float)
-    cx, cy = traj.center
-    rate = np.asarray(traj.rate if rate is None else rate, dtype=float)
-    speed = np.asarray(traj.speed if speed is None else speed, dtype=float)
-    if traj.kind == "circle":
-        refs = [(cx + traj.radius * np.sin(rate * j * T0), cy + traj.radius * np.cos(rate * j * T0))
-                for j in range(3)]
-        frame = {"beta": rate * T0, "c_x": cx, "c_y": cy, "tau_x": 0.0, "tau_y": 0.0}
-    elif traj.kind == "line":
-        step = (speed * math.cos(traj.heading) * T0, speed * math.sin(traj.heading) * T0)
-        refs = [(cx + j * step[0], cy + j * step[1]) for j in range(3)]
-        frame = {"beta": 0.0, "c_x": 0.0, "c_y": 0.0, "tau_x": -step[0], "tau_y": -step[1]}
-    else:
-        refs = [(cx, cy)] * 3
-        frame = {"beta": 0.0, "c_x": 0.0, "c_y": 0.0, "tau_x": 0.0, "tau_y": 0.0}
-    out = dict(frame)
-    for j, (x, y) in enumerate(refs):
-        out[f"r_ref{j}_x"], out[f"r_ref{j}_y"] = x, y
-    return out
-
-
-def _params(op: OperatingPoint, **overrides) -> dict:
-    """Numeric values of the symbolic loop's parameters; ``overrides`` may be arrays."""
-    r, g = op.robot, op.gains
-    p = {f"theta{i + 1}": t for i, t in enumerate(op.true_robot.theta)}
-    p.update({f"Omega{i + 1}": o for i, o in enumerate(r.Omega)})
-    p.update(T0=r.T0, a=r.a, k_x=g.k_x, k_y=g.k_y, l_x=g.l_x, l_y=g.l_y, k_v=g.k_v, k_w=g.k_w)
-    p.update(_reference_frame(op.trajectory, r.T0))
-    if op.compensator is not None:
-        p["Gamma"] = g.Gamma
-        for i, w in enumerate(op.compensator.weights):
-            p[f"W{i}_0"], p[f"W{i}_1"] = w
-        for i, c in enumerate(op.compensator.centres):
-            for j, cij in enumerate(c):
-                p[f"C{i}_{j}"] = cij
-    p.update(overrides)
-    return p
-
-
-def _initial_guess(op: OperatingPoint, params: dict, n: int, nz: int) -> np.ndarray:
-    """On the reference, with the reference's velocity, facing (or reversing along) it."""
-    T0 = np.broadcast_to(np.asarray(params["T0"], float), (n,))
-    ref0 = np.stack([np.broadcast_to(np.asarray(params[f"r_ref0_{c}"], float), (n,))
-                     for c in "xy"], -1)
-    ref1 = np.stack([np.broadcast_to(np.asarray(params[f"r_ref1_{c}"], float), (n,))
-                     for c in "xy"], -1)
-    vel = (ref1 - ref0) / T0[:, None]
-    speed = np.hypot(vel[:, 0], vel[:, 1])
-    moving = speed > 1e-12
-    psi = np.where(moving, np.arctan2(vel[:, 1], vel[:, 0]), op.heading)
-    w = -np.broadcast_to(np.asarray(params["beta"], float), (n,)) / T0
-    if op.direction == "backward":
-        psi, speed = psi + np.pi, -speed
-    z = np.zeros((n, nz))
-    z[:, 0:2], z[:, 2], z[:, 3], z[:, 4] = ref0, psi, speed, w
-    z[:, 5::2], z[:, 6::2] = speed[:, None], w[:, None]
-    if op.compensator is not None:
-        z[:, 5:5 + 2 * (op.gains.t_a - 1)] = 0.0
-    return z
-
-
-def _fixed_points(op: OperatingPoint, params: dict, n: int, tol: float = 1e-12,
-                  max_iter: int = 30):
-    """Newton's method on F(z) - z = 0 for a batch; returns (z*, converged)."""
-    fns = _functions(*_structure(op))
-    nz = len(fns["symbols"].state)
-    z = _initial_guess(op, params, n, nz)
-    u = np.zeros((n, len(INPUT_NAMES)))
-    eye = np.eye(nz)
-    res = np.full(n, np.inf)
-    with np.errstate(all="ignore"):
-        for _ in range(max_iter):
-            r = _evaluate(fns, "F", z, u, params)[..., 0] - z
-            res = np.max(np.abs(r), axis=1)
-            if np.all(~np.isfinite(res) | (res < tol)):
-                break
-            J = _evaluate(fns, "A", z, u, params) - eye
-            step = np.einsum("nij,nj->ni", np.linalg.pinv(J, rcond=1e-10), r)
-            z = z - step
-    return z, np.isfinite(res) & (res < 1e-9)
-
-
-def _jacobians(op: OperatingPoint, z, params: dict):
-    fns = _functions(*_structure(op))
-    u = np.zeros((z.shape[0], len(INPUT_NAMES)))
-    return tuple(_evaluate(fns, k, z, u, params) for k in ("A", "B", "C", "D"))
-
-
-def _spectral_radius(A) -> np.ndarray:
-    A = np.asarray(A)
-    out = np.full(A.shape[0], np.nan)
-    ok = np.all(np.isfinite(A), axis=(1, 2))
-    if ok.any():
-        out[ok] = np.max(np.abs(np.linalg.eigvals(A[ok])), axis=-1)
-    return out
-
-
 # --- the linear loop ----------------------------------------------------------------------------
 
 @dataclass(frozen=True, eq=False)
@@ -360,14 +224,14 @@ def linearize_loop(op: OperatingPoint) -> LinearLoop:
     >>> lin.sys.input_labels[:4]
     ['d_rx', 'd_ry', 'd_v', 'd_w']
     """
-    params = _params(op)
-    z, ok = _fixed_points(op, params, 1)
+    params = loop_params(op)
+    z, ok = fixed_points(op, params, 1)
     if not ok[0]:
         raise ArithmeticError(f"no fixed point of the closed loop found for {op.trajectory.kind} "
                               f"({op.direction}); the loop may have no steady state there")
-    A, B, C, D = (m[0] for m in _jacobians(op, z, params))
-    fns = _functions(*_structure(op))
-    y = _evaluate(fns, "G", z, np.zeros((1, len(INPUT_NAMES))), params)[0, :, 0]
+    A, B, C, D = (m[0] for m in jacobians(op, z, params))
+    fns = functions(*structure(op))
+    y = evaluate(fns, "G", z, np.zeros((1, len(INPUT_NAMES))), params)[0, :, 0]
     s = fns["symbols"]
     sys = ct.ss(A, B, C, D, dt=op.robot.T0, states=list(s.state_names),
                 inputs=list(INPUT_NAMES), outputs=list(OUTPUT_NAMES),
@@ -395,15 +259,18 @@ def closed_loop_nlsys(op: OperatingPoint) -> ct.NonlinearIOSystem:
     robot, g, true = op.robot, op.gains, op.true_robot
     kin = KinematicController(robot, g, tanh_sign=op.tanh_sign)
     dyn = InverseDynamicsController(robot, g)
-    fr = _reference_frame(op.trajectory, robot.T0)
+    fr = reference_frame(op.trajectory, robot.T0)
     refs = [np.array([fr[f"r_ref{j}_x"], fr[f"r_ref{j}_y"]], dtype=float) for j in range(3)]
     beta, centre = float(fr["beta"]), np.array([fr["c_x"], fr["c_y"]], dtype=float)
     tau = np.array([fr["tau_x"], fr["tau_y"]], dtype=float)
     rot = np.array([[math.cos(beta), -math.sin(beta)], [math.sin(beta), math.cos(beta)]])
     comp = op.compensator
     n_vn = 2 * (g.t_a - 1) if comp is not None else 0
-    names = list(_functions(*_structure(op))["symbols"].state_names)
+    names = list(functions(*structure(op))["symbols"].state_names)
     T0 = robot.T0
+
+    n_hist = len(names) - 5 - 2 * op.disturbances.delay  # compensator histories
+    line = slice(5 + n_hist, len(names))                # the command delay line, oldest first
 
     def controller(x, u):
         y = x[:5] + u[4:9]
@@ -412,21 +279,25 @@ def closed_loop_nlsys(op: OperatingPoint) -> ct.NonlinearIOSystem:
         cmd = dyn.step(y[3:5], vc, vc_next)
         vN = np.zeros(2)
         if comp is not None:
-            S = list(x[5:5 + n_vn]) + [y[3], y[4]] + list(x[5 + n_vn:]) + list(vc_next)
+            S = list(x[5:5 + n_vn]) + [y[3], y[4]] + list(x[5 + n_vn:5 + n_hist]) \
+                + list(vc_next)
             xi = rbf_activation(np, S, comp.centres, g.Gamma)
             vN = np.array(rbf_output(comp.weights, xi), dtype=float)
         return y, vc, cmd + vN, vN
 
     def update(t, x, u, params):
         y, _, cmd, vN = controller(x, u)
-        xn = euler_step(x[:5], cmd, true.theta, robot.a, T0, slip=u[0:2])
+        pending = x[line]
+        applied = pending[:2] if pending.size else cmd
+        xn = euler_step(x[:5], applied, true.theta, robot.a, T0, slip=u[0:2])
         xn[3:5] += T0 * u[2:4]
         pos = rot @ (xn[:2] - centre) + centre + tau
         hist = []
         if comp is not None:
             hist = (list(vN) + list(x[5:5 + n_vn]))[:n_vn] \
-                + ([y[3], y[4]] + list(x[5 + n_vn:]))[:len(x) - 5 - n_vn]
-        return np.concatenate([pos, [xn[2] + beta, xn[3], xn[4]], hist])
+                + ([y[3], y[4]] + list(x[5 + n_vn:5 + n_hist]))[:n_hist - n_vn]
+        return np.concatenate([pos, [xn[2] + beta, xn[3], xn[4]], hist, pending[2:],
+                               cmd if pending.size else []])
 
     def output(t, x, u, params):
         y, vc, cmd, _ = controller(x, u)
@@ -452,15 +323,11 @@ def promised_poles(gains: Gains, tanh_sign: int = 1) -> np.ndarray:
     return np.array([-tanh_sign * gains.k_x, -tanh_sign * gains.k_y, -gains.k_v, -gains.k_w])
 
 
-def _stable(radius) -> bool:
-    return bool(np.isfinite(radius) and radius < 1.0 - 1e-9)
-
-
 def _norms(sys: ct.StateSpace, stable: bool) -> tuple[float, float]:
     """H2 and H-infinity norms from the disturbances to the position error."""
     if not stable:
         return math.inf, math.inf
-    sub = ct.ss(sys.A, sys.B[:, _DIST], sys.C[_POS, :], sys.D[_POS, _DIST], dt=sys.dt)
+    sub = ct.ss(sys.A, sys.B[:, DIST], sys.C[POS, :], sys.D[POS, DIST], dt=sys.dt)
     with warnings.catch_warnings():
         # near the stability boundary python-control warns that the value "may be uncertain"
         warnings.filterwarnings("ignore", message="Poles close to, or on, the complex unit circle")
@@ -537,7 +404,7 @@ def analyze(op: OperatingPoint) -> PoleAnalysis:
     order = np.argsort(-np.abs(poles), kind="stable")
     poles = np.asarray(poles)[order]
     radius = float(np.max(np.abs(poles)))
-    stable = _stable(radius)
+    stable = is_stable(radius)
     h2, hinf = _norms(loop.sys, stable)
     return PoleAnalysis(loop=loop, poles=poles, natural_frequency=np.asarray(wn)[order],
                         damping=np.asarray(zeta)[order], spectral_radius=radius, stable=stable,
@@ -579,9 +446,9 @@ def _sweep_overrides(op: OperatingPoint, parameter: str, values: np.ndarray) -> 
     if parameter == "speed":
         traj = op.trajectory
         if traj.kind == "circle":
-            return _reference_frame(traj, op.robot.T0, rate=values / traj.radius)
+            return reference_frame(traj, op.robot.T0, rate=values / traj.radius)
         if traj.kind == "line":
-            return _reference_frame(traj, op.robot.T0, speed=values)
+            return reference_frame(traj, op.robot.T0, speed=values)
         raise ValueError("a speed sweep needs a circle or a line")
     raise ValueError(f"parameter must be one of {SWEEP_PARAMETERS}; got {parameter!r}")
 
@@ -602,9 +469,9 @@ def pole_sweep(op: OperatingPoint, parameter: str, values) -> PoleSweep:
     poles, radius = {}, {}
     for direction in DIRECTIONS:
         o = op.replace(direction=direction)
-        params = _params(o, **_sweep_overrides(o, parameter, values))
-        z, ok = _fixed_points(o, params, values.size)
-        A = _jacobians(o, z, params)[0]
+        params = loop_params(o, **_sweep_overrides(o, parameter, values))
+        z, ok = fixed_points(o, params, values.size)
+        A = jacobians(o, z, params)[0]
         A[~ok] = np.nan
         p = np.full((values.size, A.shape[1]), np.nan, dtype=complex)
         good = np.all(np.isfinite(A), axis=(1, 2))
@@ -660,11 +527,11 @@ def frequency_response(op: OperatingPoint, omega=None) -> FrequencyResponse:
     if np.any(omega <= 0) or np.any(omega >= math.pi / T0):
         raise ValueError(f"omega must be in (0, pi/T0) = (0, {math.pi / T0:g}) rad/s")
     sys = loop.sys
-    sub = ct.ss(sys.A, sys.B[:, _DIST], sys.C[_POS, :], sys.D[_POS, _DIST], dt=T0)
+    sub = ct.ss(sys.A, sys.B[:, DIST], sys.C[POS, :], sys.D[POS, DIST], dt=T0)
     resp = ct.frequency_response(sub, omega)
     G = np.asarray(resp.complex).reshape(2, 4, omega.size)
     sv = np.linalg.svd(np.moveaxis(G, -1, 0), compute_uv=False).T
-    stable = _stable(float(np.max(np.abs(np.linalg.eigvals(loop.A)))))
+    stable = is_stable(float(np.max(np.abs(np.linalg.eigvals(loop.A)))))
     h2, hinf = _norms(sys, stable)
     return FrequencyResponse(loop=loop, omega=omega, magnitude=np.abs(G), singular_values=sv,
                              h2_norm=h2, hinf_norm=hinf)
@@ -717,7 +584,7 @@ def time_responses(op: OperatingPoint, duration: float = 20.0,
     if x0.shape != (nz,):
         raise ValueError(f"initial_state must have {nz} entries; got shape {x0.shape}")
     sys = loop.sys
-    dist = ct.ss(sys.A, sys.B[:, _DIST], sys.C, sys.D[:, _DIST], dt=T0)
+    dist = ct.ss(sys.A, sys.B[:, DIST], sys.C, sys.D[:, DIST], dt=T0)
     st = ct.step_response(dist, t)
     step = np.asarray(st.outputs).reshape(sys.noutputs, 4, t.size)
     ini = ct.initial_response(sys, t, x0)

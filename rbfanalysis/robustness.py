@@ -18,10 +18,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .disturbances import Disturbances, Payload
-from .linear import (
-    INPUT_NAMES, OperatingPoint, _evaluate, _fixed_points, _functions, _jacobians, _params,
-    _spectral_radius, _stable, _structure,
+from ._cascade import (
+    STABILITY_TOL, evaluate, fixed_points, functions, is_stable, jacobians, loop_params,
+    spectral_radius, structure,
 )
+from .linear import OperatingPoint
+from .symbolic.loop import INPUT_NAMES
 from .params import PAPER_GAINS, PIONEER_2DX, Gains, RobotParams
 from .trajectories import Trajectory, circle, figure_eight
 
@@ -62,8 +64,8 @@ class UncertaintyResult:
         i = self.worst_index
         rho = float(self.spectral_radius[i])
         return {"spectral_radius": rho, "payload_mass": float(self.masses[i]),
-                "param_error": self.param_errors[i].tolist(), "stable": _stable(rho),
-                "all_stable": bool(np.all(self.spectral_radius < 1 - 1e-9))}
+                "param_error": self.param_errors[i].tolist(), "stable": is_stable(rho),
+                "all_stable": bool(np.all(self.spectral_radius < 1 - STABILITY_TOL))}
 
 
 def uncertainty_sweep(op: OperatingPoint, masses=(0.0, 3.0, 6.0, 9.0, 12.0),
@@ -96,9 +98,9 @@ def uncertainty_sweep(op: OperatingPoint, masses=(0.0, 3.0, 6.0, 9.0, 12.0),
     base = np.array([payload_theta(op.robot.theta, replace(payload, mass=m)) for m in masses])
     theta = np.repeat(base, box.shape[0], axis=0) * (1.0 + errs)
     over = {f"theta{i + 1}": theta[:, i] for i in range(6)}
-    params = _params(op.replace(disturbances=Disturbances()), **over)
-    z, ok = _fixed_points(op, params, mm.size)
-    rho = _spectral_radius(_jacobians(op, z, params)[0])
+    params = loop_params(op.replace(disturbances=Disturbances()), **over)
+    z, ok = fixed_points(op, params, mm.size)
+    rho = spectral_radius(jacobians(op, z, params)[0])
     rho[~ok] = np.nan
     worst = int(np.nanargmax(np.where(np.isnan(rho), np.inf, rho)))
     return UncertaintyResult(op=op, payload=payload, masses=mm, param_errors=errs,
@@ -142,7 +144,7 @@ class StabilityMap:
     def stable(self) -> np.ndarray:
         """``spectral_radius < 1`` per grid point."""
         with np.errstate(invalid="ignore"):
-            return self.spectral_radius < 1 - 1e-9
+            return self.spectral_radius < 1 - STABILITY_TOL
 
 
 _MAP_GAINS = ("k_x", "k_y", "k_v", "k_w", "l_x", "l_y")
@@ -199,9 +201,9 @@ def stability_map(op: OperatingPoint, x_name: str = "k_x", y_name: str = "k_v",
     ys = np.linspace(0.02, 1.6, n) if y_values is None else np.asarray(y_values, float).ravel()
     X, Y = np.meshgrid(xs, ys)
     grid = _gain_grid(op, {x_name: X.ravel(), y_name: Y.ravel()}, coupled)
-    params = _params(op, **grid)
-    z, ok = _fixed_points(op, params, X.size)
-    rho = _spectral_radius(_jacobians(op, z, params)[0])
+    params = loop_params(op, **grid)
+    z, ok = fixed_points(op, params, X.size)
+    rho = spectral_radius(jacobians(op, z, params)[0])
     rho[~ok] = np.nan
     paper, derived = _certified(grid, op.gains, op.tanh_sign)
     shape = X.shape
@@ -279,10 +281,10 @@ def floquet(robot: RobotParams = PIONEER_2DX, gains: Gains = PAPER_GAINS,
     traj = replace(traj, rate=math.copysign(2 * math.pi / (N * T0), traj.rate))
     op = OperatingPoint(robot=robot, gains=gains, trajectory=circle(),
                         disturbances=disturbances or Disturbances(), tanh_sign=tanh_sign)
-    fns = _functions(*_structure(op))
+    fns = functions(*structure(op))
     ref = traj.at(np.arange(N + 2) * T0)
     k = np.arange(N)
-    base = _params(op, beta=0.0, c_x=0.0, c_y=0.0, tau_x=0.0, tau_y=0.0)
+    base = loop_params(op, beta=0.0, c_x=0.0, c_y=0.0, tau_x=0.0, tau_y=0.0)
     per_k = dict(base)
     for j in range(3):
         per_k[f"r_ref{j}_x"] = ref[(k + j) % N, 0]
@@ -306,7 +308,7 @@ def floquet(robot: RobotParams = PIONEER_2DX, gains: Gains = PAPER_GAINS,
             x = list(x)
     if not np.all(np.isfinite(orbit)):
         raise ArithmeticError("the orbit diverged: no periodic steady state to linearize about")
-    A = _evaluate(fns, "A", orbit[:N], np.zeros((N, len(INPUT_NAMES))), per_k)
+    A = evaluate(fns, "A", orbit[:N], np.zeros((N, len(INPUT_NAMES))), per_k)
     Phi = np.eye(5)
     Q = np.eye(5)
     logs = np.zeros(5)
@@ -319,7 +321,7 @@ def floquet(robot: RobotParams = PIONEER_2DX, gains: Gains = PAPER_GAINS,
     radius = float(np.max(np.abs(mult)))
     return FloquetResult(op=op, trajectory=traj, period_steps=N, multipliers=mult,
                          exponents=np.sort(np.exp(logs / N))[::-1], spectral_radius=radius,
-                         stable=_stable(radius),
+                         stable=is_stable(radius),
                          closure=_closure(orbit[N], orbit[0]), orbit=orbit)
 
 

@@ -637,13 +637,14 @@ def _stability_constraint(spec: DesignSpec, gains: Gains, mass: float, param_err
     uncertainty set: ``||A(gains)^m||_F <= STABILITY_RADIUS^m`` (sufficient for rho(A) below it),
     with A the symbolic Jacobian of the cascade at the fixed point of the current design."""
     from .disturbances import Disturbances
-    from .linear import _params, linearize_loop
+    from ._cascade import loop_params
+    from .linear import linearize_loop
     op = _operating_point(spec, gains).replace(
         disturbances=Disturbances(payload=Payload(mass=mass) if mass > 0 else None,
                                   param_error=tuple(param_error)))
     z_eq = linearize_loop(op).z_eq
     F_A, syms = _state_matrix_function()
-    params = _params(op)
+    params = loop_params(op)
     gain_index = {name: _NAMES.index(name) for name in ("k_x", "k_y", "l_x", "l_y", "k_v", "k_w")}
     m_exp = int(math.log2(STABILITY_POWER))
 

@@ -5,7 +5,8 @@ pieces of :mod:`.kinematics`, :mod:`.dynamics` and :mod:`.model`, and its Jacobi
 Signals at step k:
 
 - the true state ``z = (r_x, r_y, psi, v, omega)`` and, with the compensator, its delayed
-  samples ``v_N(k-1) .. v_N(k-t_a+1)`` and ``v(k-1) .. v(k-t_b+1)`` (2-vectors each);
+  samples ``v_N(k-1) .. v_N(k-t_a+1)`` and ``v(k-1) .. v(k-t_b+1)`` (2-vectors each); with a
+  command delay of d samples, the commands ``u(k-d) .. u(k-1)`` on their way to the robot;
 - the measurement ``y = z[:5] + n`` (noise ``n_rx, n_ry, n_psi, n_v, n_omega``);
 - ``v_c(k)`` from (7) at the measured pose with ``r_ref(k), r_ref(k+1)``; ``v_c(k+1)`` from (7)
   at the pose predicted by the nominal kinematics (4), ``r^ = r + T0 J(psi) [v, omega]``,
@@ -14,7 +15,8 @@ Signals at step k:
   frozen weights ``w`` and centres ``c``, ``S(k) = [v_N(k-1..k-t_a+1), v(k..k-t_b+1), v_c(k+1)]``
   (measured velocities), ``xi_i = exp(-||S - c_i||^2 / (2 Gamma^2))``;
 - the plant (4)-(5) on the true ``theta`` with the disturbances ``delta_rx .. delta_omega``
-  entering as ``T0 delta``.
+  entering as ``T0 delta``, driven by the command of d samples before (the robot's command
+  delay; saturation is not modelled: the linearization is about an unsaturated steady state).
 
 Error coordinates. The step is followed by a rigid motion of the plane that maps the reference
 back onto itself, ``r -> R(beta) (r - c) + c + tau``, ``psi -> psi + beta``: for the circle (59)
@@ -74,6 +76,8 @@ class LoopSymbols:
     state_names, param_names : tuple of str
     M, t_a, t_b : int
         Compensator structure (``M = 0``: no compensator).
+    delay : int
+        Command delay, samples (its commands are the last ``2 delay`` states).
     """
 
     state: tuple
@@ -84,11 +88,13 @@ class LoopSymbols:
     M: int
     t_a: int
     t_b: int
+    delay: int = 0
 
 
 @lru_cache(maxsize=None)
-def loop_symbols(M: int = 0, t_a: int = 1, t_b: int = 1) -> LoopSymbols:
-    """The symbols of the one-step map; ``M = 0`` for the loop without compensator.
+def loop_symbols(M: int = 0, t_a: int = 1, t_b: int = 1, delay: int = 0) -> LoopSymbols:
+    """The symbols of the one-step map; ``M = 0`` for the loop without compensator, ``delay``
+    the command delay in samples.
 
     Examples
     --------
@@ -98,13 +104,18 @@ def loop_symbols(M: int = 0, t_a: int = 1, t_b: int = 1) -> LoopSymbols:
     (5, 9, 31)
     >>> len(loop_symbols(M=2, t_a=2, t_b=2).state)
     9
+    >>> loop_symbols(delay=1).state_names[5:]
+    ('u_v(k-1)', 'u_w(k-1)')
     """
-    if M < 0 or t_a < 1 or t_b < 1:
-        raise ValueError(f"need M >= 0, t_a >= 1, t_b >= 1; got {M}, {t_a}, {t_b}")
+    if M < 0 or t_a < 1 or t_b < 1 or delay < 0:
+        raise ValueError(f"need M >= 0, t_a >= 1, t_b >= 1, delay >= 0; got {M}, {t_a}, {t_b}, "
+                         f"{delay}")
     hist_names = []
     if M:
         hist_names = ([f"vN_{c}(k-{j})" for j in range(1, t_a) for c in ("v", "w")]
                       + [f"{c}(k-{j})" for j in range(1, t_b) for c in ("v", "w")])
+    # the delay line, oldest first: u(k-d) is applied at k
+    hist_names += [f"u_{c}(k-{j})" for j in range(delay, 0, -1) for c in ("v", "w")]
     hist = sp.symbols(hist_names, real=True) if hist_names else ()
     state = (r_x, r_y, psi, v, omega) + tuple(hist)
     noise = sp.symbols("n_rx n_ry n_psi n_v n_omega", real=True)
@@ -126,7 +137,7 @@ def loop_symbols(M: int = 0, t_a: int = 1, t_b: int = 1) -> LoopSymbols:
                        + tuple(f"W{i}_{j}" for i in range(M) for j in range(2))
                        + tuple(f"C{i}_{j}" for i in range(M) for j in range(P)))
     names = STATE_NAMES + tuple(hist_names)
-    return LoopSymbols(state, inputs, params, names, param_names, M, t_a, t_b)
+    return LoopSymbols(state, inputs, params, names, param_names, M, t_a, t_b, delay)
 
 
 def _law_at(law: sp.Matrix, pos, heading, ref_now, ref_next) -> sp.Matrix:
@@ -137,15 +148,15 @@ def _law_at(law: sp.Matrix, pos, heading, ref_now, ref_next) -> sp.Matrix:
 
 
 @lru_cache(maxsize=None)
-def closed_loop_map(tanh_sign: int = 1, M: int = 0, t_a: int = 1,
-                    t_b: int = 1) -> tuple[sp.Matrix, sp.Matrix]:
+def closed_loop_map(tanh_sign: int = 1, M: int = 0, t_a: int = 1, t_b: int = 1,
+                    delay: int = 0) -> tuple[sp.Matrix, sp.Matrix]:
     """The one-step map of the cascade in the moving frame and its outputs.
 
     Returns
     -------
     z_next : sympy.Matrix
         The state at k+1 (in the frame of the reference at k+1), a function of
-        ``loop_symbols(M, t_a, t_b)``'s state, inputs and params.
+        ``loop_symbols(M, t_a, t_b, delay)``'s state, inputs and params.
     outputs : sympy.Matrix, shape (6, 1)
         ``r_ref(k) - r(k)``, ``v_c(k) - v_measured(k)``, the command ``v_d + v_N``.
 
@@ -157,7 +168,7 @@ def closed_loop_map(tanh_sign: int = 1, M: int = 0, t_a: int = 1,
     >>> z_next.shape, y.shape
     ((5, 1), (6, 1))
     """
-    s = loop_symbols(M, t_a, t_b)
+    s = loop_symbols(M, t_a, t_b, delay)
     n = s.inputs[4:]
     p = dict(zip(s.param_names, s.params))
     ref0 = (p["r_ref0_x"], p["r_ref0_y"])
@@ -177,7 +188,9 @@ def closed_loop_map(tanh_sign: int = 1, M: int = 0, t_a: int = 1,
                         omega_c: vc[1], v: y[3], omega: y[4]})
 
     # frozen RBF compensator (19)-(21)
-    hist = s.state[5:]
+    n_line = 2 * delay
+    hist = s.state[5:len(s.state) - n_line]
+    line = list(s.state[len(s.state) - n_line:])
     n_vn = 2 * (t_a - 1) if M else 0
     vN = sp.zeros(2, 1)
     if M:
@@ -189,9 +202,12 @@ def closed_loop_map(tanh_sign: int = 1, M: int = 0, t_a: int = 1,
             xi = sp.exp(-d2 / (2 * Gamma**2))
             vN += sp.Matrix(W[i]) * xi
     cmd = v_d + vN
+    # the command delay: u(k-d) reaches the robot now, u(k) joins the line
+    applied = line[:2] if delay else list(cmd)
+    new_line = (line[2:] + list(cmd)) if delay else []
 
     # the true plant (4)-(5), disturbances entering as T0 delta
-    x_next = discrete_model().rhs.xreplace({v_ref: cmd[0], omega_ref: cmd[1]})
+    x_next = discrete_model().rhs.xreplace({v_ref: applied[0], omega_ref: applied[1]})
 
     # the rigid motion that maps the reference at k+1 back onto the one at k
     beta, cx, cy, tx, ty = (p[k] for k in ("beta", "c_x", "c_y", "tau_x", "tau_y"))
@@ -202,15 +218,16 @@ def closed_loop_map(tanh_sign: int = 1, M: int = 0, t_a: int = 1,
         vn_hist, v_hist = list(hist[:n_vn]), list(hist[n_vn:])
         new_hist = ((list(vN) + vn_hist)[:n_vn]
                     + ([y[3], y[4]] + v_hist)[:len(v_hist)])
-    z_next = sp.Matrix(list(pos) + [x_next[2] + beta, x_next[3], x_next[4]] + new_hist)
+    z_next = sp.Matrix(list(pos) + [x_next[2] + beta, x_next[3], x_next[4]] + new_hist
+                       + new_line)
     out = sp.Matrix([ref0[0] - s.state[0], ref0[1] - s.state[1], vc[0] - y[3], vc[1] - y[4],
                      cmd[0], cmd[1]])
     return z_next, out
 
 
 @lru_cache(maxsize=None)
-def closed_loop_jacobians(tanh_sign: int = 1, M: int = 0, t_a: int = 1,
-                          t_b: int = 1) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix, sp.Matrix]:
+def closed_loop_jacobians(tanh_sign: int = 1, M: int = 0, t_a: int = 1, t_b: int = 1,
+                          delay: int = 0) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix, sp.Matrix]:
     """``(A, B, C, D)``: the Jacobians of :func:`closed_loop_map` w.r.t. the state and inputs.
 
     Examples
@@ -220,7 +237,7 @@ def closed_loop_jacobians(tanh_sign: int = 1, M: int = 0, t_a: int = 1,
     >>> A.shape, B.shape, C.shape, D.shape
     ((5, 5), (5, 9), (6, 5), (6, 9))
     """
-    s = loop_symbols(M, t_a, t_b)
-    z_next, out = closed_loop_map(tanh_sign, M, t_a, t_b)
+    s = loop_symbols(M, t_a, t_b, delay)
+    z_next, out = closed_loop_map(tanh_sign, M, t_a, t_b, delay)
     x, u = sp.Matrix(s.state), sp.Matrix(s.inputs)
     return z_next.jacobian(x), z_next.jacobian(u), out.jacobian(x), out.jacobian(u)
