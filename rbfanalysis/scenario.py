@@ -28,7 +28,7 @@ from .params import PAPER_GAINS, PIONEER_2DX, Gains, RobotParams, robot_from_tab
 from .plant import Friction
 from .trajectories import Trajectory
 
-__all__ = ["Scenario", "scenario_from_dict", "load_scenario"]
+__all__ = ["Scenario", "scenario_from_dict", "scenario_to_dict", "load_scenario"]
 
 
 @dataclass(frozen=True)
@@ -301,6 +301,59 @@ def scenario_from_dict(data: dict) -> Scenario:
         return Scenario(**kw)
     except TypeError as exc:
         raise ValueError(f"scenario: {exc}") from None
+
+
+def _table(obj) -> dict:
+    """A dataclass's fields as a plain table (tuples as lists, infinite values left out: they
+    are the fields' defaults, and JSON has no infinity)."""
+    out = {}
+    for f in fields(obj):
+        value = getattr(obj, f.name)
+        if isinstance(value, tuple):
+            value = list(value)
+        if isinstance(value, float) and math.isinf(value):
+            continue
+        if isinstance(value, list) and any(isinstance(v, float) and math.isinf(v) for v in value):
+            continue
+        out[f.name] = value
+    return out
+
+
+def scenario_to_dict(scenario: Scenario) -> dict:
+    """The plain-dict (TOML and JSON) form of a scenario: ``scenario_from_dict`` of it gives the
+    same scenario back.
+
+    Parameters
+    ----------
+    scenario : Scenario
+
+    Returns
+    -------
+    dict
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> sc = rbf.Scenario(duration=5.0, tanh_sign=-1)
+    >>> rbf.scenario_from_dict(rbf.scenario_to_dict(sc)) == sc
+    True
+    """
+    d = scenario.disturbances
+    dist = {"param_error": list(d.param_error), "friction": _table(d.friction),
+            "slip": _table(d.slip), "noise": _table(d.noise), "saturation": d.saturation,
+            "delay": d.delay}
+    if d.payload is not None:
+        dist["payload"] = _table(d.payload)
+    out = {"robot": _table(scenario.robot), "disturbances": dist, "trajectory": _table(scenario.trajectory),
+           "gains": _table(scenario.gains)}
+    for f in fields(Scenario):
+        if f.name in out:
+            continue
+        value = getattr(scenario, f.name)
+        if value is None:
+            continue
+        out[f.name] = list(value) if isinstance(value, tuple) else value
+    return out
 
 
 def load_scenario(path) -> Scenario:
