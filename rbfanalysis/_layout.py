@@ -134,7 +134,8 @@ LEAN_OUTPUTS = Layout((("distance", 1), ("weights_norm", 1), ("saturated", 1)))
 
 ACCUMULATORS = Layout((
     ("count", 1), ("distance_max", 1), ("iae", 1), ("itae", 1), ("ise", 1), ("itse", 1),
-    ("e_max", 2), ("nu_max", 2), ("accel_max", 2), ("v_range", 2), ("w_range", 2),
+    ("e_max", 2), ("nu_max", 2), ("accel_max", 2), ("target_accel_max", 2), ("v_range", 2),
+    ("w_range", 2),
     ("weights_max", 2),
     ("saturated_count", 1), ("energy", 1), ("command_peak", 2), ("v_ref_sum", 2),
     ("v_ref_sumsq", 2), ("first_bad", 1),

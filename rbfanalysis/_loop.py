@@ -13,8 +13,9 @@ integral is meant: done by the reader), the largest true velocity error ``|v_c -
 largest model error seen by the velocity loop ``|nu| = |v(k+1) - sigma_eff(k)|`` with
 ``sigma_eff`` the nominal model's next velocity for the applied command without the
 compensator's share (the hypothesis of the certified bounds), the largest velocity change per
-sample that the applied command asks of the nominal model (``|sigma_eff - v|``), the range of the
-body velocities, the largest weight norm per channel, saturated samples, the control energy
+sample that the applied command asks of the nominal model (``|sigma_eff - v|``) and that the
+controller's target of (16) asks (``|sigma - v|``, ``sigma = v_c(k+1) + K e``, before saturation
+and delay), the range of the body velocities, the largest weight norm per channel, saturated samples, the control energy
 ``sum ||command||^2``, the peak command, the sums of the commands and their squares (for their
 standard deviation), and the first sample at which the run left the sane range (-1 if none).
 """
@@ -81,9 +82,12 @@ def _accumulate(xp, acc, k, p, sig, x, x_next, cmd, saturated, applied, vN_appli
     new["itae"] = acc["itae"] + on * t * d
     new["ise"] = acc["ise"] + on * d * d
     new["itse"] = acc["itse"] + on * t * d * d
+    gains = (p["k_v"], p["k_w"])
+    sigma = [sig["vc_next"][i] + gains[i] * sig["e"][i] for i in range(2)]
     for name, values in (("e_max", [sig["vc"][i] - x[3 + i] for i in range(2)]),
                          ("nu_max", [x_next[3 + i] - sigma_eff[i] for i in range(2)]),
                          ("accel_max", [sigma_eff[i] - x[3 + i] for i in range(2)]),
+                         ("target_accel_max", [sigma[i] - x[3 + i] for i in range(2)]),
                          ("command_peak", cmd)):
         new[name] = [xp.fmax(acc[name][i], on * xp.fabs(values[i])) for i in range(2)]
     new["weights_max"] = [xp.fmax(acc["weights_max"][i], on * wnorm[i]) for i in range(2)]

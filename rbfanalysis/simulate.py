@@ -463,7 +463,10 @@ class BatchMetrics:
         Largest model error seen by the velocity loop, ``|v(k+1) - sigma_eff(k)|`` (see
         :mod:`rbfanalysis._loop`), per channel.
     accel_max : ndarray (B, 2)
-        Largest velocity change per sample asked of the nominal model, ``|sigma_eff - v|``.
+        Largest velocity change per sample that the applied command asks of the nominal model,
+        ``|sigma_eff - v|``.
+    target_accel_max : ndarray (B, 2)
+        Largest velocity change per sample of the controller's target (16), ``|sigma - v|``.
     v_range, w_range : ndarray (B, 2)
         Smallest and largest body velocities, m/s and rad/s.
     weights_max : ndarray (B, 2)
@@ -493,6 +496,7 @@ class BatchMetrics:
     e_max: np.ndarray
     nu_max: np.ndarray
     accel_max: np.ndarray
+    target_accel_max: np.ndarray
     v_range: np.ndarray
     w_range: np.ndarray
     weights_max: np.ndarray
@@ -525,6 +529,7 @@ class BatchMetrics:
             distance_max=acc["distance_max"][0], iae=acc["iae"][0] * T0,
             itae=acc["itae"][0] * T0, ise=acc["ise"][0] * T0, itse=acc["itse"][0] * T0,
             e_max=acc["e_max"].T, nu_max=acc["nu_max"].T, accel_max=acc["accel_max"].T,
+            target_accel_max=acc["target_accel_max"].T,
             v_range=acc["v_range"].T, w_range=acc["w_range"].T,
             weights_max=acc["weights_max"].T, saturated_fraction=acc["saturated_count"][0] / n,
             energy=acc["energy"][0] * T0, command_peak=acc["command_peak"].T,

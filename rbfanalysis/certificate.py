@@ -1,0 +1,483 @@
+"""The certificate of a design: what its bounds are, what they rest on, and by how much each
+condition holds.
+
+The bounds are those of :mod:`rbfanalysis.symbolic.bounded`, evaluated for a spec's covered set
+(:mod:`rbfanalysis.spec`) and a design's gains:
+
+- the **model error** ``f_bar``: the largest ideal compensation (35), derived in
+  :mod:`rbfanalysis.symbolic.dynamics`, over the operating premise (body velocities and velocity
+  changes per sample in the spec's box), the uncertainty set and the friction, per channel, in
+  command units; and ``nu_bar0``, the same divided by the true Omega (what the velocity loop sees
+  per sample). Computed twice: by enumerating the vertices of the box (exact: (35) is, in each
+  coordinate with the others fixed, affine or linear-fractional, hence monotone, and ``omega^2``
+  and ``v omega`` are handled as coordinates, so the maximum of its magnitude is at a vertex), and
+  by a CasADi (IPOPT) maximisation from several starts inside the box, which must not exceed it;
+  then checked against random samples of the box.
+- the **hypothesis** of the bounds, ``|w~^T xi| <= u_bar = f_bar + W sqrt(M)``, follows from the
+  projection (:mod:`rbfanalysis.compensator`: ``||w_ch|| <= W_ch``, ``0 < xi_i <= 1``);
+- the **velocity and position bounds** (the comparison bounds, certified) and the Lyapunov ball
+  of the simulator's index (reported with its premise, not certified).
+
+Each :class:`Condition` carries its ``basis``: ``"proven"`` (follows from the derivation, given
+the operating premise), ``"sampled"`` (checked at the vertices and at seeded samples of a
+continuous set: the linearized stability and the command noise over the uncertainty set), or
+``"rule"`` (a design rule of the paper or of the spec, such as eq. (46) or a target).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+import sympy as sp
+
+from .disturbances import Payload, payload_theta
+from .spec import DesignSpec
+from .symbolic import dynamics as dyn
+from .symbolic.convert import to_casadi, to_numpy
+from .symbolic.symbols import (
+    Omega, Omega_tilde, delta_omega, delta_v, k_v, k_w, omega, omega_c, omega_c_next, v, v_c,
+    v_c_next,
+)
+from .symbolic.symbols import T0 as T0_symbol
+
+__all__ = ["BASES", "EQUALITY_TOL", "ModelErrorBound", "Condition", "Certificate",
+           "model_error_bound", "steady_model_error", "certify"]
+
+BASES = ("proven", "sampled", "rule")
+"""What a condition of the certificate rests on (see the module docstring)."""
+EQUALITY_TOL = 1e-9
+"""Tolerance within which the certificate accepts an equality (eq. 46) as holding."""
+N_SAMPLES = 20000
+"""Random points of the box that check the model-error maximum."""
+N_STARTS = 3
+"""Starts of the CasADi maximisation per channel, sign and friction-sign region."""
+SEARCH_TOL = 1e-7
+"""Relative excess of the CasADi maximum over the vertex maximum that counts as a contradiction
+(IPOPT meets the box constraints to its tolerance, 1e-8)."""
+
+
+# --- the model error over the operating premise ------------------------------------------------
+
+@lru_cache(maxsize=None)
+def _compensation_fn():
+    """(35) as a numpy function of (v, w, sigma_v, sigma_w, true Omega, Omega_tilde, d_v, d_w):
+    with ``v_c = v`` the target of (16) is ``sigma = v_c(k+1)``."""
+    f = dyn.ideal_compensation().subs({v_c: v, omega_c: omega})
+    args = [v, omega, v_c_next, omega_c_next, *Omega, *Omega_tilde, delta_v, delta_omega, k_v, k_w,
+            T0_symbol]
+    missing = f.free_symbols - set(args)
+    if missing:  # pragma: no cover - a change in the derivation must show here
+        raise ArithmeticError(f"the ideal compensation (35) depends on {missing}")
+    return to_numpy(f, args), args, f
+
+
+def _omega(theta, T0):
+    t = np.asarray(theta, dtype=float)
+    return np.stack([t[..., 0] / T0, t[..., 1] / T0, t[..., 2], t[..., 0] / T0 - t[..., 3],
+                     t[..., 4], t[..., 1] / T0 - t[..., 5]], axis=-1)
+
+
+def _ranges(lo, hi):
+    """The sign regions of ``[lo, hi]``: (sign, lo, hi) with the friction's sign fixed in each."""
+    out = []
+    if hi > 0:
+        out.append((1.0, max(lo, 0.0), hi))
+    if lo < 0:
+        out.append((-1.0, lo, min(hi, 0.0)))
+    return out
+
+
+def _evaluate_boxes(spec: DesignSpec, v, w, av, aw, mass_theta, fric, sv, sw):
+    """|f| and |f|/Omega_true (2 channels) at points given as broadcastable arrays."""
+    fn, _, _ = _compensation_fn()
+    T0 = spec.robot.T0
+    Om_t = _omega(mass_theta, T0)
+    Om_n = np.asarray(spec.robot.Omega)
+    cv, bv, cw, bw = fric
+    d_v = -(cv * sv + bv * v)
+    d_w = -(cw * sw + bw * w)
+    args = [v, w, v + av, w + aw, *np.moveaxis(Om_t, -1, 0), *np.moveaxis(Om_n - Om_t, -1, 0),
+            d_v, d_w, 0.0, 0.0, T0]
+    f = np.asarray(fn(*args), dtype=float).reshape(2, -1)
+    Om12 = np.moveaxis(Om_t[..., :2], -1, 0).reshape(2, -1) * np.ones_like(f)
+    return np.abs(f), np.abs(f) / Om12
+
+
+def _vertices(spec: DesignSpec):
+    """Every vertex of the box, as flat arrays (the product over the sign regions)."""
+    (v_lo, v_hi), (w_lo, w_hi) = spec.velocity_box
+    Av, Aw = spec.step_limits
+    _, thetas = spec.uncertainty_vertices
+    fr = spec.friction.as_tuple()
+    cols = []
+    for sv, a, b in _ranges(v_lo, v_hi):
+        for sw, c, d in _ranges(w_lo, w_hi):
+            grids = np.meshgrid([a, b], [c, d], [-Av, Av], [-Aw, Aw], *[[0.0, x] for x in fr],
+                                np.arange(len(thetas)), indexing="ij")
+            flat = [g.ravel() for g in grids]
+            cols.append((flat, sv, sw))
+    return cols, thetas
+
+
+@dataclass(frozen=True)
+class ModelErrorBound:
+    """The largest model error over the operating premise, per channel (v, omega).
+
+    Attributes
+    ----------
+    f_bar : tuple of 2 float
+        Largest ``|f|`` of the ideal compensation (35), command units (m/s, rad/s).
+    nu_bar0 : tuple of 2 float
+        Largest ``|f| / Omega_true`` (velocity units per sample): what the velocity loop sees.
+    omega_min : tuple of 2 float
+        Smallest true Omega_1, Omega_2 over the uncertainty set.
+    casadi : tuple of 2 float
+        The CasADi maximisation's ``|f|`` (several starts; at most ``f_bar``).
+    sampled : tuple of 2 float
+        The largest ``|f|`` among ``n_samples`` random points of the box (at most ``f_bar``).
+    n_vertices, n_samples : int
+    """
+
+    f_bar: tuple[float, float]
+    nu_bar0: tuple[float, float]
+    omega_min: tuple[float, float]
+    casadi: tuple[float, float]
+    sampled: tuple[float, float]
+    n_vertices: int
+    n_samples: int
+
+    def to_dict(self) -> dict:
+        """JSON-ready."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+
+def _casadi_max(spec: DesignSpec, seed: int) -> np.ndarray:
+    """``max |f|`` per channel by IPOPT from several starts inside the box (continuous masses,
+    theta errors and friction; one program per channel, sign of f and sign region of v, w)."""
+    _, args, f = _compensation_fn()
+    T0 = spec.robot.T0
+    (v_lo, v_hi), (w_lo, w_hi) = spec.velocity_box
+    Av, Aw = spec.step_limits
+    masses, _ = spec.uncertainty_vertices
+    fr = spec.friction.as_tuple()
+    rng = np.random.default_rng(seed)
+    best = np.zeros(2)
+    th0 = np.asarray(spec.robot.theta)
+    per_kg = payload_theta(th0, Payload(mass=1.0)) - th0  # theta is affine in the mass
+    for sv, a, b in _ranges(v_lo, v_hi):
+        for sw, c, d in _ranges(w_lo, w_hi):
+            opti = ca.Opti()
+            x = opti.variable(2)                      # v, w
+            acc = opti.variable(2)                    # sigma - v
+            m = opti.variable()                       # payload mass
+            err = opti.variable(6)                    # relative theta errors
+            fric = opti.variable(4)                   # friction coefficients
+            th = (ca.DM(th0) + ca.DM(per_kg) * m) * (1 + err)
+            Om_t = ca.vertcat(th[0] / T0, th[1] / T0, th[2], th[0] / T0 - th[3], th[4],
+                              th[1] / T0 - th[5])
+            Om_n = spec.robot.Omega
+            vals = [x[0], x[1], x[0] + acc[0], x[1] + acc[1], *[Om_t[i] for i in range(6)],
+                    *[Om_n[i] - Om_t[i] for i in range(6)],
+                    -(fric[0] * sv + fric[1] * x[0]), -(fric[2] * sw + fric[3] * x[1]), 0, 0, T0]
+            fc = to_casadi(f, args, vals)
+            opti.subject_to(opti.bounded(a, x[0], b))
+            opti.subject_to(opti.bounded(c, x[1], d))
+            opti.subject_to(opti.bounded(-Av, acc[0], Av))
+            opti.subject_to(opti.bounded(-Aw, acc[1], Aw))
+            opti.subject_to(opti.bounded(masses.min(), m, masses.max()))
+            opti.subject_to(opti.bounded(-spec.theta_rel_error, err, spec.theta_rel_error))
+            opti.subject_to(opti.bounded(0, fric, np.asarray(fr)))
+            opti.solver("ipopt", {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+                                  "ipopt.max_iter": 200})
+            for ch in range(2):
+                for sign in (1.0, -1.0):
+                    opti.minimize(-sign * fc[ch])
+                    for _ in range(N_STARTS):
+                        opti.set_initial(x, [rng.uniform(a, b), rng.uniform(c, d)])
+                        opti.set_initial(acc, rng.uniform(-1, 1, 2) * np.array([Av, Aw]))
+                        opti.set_initial(m, rng.uniform(masses.min(), masses.max()))
+                        opti.set_initial(err, rng.uniform(-1, 1, 6) * spec.theta_rel_error)
+                        opti.set_initial(fric, rng.uniform(0, 1, 4) * np.asarray(fr))
+                        try:
+                            sol = opti.solve()
+                        except RuntimeError:
+                            continue  # a failed start finds nothing; the vertices decide
+                        # back into the box (IPOPT meets bounds only to its tolerance), then
+                        # evaluated in numpy: the value of a point of the box
+                        pt = [np.clip(np.atleast_1d(sol.value(q)), lo_, hi_) for q, lo_, hi_ in (
+                            (x, [a, c], [b, d]), (acc, [-Av, -Aw], [Av, Aw]),
+                            (m, masses.min(), masses.max()),
+                            (err, -spec.theta_rel_error, spec.theta_rel_error),
+                            (fric, 0.0, np.asarray(fr)))]
+                        th_pt = (th0 + per_kg * pt[2][0]) * (1 + pt[3])
+                        f_pt, _ = _evaluate_boxes(spec, pt[0][0], pt[0][1], pt[1][0], pt[1][1],
+                                                  th_pt, tuple(pt[4]), sv, sw)
+                        best[ch] = max(best[ch], float(f_pt[ch, 0]))
+    return best
+
+
+@lru_cache(maxsize=16)
+def model_error_bound(spec: DesignSpec, seed: int = 0) -> ModelErrorBound:
+    """The largest model error (35) over the spec's operating premise (see the module docstring).
+
+    Parameters
+    ----------
+    spec : DesignSpec
+    seed : int
+        Seed of the CasADi starts and of the samples.
+
+    Returns
+    -------
+    ModelErrorBound
+
+    Raises
+    ------
+    ArithmeticError
+        If the CasADi maximisation or a sample exceeds the vertex maximum (the exactness
+        argument would be wrong).
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> b = rbf.model_error_bound(rbf.DEFAULT_SPEC)
+    >>> all(c <= f * (1 + 1e-7) for c, f in zip(b.casadi, b.f_bar))
+    True
+    """
+    cols, thetas = _vertices(spec)
+    T0 = spec.robot.T0
+    f_bar, nu_bar, n_vert = np.zeros(2), np.zeros(2), 0
+    for flat, sv, sw in cols:
+        v_, w_, av, aw, cv, bv, cw, bw, idx = flat
+        f, nu = _evaluate_boxes(spec, v_, w_, av, aw, thetas[idx.astype(int)], (cv, bv, cw, bw),
+                                sv, sw)
+        f_bar, nu_bar = np.maximum(f_bar, f.max(axis=1)), np.maximum(nu_bar, nu.max(axis=1))
+        n_vert += v_.size
+    # the samples: uniform in the box, the uncertainty set through its vertices' hull
+    rng = np.random.default_rng([seed, 2])
+    (v_lo, v_hi), (w_lo, w_hi) = spec.velocity_box
+    Av, Aw = spec.step_limits
+    n = N_SAMPLES
+    vs, ws = rng.uniform(v_lo, v_hi, n), rng.uniform(w_lo, w_hi, n)
+    weights = rng.dirichlet(np.ones(len(thetas)) * 0.1, n)  # points of the theta hull
+    fr = np.asarray(spec.friction.as_tuple())
+    f_s, _ = _evaluate_boxes(spec, vs, ws, rng.uniform(-Av, Av, n), rng.uniform(-Aw, Aw, n),
+                             weights @ thetas, tuple(rng.uniform(0, 1, (4, n)) * fr[:, None]),
+                             np.sign(vs), np.sign(ws))
+    sampled = f_s.max(axis=1)
+    searched = _casadi_max(spec, seed)
+    for name, values in (("the CasADi maximisation", searched), ("a random sample", sampled)):
+        if np.any(values > f_bar * (1 + SEARCH_TOL) + 1e-15):
+            raise ArithmeticError(f"{name} found a model error {values} above the vertex maximum "
+                                  f"{f_bar}: the maximum is not at a vertex of the box")
+    om_min = thetas[:, :2].min(axis=0) / T0
+    return ModelErrorBound(tuple(map(float, f_bar)), tuple(map(float, nu_bar)),
+                           tuple(map(float, om_min)), tuple(map(float, searched)),
+                           tuple(map(float, sampled)), int(n_vert), n)
+
+
+def steady_model_error(spec: DesignSpec) -> tuple[float, float]:
+    """The largest model error (35) on the steady circle (no acceleration, velocities the
+    reference's) over the uncertainty set and the friction, command units per channel."""
+    (v0, w0) = spec.steady_velocities
+    _, thetas = spec.uncertainty_vertices
+    fr = spec.friction.as_tuple()
+    grids = np.meshgrid(*[[0.0, x] for x in fr], np.arange(len(thetas)), indexing="ij")
+    cv, bv, cw, bw, idx = (g.ravel() for g in grids)
+    f, _ = _evaluate_boxes(spec, np.full(cv.shape, v0), np.full(cv.shape, w0), 0.0, 0.0,
+                           thetas[idx], (cv, bv, cw, bw), np.sign(v0), np.sign(w0))
+    return float(f[0].max()), float(f[1].max())
+
+
+
+# --- results -----------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Condition:
+    """One condition of the certificate: ``value sense limit`` holds with ``margin`` to spare.
+
+    Attributes
+    ----------
+    name : str
+    value, limit, margin : float
+    sense : str
+        ``"<="``, ``">="`` or ``"=="``.
+    holds : bool
+    basis : str
+        One of :data:`BASES`.
+    """
+
+    name: str
+    value: float
+    sense: str
+    limit: float
+    margin: float
+    holds: bool
+    basis: str = "rule"
+
+    @classmethod
+    def check(cls, name: str, value: float, sense: str, limit: float,
+              basis: str = "rule") -> Condition:
+        """The condition evaluated: the margin and whether it holds (NaN never holds)."""
+        value, limit = float(value), float(limit)
+        if sense == "==":
+            margin = EQUALITY_TOL - abs(value - limit)
+        elif sense == "<=":
+            margin = limit - value
+        elif sense == ">=":
+            margin = value - limit
+        else:
+            raise ValueError(f"sense must be '<=', '>=' or '=='; got {sense!r}")
+        return cls(name, value, sense, limit, margin, bool(margin > 0), basis)
+
+    def to_dict(self) -> dict:
+        """JSON-ready (the DESIGN contract: ``name``, ``value``, ``margin``, ``holds``)."""
+        return {"name": self.name, "value": self.value, "sense": self.sense,
+                "limit": self.limit, "margin": self.margin, "holds": self.holds,
+                "basis": self.basis}
+
+    def __str__(self) -> str:
+        mark = "holds" if self.holds else "FAILS"
+        return (f"{mark:5s} [{self.basis}] {self.name}: {self.value:.4g} {self.sense} "
+                f"{self.limit:.4g} (margin {self.margin:.3g})")
+
+
+# --- the bound chain of symbolic.bounded, for a spec ------------------------------------------
+
+K_MAX = sp.Symbol("k_max", positive=True)
+"""The synthesis's stand-in for max(k_x, k_y) (k_max >= k_x, k_y; every bound grows with it)."""
+C_N = sp.Symbol("c_n", positive=True)
+"""The noise factor of :func:`rbfanalysis.symbolic.bounded.noise_factor` (the larger of the two
+axes'), a decision variable of the synthesis with ``c_n >= `` each axis's factor."""
+
+
+def slip_bound(spec: DesignSpec) -> float:
+    """The largest slip speed ``||d||`` over the premise: ``ratio |v| + random`` longitudinal,
+    ``random`` lateral (bounded at ``slip.bound`` standard deviations), m/s."""
+    (v_lo, v_hi), _ = spec.velocity_box
+    sl = spec.slip
+    longitudinal = sl.ratio * max(abs(v_lo), abs(v_hi)) + sl.bound * sl.std_longitudinal
+    return math.hypot(longitudinal, sl.bound * sl.std_lateral)
+
+
+@dataclass(frozen=True)
+class Settings:
+    """The controller settings a certificate is for (what the synthesis chose)."""
+
+    tanh_sign: int
+    weight_bound: tuple[float, float]
+    update_law: str = "projection"
+
+
+def nu_bound(spec: DesignSpec, weight_bound) -> tuple[float, float]:
+    """``nu_bar`` per channel: the model error plus the compensator's largest output
+    ``W sqrt(M)``, in velocity units (divided by the smallest true Omega)."""
+    b = model_error_bound(spec)
+    return tuple(b.nu_bar0[i] + weight_bound[i] * math.sqrt(spec.M) / b.omega_min[i]
+                 for i in range(2))
+
+
+def chain(spec: DesignSpec, settings: Settings) -> dict:
+    """The bounds of item 3 of :mod:`rbfanalysis.symbolic.bounded` as sympy expressions of the
+    gains, :data:`K_MAX`, :data:`C_N` and ``R`` (the position bound), the spec's constants
+    substituted: the two axes' noise factors, the prediction errors, the velocity bounds and the
+    position bound that ``R`` must exceed (``R >= R_needed(R)`` makes ``||r~|| <= R``
+    invariant)."""
+    from .symbolic import bounded as bd
+    from .symbolic.symbols import T0 as T0_, a as a_, k_v as kv, k_w as kw, k_x as kx, \
+        k_y as ky, l_x as lx, l_y as ly
+    n_bar, d_bar = spec.noise_max, slip_bound(spec)
+    const = {bd.n_bar: n_bar, bd.d_bar: d_bar, T0_: spec.robot.T0, a_: spec.robot.a}
+    Z = bd.R + 3 * bd.n_bar + T0_ * bd.d_bar  # the largest argument of the tanh terms
+    nf = [bd.noise_factor(settings.tanh_sign, Z).subs({bd.k_tanh: k, bd.l_tanh: l})
+          for k, l in ((kx, lx), (ky, ly))]
+    if settings.tanh_sign == 1:
+        nf = [1 + K_MAX] * 2
+    _, p_v, p_w = bd.prediction_error_bound(C_N)
+    nu = nu_bound(spec, settings.weight_bound)
+    E_v = bd.velocity_comparison_bound(kv).subs({bd.p_bar: p_v, bd.nu_bar: nu[0]})
+    E_w = bd.velocity_comparison_bound(kw).subs({bd.p_bar: p_w, bd.nu_bar: nu[1]})
+    R_needed = bd.position_comparison_bound(C_N).subs({bd.E_v: E_v, bd.E_w: E_w,
+                                                       bd.k_max: K_MAX})
+    out = {"noise_factor_x": nf[0], "noise_factor_y": nf[1], "p_v": p_v, "p_w": p_w,
+           "E_v": E_v, "E_w": E_w, "R_needed": R_needed}
+    return {k: sp.sympify(e).subs(const) for k, e in out.items()}
+
+
+@lru_cache(maxsize=64)
+def _chain_functions(spec: DesignSpec, settings: Settings):
+    """The chain's expressions as numpy functions of (k_x, k_y, l_x, l_y, k_v, k_w, k_max, c_n,
+    R)."""
+    from .symbolic.symbols import k_v as kv, k_w as kw, k_x as kx, k_y as ky, l_x as lx, \
+        l_y as ly
+    from .symbolic import bounded as bd
+    args = [kx, ky, lx, ly, kv, kw, K_MAX, C_N, bd.R]
+    return {k: to_numpy(e, args) for k, e in chain(spec, settings).items()}
+
+
+MAX_ITERATIONS = 500
+"""Iterations of ``R <- R_needed(R)`` before the certificate gives up (the least fixed point)."""
+R_DIVERGED = 10.0
+"""A position bound beyond this, m, counts as no bound (the iteration diverges)."""
+
+
+def _least_fixed_point(fns, g) -> dict:
+    """The chain at the least R with ``R >= R_needed(R)``, by iterating from 0 (``R_needed``
+    grows with R, so the iterates increase to the least fixed point); R = inf if none."""
+    k_max = max(g.k_x, g.k_y)
+    R = 0.0
+    for _ in range(MAX_ITERATIONS):
+        args = [g.k_x, g.k_y, g.l_x, g.l_y, g.k_v, g.k_w, k_max]
+        c_n = max(float(fns["noise_factor_x"](*args, 1.0, R)),
+                  float(fns["noise_factor_y"](*args, 1.0, R)))
+        R_new = float(fns["R_needed"](*args, c_n, R))
+        if not math.isfinite(R_new) or R_new > R_DIVERGED:
+            R = math.inf
+            break
+        if abs(R_new - R) <= 1e-14 + 1e-12 * R:
+            R = R_new
+            break
+        R = R_new
+    else:
+        R = math.inf
+    args = [g.k_x, g.k_y, g.l_x, g.l_y, g.k_v, g.k_w, k_max]
+    if not math.isfinite(R):
+        return {"R": math.inf, "c_n": math.nan, "E_v": math.nan, "E_w": math.nan,
+                "p_v": math.nan, "p_w": math.nan}
+    c_n = max(float(fns["noise_factor_x"](*args, 1.0, R)), float(fns["noise_factor_y"](*args,
+                                                                                        1.0, R)))
+    return {"R": R, "c_n": c_n,
+            **{k: float(fns[k](*args, c_n, R)) for k in ("E_v", "E_w", "p_v", "p_w")}}
+
+
+@lru_cache(maxsize=None)
+def _command_bound_fns():
+    """|v_d| of (14)-(17) with ``sigma = v + a`` bounded by the triangle inequality over
+    ``|a| <= A``, ``|v| <= V``, ``|w| <= W_``: numpy functions of (A_v, A_w, V, W_, Omega)."""
+    from .symbolic import bounded as bd
+    _, v_d = dyn.control_law()
+    acc = sp.symbols("a_v a_w", real=True)
+    bnd = sp.symbols("A_v A_w V_abs W_abs", nonnegative=True)
+    vd = v_d.subs({v_c: v, omega_c: omega}).subs({v_c_next: v + acc[0],
+                                                  omega_c_next: omega + acc[1]})
+    out = []
+    for ch in range(2):
+        tb = bd.triangle_bound(vd[ch], [acc[0], acc[1], v, omega], bnd)
+        out.append(to_numpy(tb, [*bnd, *Omega]))
+    return out
+
+
+def command_bounds(spec: DesignSpec, weight_bound) -> tuple[float, float]:
+    """The largest |v_ref|, |w_ref| over the operating premise: the inverse dynamics (14)-(17)
+    on the nominal model plus the compensator's ``W sqrt(M)``."""
+    (v_lo, v_hi), (w_lo, w_hi) = spec.velocity_box
+    Av, Aw = spec.step_limits
+    args = (Av, Aw, max(abs(v_lo), abs(v_hi)), max(abs(w_lo), abs(w_hi)), *spec.robot.Omega)
+    return tuple(float(f(*args)) + weight_bound[i] * math.sqrt(spec.M)
+                 for i, f in enumerate(_command_bound_fns()))
+
+
+__all__ += ["Settings", "slip_bound", "nu_bound", "chain", "command_bounds"]
