@@ -18,8 +18,11 @@ from .simulate import *  # noqa: F401,F403
 from .experiment import *  # noqa: F401,F403
 from .linear import *  # noqa: F401,F403
 from .robustness import *  # noqa: F401,F403
+from .spec import *  # noqa: F401,F403
+from .certificate import *  # noqa: F401,F403
 from .synthesis import *  # noqa: F401,F403
 from .falsification import *  # noqa: F401,F403
+from .montecarlo import *  # noqa: F401,F403
 from .validate import *  # noqa: F401,F403
 from .paper import *  # noqa: F401,F403
 from .plots import *  # noqa: F401,F403
@@ -27,8 +30,9 @@ from .plots import *  # noqa: F401,F403
 __version__ = "0.2.0"
 
 PUBLIC_MODULES = ("params", "disturbances", "plant", "trajectories", "compensator", "controllers",
-                  "scenario", "simulate", "experiment", "linear", "robustness", "synthesis",
-                  "falsification", "validate", "paper", "plots")
+                  "scenario", "simulate", "experiment", "linear", "robustness", "spec",
+                  "certificate", "synthesis",
+                  "falsification", "montecarlo", "validate", "paper", "plots")
 """The modules whose ``__all__`` make up the package's API (the names above, star-imported)."""
 
 __all__ = ["symbolic", "PUBLIC_MODULES", "__version__"] + [

@@ -30,21 +30,24 @@ STABILITY_TOL = 1e-9
 """A spectral radius counts as stable below 1 - STABILITY_TOL (a pole on the circle is marginal)."""
 
 
-def structure(op) -> tuple[int, int, int, int, int]:
-    """``(tanh_sign, M, t_a, t_b, delay)`` of the symbolic map for an operating point."""
+def structure(op) -> tuple[int, int, int, int, int, bool]:
+    """``(tanh_sign, M, t_a, t_b, delay, learning)`` of the symbolic map for an operating
+    point."""
     delay = op.disturbances.delay
+    learning = getattr(op, "learning_gain", None) is not None
     if op.compensator is None:
-        return (op.tanh_sign, 0, 1, 1, delay)
-    return (op.tanh_sign, op.compensator.M, op.gains.t_a, op.gains.t_b, delay)
+        return (op.tanh_sign, 0, 1, 1, delay, learning)
+    return (op.tanh_sign, op.compensator.M, op.gains.t_a, op.gains.t_b, delay, learning)
 
 
 @lru_cache(maxsize=16)
-def functions(tanh_sign: int, M: int, t_a: int, t_b: int, delay: int = 0) -> dict:
+def functions(tanh_sign: int, M: int, t_a: int, t_b: int, delay: int = 0,
+              learning: bool = False) -> dict:
     """The one-step map, outputs and Jacobians as vectorised numpy functions (cached)."""
-    s = loop_symbols(M, t_a, t_b, delay)
+    s = loop_symbols(M, t_a, t_b, delay, learning)
     args = list(s.state) + list(s.inputs) + list(s.params)
-    z_next, out = closed_loop_map(tanh_sign, M, t_a, t_b, delay)
-    A, B, C, D = closed_loop_jacobians(tanh_sign, M, t_a, t_b, delay)
+    z_next, out = closed_loop_map(tanh_sign, M, t_a, t_b, delay, learning)
+    A, B, C, D = closed_loop_jacobians(tanh_sign, M, t_a, t_b, delay, learning)
     fns = {}
     for name, mat in (("F", z_next), ("G", out), ("A", A), ("B", B), ("C", C), ("D", D)):
         fns[name] = (to_numpy(list(mat), args), mat.shape)
@@ -102,6 +105,8 @@ def loop_params(op, **overrides) -> dict:
         for i, c in enumerate(op.compensator.centres):
             for j, cij in enumerate(c):
                 p[f"C{i}_{j}"] = cij
+    if getattr(op, "learning_gain", None) is not None:
+        p["G"] = op.learning_gain
     p.update(overrides)
     return p
 
@@ -125,6 +130,9 @@ def _initial_guess(op, params: dict, n: int, nz: int) -> np.ndarray:
     z[:, 5::2], z[:, 6::2] = speed[:, None], w[:, None]
     if op.compensator is not None:
         z[:, 5:5 + 2 * (op.gains.t_a - 1)] = 0.0
+    if getattr(op, "learning_gain", None) is not None:  # the learned output starts at 0
+        start = nz - 2 * op.disturbances.delay - 2
+        z[:, start:start + 2] = 0.0
     return z
 
 

@@ -481,3 +481,240 @@ def command_bounds(spec: DesignSpec, weight_bound) -> tuple[float, float]:
 
 
 __all__ += ["Settings", "slip_bound", "nu_bound", "chain", "command_bounds"]
+
+
+# --- the certificate ---------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class Certificate:
+    """Every condition of a design re-evaluated in numpy after the solve, and its bounds.
+
+    Attributes
+    ----------
+    conditions : tuple of Condition
+    position_bound : float
+        The certified ultimate bound on ``||r_ref - r||``, m (the least R of the comparison bound
+        of :mod:`rbfanalysis.symbolic.bounded`; ``||r~|| <= R`` is invariant).
+    velocity_bound : tuple of 2 float
+        The certified bounds on the true velocity errors ``|v_c - v|``, ``|w_c - w|``.
+    lyapunov_ball : tuple of 2 float
+        The Lyapunov ball of the simulator's index (reported, not certified: its premise is
+        constant ideal weights and no measurement noise).
+    u_bar : tuple of 2 float
+        The hypothesis ``|w~^T xi| <= u_bar = f_bar + W sqrt(M)``, command units.
+    nu_bar : tuple of 2 float
+        The same in velocity units per sample (divided by the true Omega).
+    prediction_error : tuple of 2 float
+        Bound on the error of the predicted ``v^c(k+1)`` (position noise and slip).
+    noise_factor : float
+        ``c_n`` at the certified bound.
+    model_error : ModelErrorBound
+    settings : Settings
+    """
+
+    conditions: tuple[Condition, ...]
+    position_bound: float
+    velocity_bound: tuple[float, float]
+    lyapunov_ball: tuple[float, float]
+    u_bar: tuple[float, float]
+    nu_bar: tuple[float, float]
+    prediction_error: tuple[float, float]
+    noise_factor: float
+    model_error: ModelErrorBound
+    settings: Settings
+
+    @property
+    def holds(self) -> bool:
+        """True when every condition holds."""
+        return all(c.holds for c in self.conditions)
+
+    @property
+    def velocity_ball(self) -> tuple[float, float]:
+        """The certified velocity bound (the name the bound had when it was the ball (48))."""
+        return self.velocity_bound
+
+    def __repr__(self) -> str:
+        failing = [c.name for c in self.conditions if not c.holds]
+        return (f"Certificate(holds={self.holds}, position_bound={self.position_bound:.4g} m, "
+                f"velocity_bound=({self.velocity_bound[0]:.4g}, {self.velocity_bound[1]:.4g}), "
+                f"failing={failing})")
+
+    def to_dict(self) -> list[dict]:
+        """The conditions, JSON-ready (the DESIGN contract's ``certificate``)."""
+        return [c.to_dict() for c in self.conditions]
+
+    def bounds_dict(self) -> dict:
+        """The bounds and what they rest on, JSON-ready."""
+        return {"position_bound": self.position_bound,
+                "velocity_bound": list(self.velocity_bound),
+                "lyapunov_ball": list(self.lyapunov_ball), "u_bar": list(self.u_bar),
+                "nu_bar": list(self.nu_bar), "prediction_error": list(self.prediction_error),
+                "noise_factor": self.noise_factor, "model_error": self.model_error.to_dict()}
+
+
+def lyapunov_ball(spec: DesignSpec, gains, u_bar) -> tuple[float, float]:
+    """The ball of :func:`rbfanalysis.symbolic.bounded.velocity_ball_index` per channel, the
+    largest over the true Omega of the uncertainty set (infinite where ``q <= 0``)."""
+    fn = _ball_fn(spec.M)
+    _, thetas = spec.uncertainty_vertices
+    T0 = spec.robot.T0
+    out = []
+    for ch, k in enumerate((gains.k_v, gains.k_w)):
+        q = 1 - k ** 2 * (1 + gains.eta ** 2 * spec.M)
+        if q <= 0:
+            out.append(math.inf)
+            continue
+        Om = thetas[:, ch] / T0
+        out.append(float(np.max(fn(u_bar[ch], k, Om, gains.eta, spec.M))))
+    return tuple(out)
+
+
+@lru_cache(maxsize=None)
+def _ball_fn(M: int):
+    from .symbolic import bounded as bd
+    from .symbolic import lyapunov as lyap
+    from .symbolic.symbols import eta
+    ch = lyap.channel_symbols(M)
+    return to_numpy(bd.velocity_ball_index(M), [lyap.u_bar, ch.k, ch.Omega, eta, lyap.norm_xi_sq])
+
+
+def command_noise(spec: DesignSpec, gains, tanh_sign: int, delay: int) -> tuple[float, float]:
+    """Standard deviation of v_ref and w_ref caused by the position noise (``position_noise``
+    on each axis, white), by the H2 norm of the linearized loop (delay states included), the
+    larger over the ends of the payload range with the nominal theta; infinite when unstable."""
+    import control as ct
+
+    from .disturbances import Disturbances
+    from .linear import OperatingPoint, linearize_loop
+    from .trajectories import circle
+    worst = [0.0, 0.0]
+    for m in sorted(set(spec.payload_range)):
+        op = OperatingPoint(robot=spec.robot, gains=gains, tanh_sign=tanh_sign,
+                            trajectory=circle(spec.radius, spec.rate),
+                            disturbances=Disturbances(payload=Payload(mass=m) if m > 0 else None,
+                                                      delay=delay))
+        try:
+            sys = linearize_loop(op).sys
+        except ArithmeticError:
+            return (math.inf, math.inf)
+        if np.max(np.abs(np.linalg.eigvals(sys.A))) >= 1:
+            return (math.inf, math.inf)
+        for ch in range(2):
+            row = ct.ss(sys.A, sys.B[:, 4:6], sys.C[4 + ch:5 + ch, :], sys.D[4 + ch:5 + ch, 4:6],
+                        dt=sys.dt)
+            worst[ch] = max(worst[ch], spec.position_noise * float(ct.norm(row, 2)))
+    return tuple(worst)
+
+
+LEARNING_SHARES = (1.0, 0.25)
+"""The learning gains ``G = share * eta M`` at which the learning loop's stability is checked
+(``||xi||^2`` is at most M; a smaller one learns more slowly)."""
+
+
+def robust_radius(spec: DesignSpec, gains, tanh_sign: int, delay: int, n_random: int = 16,
+                  seed: int = 0, learning_gain: float | None = None):
+    """The linearized cascade's spectral radius over the uncertainty set (both payload ends x the
+    vertices, centre and ``n_random`` seeded points of the theta box) with ``delay`` samples of
+    command delay, and with the quasi-static learning law of gain ``learning_gain`` when given:
+    :class:`rbfanalysis.UncertaintyResult`."""
+    from .disturbances import Disturbances
+    from .linear import OperatingPoint
+    from .robustness import uncertainty_sweep
+    from .trajectories import circle
+    op = OperatingPoint(robot=spec.robot, gains=gains, tanh_sign=tanh_sign,
+                        trajectory=circle(spec.radius, spec.rate),
+                        disturbances=Disturbances(delay=delay), learning_gain=learning_gain)
+    return uncertainty_sweep(op, masses=tuple(sorted(set(spec.payload_range))),
+                             rel_error=spec.theta_rel_error, n_random=n_random, seed=seed)
+
+
+def certify(spec: DesignSpec, gains, settings: Settings, robust: bool = True) -> Certificate:
+    """Evaluate every condition of ``spec`` for ``gains`` and ``settings`` (independent of any
+    solve).
+
+    Parameters
+    ----------
+    spec : DesignSpec
+    gains : Gains
+    settings : Settings
+        The tanh sign, the weight bound and the learning law of the design.
+    robust : bool
+        Also the linearized stability over the uncertainty set and the command noise, for every
+        delay from 0 to ``spec.delay_steps`` (sampled conditions).
+
+    Returns
+    -------
+    Certificate
+    """
+    b = model_error_bound(spec)
+    W = settings.weight_bound
+    sq = math.sqrt(spec.M)
+    u_bar = (b.f_bar[0] + W[0] * sq, b.f_bar[1] + W[1] * sq)
+    nu = nu_bound(spec, W)
+    fp = _least_fixed_point(_chain_functions(spec, settings), gains)
+    Om = spec.robot.Omega
+    cmd = command_bounds(spec, W)
+    lo, hi = spec.position_gain_range
+    chk = Condition.check
+    conds = [
+        chk("eq46_v: eta = k_v/Omega_1", gains.eta, "==", gains.k_v / Om[0]),
+        chk("eq46_w: eta = k_w/Omega_2", gains.eta, "==", gains.k_w / Om[1]),
+        chk(f"k_x in [{lo:g}, {hi:g}]", min(gains.k_x - lo, hi - gains.k_x), ">=", 0.0),
+        chk(f"k_y in [{lo:g}, {hi:g}]", min(gains.k_y - lo, hi - gains.k_y), ">=", 0.0),
+        chk("lyapunov_v: 1 - k_v^2 (1 + eta^2 M) > 0 (the learning law's Lyapunov ball exists)",
+            1 - gains.k_v ** 2 * (1 + gains.eta ** 2 * spec.M), ">=", 0.0, "proven"),
+        chk("lyapunov_w: 1 - k_w^2 (1 + eta^2 M) > 0", 1 - gains.k_w ** 2
+            * (1 + gains.eta ** 2 * spec.M), ">=", 0.0, "proven"),
+        chk("the learning law projects the weights (proves |w~^T xi| <= u_bar)",
+            1.0 if settings.update_law == "projection" else 0.0, "==", 1.0),
+        chk("model error: CasADi maximum / vertex maximum <= 1 (f_bar is the maximum)",
+            max(c / f for c, f in zip(b.casadi, b.f_bar)), "<=", 1.0 + SEARCH_TOL, "proven"),
+        chk("command |v_ref| <= v_max over the operating premise (no saturation)", cmd[0], "<=",
+            spec.robot.v_max, "proven"),
+        chk("command |w_ref| <= w_max over the operating premise (no saturation)", cmd[1], "<=",
+            spec.robot.w_max, "proven"),
+        chk("position ultimate bound (comparison, with noise and slip) <= target",
+            fp["R"], "<=", spec.position_bound_target, "proven"),
+        chk("position decay max(k_x, k_y) <= target", max(gains.k_x, gains.k_y), "<=",
+            spec.decay_target),
+        chk("velocity decay k_v <= target", gains.k_v, "<=", spec.decay_target),
+        chk("velocity decay k_w <= target", gains.k_w, "<=", spec.decay_target),
+        chk("command |v_c| <= v_max (7) for the largest initial error",
+            _initial_command(spec, gains)[0], "<=", spec.robot.v_max, "proven"),
+        chk("command |w_c| <= w_max (7) for the largest initial error",
+            _initial_command(spec, gains)[1], "<=", spec.robot.w_max, "proven"),
+    ]
+    if robust:
+        for d in range(spec.delay_steps + 1):
+            rho = robust_radius(spec, gains, settings.tanh_sign, d).spectral_radius
+            worst = float(np.max(rho)) if np.all(np.isfinite(rho)) else math.inf
+            conds.append(chk(f"linearized loop stable over the uncertainty set, delay {d}: max "
+                             "spectral radius < 1", worst, "<=", 1.0, "sampled"))
+            worst = 0.0
+            for share in LEARNING_SHARES:
+                rho = robust_radius(spec, gains, settings.tanh_sign, d,
+                                    learning_gain=share * gains.eta * spec.M).spectral_radius
+                worst = max(worst, float(np.max(rho)) if np.all(np.isfinite(rho)) else math.inf)
+            conds.append(chk(f"learning loop (quasi-static, G = eta M and eta M/4) stable over "
+                             f"the uncertainty set, delay {d}: max spectral radius < 1", worst,
+                             "<=", 1.0, "sampled"))
+            noise = command_noise(spec, gains, settings.tanh_sign, d)
+            for ch, name, unit in ((0, "v_ref", "m/s"), (1, "w_ref", "rad/s")):
+                conds.append(chk(f"std of {name} from the position noise (H2), delay {d}, {unit}",
+                                 noise[ch], "<=", spec.command_noise_limit[ch], "sampled"))
+    ball = lyapunov_ball(spec, gains, u_bar)
+    return Certificate(tuple(conds), fp["R"], (fp["E_v"], fp["E_w"]), ball, u_bar, nu,
+                       (fp["p_v"], fp["p_w"]), fp["c_n"], b, settings)
+
+
+def _initial_command(spec: DesignSpec, gains) -> tuple[float, float]:
+    """|v_c|, |w_c| of (7) for a position error up to ``max_initial_error`` on the circle:
+    ``(chord + h0 + min(k_max h0, ||L||)) / T0`` and the same over ``a T0``."""
+    T0, a = spec.robot.T0, spec.robot.a
+    chord = 2 * spec.radius * math.sin(spec.rate * T0 / 2)
+    h0 = spec.max_initial_error
+    q = chord + h0 + min(max(gains.k_x, gains.k_y) * h0, math.hypot(gains.l_x, gains.l_y))
+    return q / T0, q / (a * T0)
+
+
+__all__ += ["lyapunov_ball", "command_noise", "LEARNING_SHARES", "robust_radius"]

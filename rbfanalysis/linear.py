@@ -126,6 +126,10 @@ class OperatingPoint:
         RBF compensator on with frozen weights; None: off.
     heading : float
         Heading at a set-point, rad (the set-point leaves it free).
+    learning_gain : float, optional
+        With the quasi-static model of the learning law (see
+        :func:`rbfanalysis.symbolic.loop.closed_loop_map`): the integral gain
+        ``G = eta ||xi||^2`` (>= 0; at most ``eta M``); None: no learning.
 
     Examples
     --------
@@ -143,6 +147,7 @@ class OperatingPoint:
     tanh_sign: int = 1
     compensator: FrozenCompensator | None = None
     heading: float = 0.0
+    learning_gain: float | None = None
 
     def __post_init__(self):
         for name, cls in (("robot", RobotParams), ("gains", Gains), ("trajectory", Trajectory),
@@ -165,6 +170,10 @@ class OperatingPoint:
                                  f"{self.gains.pattern_size} columns; got {P}")
         if not math.isfinite(float(self.heading)):
             raise ValueError(f"heading must be finite; got {self.heading!r}")
+        if self.learning_gain is not None and not (math.isfinite(float(self.learning_gain))
+                                                   and self.learning_gain >= 0):
+            raise ValueError(f"learning_gain must be a finite number >= 0 or None; got "
+                             f"{self.learning_gain!r}")
 
     @property
     def true_robot(self) -> RobotParams:

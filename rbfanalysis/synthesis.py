@@ -1,406 +1,110 @@
-"""Gain and learning-rate synthesis with CasADi: a certificate, infeasibility explained, and the
-Pareto front between learning rate and ultimate bound (the falsification search is in
-:mod:`rbfanalysis.falsification`).
+"""Gain and learning-rate synthesis with CasADi: a design, its certificate, infeasibility explained,
+and the Pareto front between learning rate and ultimate bound.
 
-The program (``casadi.Opti`` with IPOPT) chooses ``k_x, k_y, l_x, l_y, k_v, k_w, eta`` under
+The program (``casadi.Opti`` with IPOPT, written like CasADi's own examples: named decision
+variables, then the constraints, then the objective) chooses ``k_x, k_y, l_x, l_y, k_v, k_w,
+eta`` for a given tanh sign of (7) under
 
 - eq. (46) as an equality for both channels (``eta = k_v/Omega_1 = k_w/Omega_2``),
-- the gain ranges (``0 < k < 1``, conditions after (9) and (42)),
-- the Lyapunov condition that makes the velocity ball (48) exist: the coefficient of ``e^2`` in
-  the derived (47), ``1 - k^2 - eta^2 M > 0`` (printed: ``1 - k^2 - eta^2 > 0`` and ``k/l < 1``),
-- the ultimate bound on the position error, derived (54) fed by the derived ball (48), below its
-  target (printed: (54) fed by (48) as printed),
-- the decay per step (largest contraction factor) below its target,
-- the kinematic commands (7) within the robot's limits for the largest initial position error.
+- the gain ranges and the Lyapunov condition of the learning law,
+- the certified position bound of :mod:`rbfanalysis.certificate`, ``R >= R_needed(R)`` (the
+  comparison bound with the projection's hypothesis, noise and slip) and ``R <= target``,
+- the decay per sample and the kinematic commands (7) for the largest initial error,
+- stability of the linearized cascade over the uncertainty set for every delay from 0 to
+  ``delay_steps`` and the command noise from the position noise (H2): checked after each solve
+  and, where they fail, added as constraints at the failing points and solved again.
 
-Every constraint expression is a sympy expression from :mod:`rbfanalysis.symbolic` (or, for the
-printed form, from :mod:`rbfanalysis.paper`), converted once to CasADi for the solver and once to
-numpy for the certificate, which re-evaluates every condition after the solve.
-
-Note on eq. (46): the corrected derivation shows that it does not cancel the cross terms of (44)
-(see :func:`rbfanalysis.audit`); it is kept as the paper's rule for eta, and the corrected bound
-accounts for the cross terms it leaves.
+Every bound is a sympy expression of :mod:`rbfanalysis.symbolic` converted to CasADi; the
+certificate re-evaluates every condition in numpy after the solve. Where the spec leaves the tanh
+sign free, both signs are solved and the certified design with the better objective is kept (the
+printed +1 does not survive one sample of delay). A delay predictor is not among the choices: see
+:func:`predictor_choice`.
 """
 
 from __future__ import annotations
 
 import math
 import time
-import tomllib
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 import sympy as sp
 
-from ._checks import in_range, integer
-from .disturbances import Payload, payload_theta
-from .params import PIONEER_2DX, Gains, RobotParams, robot_from_table
-from .paper import printed_equations
-from .symbolic import dynamics as dyn
-from .symbolic import kinematics as kin
-from .symbolic import lyapunov as lyap
-from .symbolic.convert import to_casadi, to_numpy
-from .symbolic.symbols import (
-    T0, a, eta, k_v, k_w, k_x, k_y, l_x, l_y, omega, omega_c, omega_c_next, v, v_c, v_c_next,
-    Omega, Omega_tilde,
-)
+from .certificate import C_N, K_MAX, Certificate, Settings, certify, chain, robust_radius, \
+    steady_model_error
+from .disturbances import Disturbances, Noise, Payload
+from .params import Gains
+from .scenario import Scenario, scenario_to_dict
+from .spec import DEFAULT_SPEC, DesignSpec
+from .symbolic import bounded as bd
+from .symbolic.convert import to_casadi
+from .symbolic.symbols import eta as eta_s, k_v as kv_s, k_w as kw_s, k_x as kx_s, \
+    k_y as ky_s, l_x as lx_s, l_y as ly_s
+from .trajectories import circle
 
-__all__ = [
-    "EQUALITY_TOL", "OBJECTIVES", "CONDITION_FORMS", "DesignSpec", "DEFAULT_SPEC", "load_spec",
-    "spec_from_dict",
-    "Condition", "Certificate", "SolverInfo", "GainDesign", "InfeasibleDesign",
-    "model_error_bound", "synthesize", "certify", "robust_stability", "STABILITY_POWER",
-    "STABILITY_RADIUS", "ParetoFront", "pareto_front",
-]
+__all__ = ["SolverInfo", "Relaxation", "GainDesign", "InfeasibleDesign", "synthesize",
+           "robust_stability", "default_weight_bound", "predictor_choice", "STABILITY_POWER",
+           "STABILITY_RADIUS", "ParetoFront", "pareto_front"]
 
-#: Tolerance within which the certificate accepts an equality (eq. 46) as holding.
-EQUALITY_TOL = 1e-9
-OBJECTIVES = ("largest_eta", "smallest_bound", "fastest_decay", "weighted")
-CONDITION_FORMS = ("corrected", "printed")
-
-_DECISION = (k_x, k_y, l_x, l_y, k_v, k_w, eta)
-_NAMES = ("k_x", "k_y", "l_x", "l_y", "k_v", "k_w", "eta")
-
-
-# --- the specification -------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class DesignSpec:
-    """What the gains must achieve (built-in default: the paper's robot and experiment).
-
-    Parameters
-    ----------
-    robot : RobotParams
-        Nominal robot (its ``v_max``, ``w_max`` are the command limits).
-    payload_range : tuple of float
-        Payload masses the design must cover, kg (0 <= min <= max).
-    theta_rel_error : float
-        Half-width of the box of relative errors of each theta_i, in [0, 1).
-    radius, rate : float
-        Reference circle (59): radius in m (> 0) and angular rate in rad/s (> 0); the speeds the
-        design needs follow from them.
-    max_initial_error : float
-        Largest position error for which the kinematic commands must stay within the limits, m
-        (> 0).
-    M : int
-        Number of RBF neurons (>= 1); the bound uses ``||xi||^2 <= M``.
-    approx_error_bound : float or None
-        Assumed bound u_bar on the NN approximation error ``|w_tilde^T xi|`` per channel, in the
-        units of the commands (m/s, rad/s). ``None``: twice the largest model error over the
-        uncertainty set along the reference (:func:`model_error_bound`), the error the nominal
-        inverse dynamics leaves with the compensator off.
-    position_bound_target : float
-        Largest acceptable ultimate bound on ||h~||, m (> 0).
-    decay_target : float
-        Largest acceptable contraction factor per sample of the position and velocity loops, in
-        (0, 1).
-    objective : str
-        One of :data:`OBJECTIVES`: ``"largest_eta"`` (default: fastest learning that meets the
-        targets; ties broken toward fast decay), ``"smallest_bound"``, ``"fastest_decay"``,
-        ``"weighted"`` (``weights`` on bound/target, decay and -eta*Omega_1).
-    weights : tuple of 3 float
-        Weights of the ``"weighted"`` objective (>= 0).
-    conditions : str
-        ``"corrected"`` (the derivation's, default) or ``"printed"`` (the paper's as printed).
-    margin : float
-        Margin the solver keeps on every inequality, relative to its limit (absolute where the
-        limit is 0), > 0.
-    position_gain_range : tuple of float
-        Range allowed for k_x and k_y, within [0, 1]. With the printed tanh sign of (7) every
-        certified quantity improves as k_x, k_y -> 0, so the objectives drive them to the lower
-        end (a deadbeat position loop, commands ``(r_ref(k+1) - r(k)) / T0``); raise the lower end
-        to keep a softer loop.
-    """
-
-    robot: RobotParams = PIONEER_2DX
-    payload_range: tuple[float, float] = (0.0, 6.0)
-    theta_rel_error: float = 0.1
-    radius: float = 0.75
-    rate: float = 0.03 * math.pi
-    max_initial_error: float = 0.01
-    M: int = 10
-    approx_error_bound: float | None = None
-    position_bound_target: float = 0.05
-    decay_target: float = 0.9
-    objective: str = "largest_eta"
-    weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    conditions: str = "corrected"
-    margin: float = 1e-3
-    position_gain_range: tuple[float, float] = (0.0, 1.0)
-
-    def __post_init__(self):
-        if not isinstance(self.robot, RobotParams):
-            raise ValueError(f"robot must be a RobotParams; got {type(self.robot).__name__}")
-        lo, hi = (float(x) for x in self.payload_range)
-        in_range("payload_range[0]", lo, 0, math.inf, low_open=False)
-        if not (math.isfinite(hi) and hi >= lo):
-            raise ValueError(f"payload_range[1] must be >= payload_range[0] = {lo:g}; got {hi!r}")
-        object.__setattr__(self, "payload_range", (lo, hi))
-        object.__setattr__(self, "theta_rel_error",
-                           in_range("theta_rel_error", self.theta_rel_error, 0, 1, low_open=False))
-        for name in ("radius", "rate", "max_initial_error", "position_bound_target", "margin"):
-            object.__setattr__(self, name, in_range(name, getattr(self, name), 0))
-        object.__setattr__(self, "decay_target", in_range("decay_target", self.decay_target, 0, 1))
-        object.__setattr__(self, "M", integer("M", self.M, 1))
-        if self.approx_error_bound is not None:
-            object.__setattr__(self, "approx_error_bound",
-                               in_range("approx_error_bound", self.approx_error_bound, 0))
-        if self.objective not in OBJECTIVES:
-            raise ValueError(f"objective must be one of {OBJECTIVES}; got {self.objective!r}")
-        if self.conditions not in CONDITION_FORMS:
-            raise ValueError(f"conditions must be one of {CONDITION_FORMS}; got "
-                             f"{self.conditions!r}")
-        lo_k, hi_k = (float(x) for x in self.position_gain_range)
-        in_range("position_gain_range[0]", lo_k, 0.0, 1.0, low_open=False)
-        in_range("position_gain_range[1]", hi_k, lo_k, 1.0, high_open=False)
-        object.__setattr__(self, "position_gain_range", (lo_k, hi_k))
-        w = tuple(float(x) for x in self.weights)
-        if len(w) != 3 or not all(math.isfinite(x) and x >= 0 for x in w):
-            raise ValueError(f"weights must be 3 numbers >= 0; got {self.weights!r}")
-        object.__setattr__(self, "weights", w)
-
-    @property
-    def u_bar(self) -> float:
-        """The approximation-error bound used (see ``approx_error_bound``)."""
-        if self.approx_error_bound is not None:
-            return self.approx_error_bound
-        return 2.0 * model_error_bound(self)
-
-    def uncertainty_points(self) -> list[tuple[float, np.ndarray]]:
-        """The vertices of the uncertainty set: (payload mass, true theta) pairs."""
-        th0 = np.asarray(self.robot.theta)
-        masses = sorted(set(self.payload_range))
-        corners = np.array(np.meshgrid(*[[-1.0, 1.0]] * 6)).reshape(6, -1).T
-        points = []
-        for m in masses:
-            base = payload_theta(th0, Payload(mass=m)) if m > 0 else th0
-            for c in corners:
-                points.append((m, base * (1 + self.theta_rel_error * c)))
-        return points
+GAIN_NAMES = ("k_x", "k_y", "l_x", "l_y", "k_v", "k_w", "eta")
+"""The gains the program chooses."""
+STABILITY_POWER = 256
+"""Power of the state matrix in the robust-stability constraint: rho(A) <= ||A^m||_F^(1/m) (a
+high power keeps the bound near rho where A is far from normal, as the learning loop's is)."""
+STABILITY_RADIUS = 0.999
+"""Largest spectral radius accepted over the uncertainty set (a margin below 1)."""
+L_BOX = (1e-3, 2.0)
+"""The box of l_x, l_y, m: the saturation levels of (7) enter the bounds only through tanh's
+slope, so the search is kept in a physical range."""
+L_REG = 1e-4
+"""Weight of the regularisation that keeps l_x, l_y near 1 m where no condition fixes them."""
+TIE = 1e-2
+"""Weight of the secondary objective terms (ties broken toward a small bound and fast decay)."""
+SLACK_WEIGHT = 1e-6
+"""Weight of the objective in the relaxed program (the slacks dominate)."""
+WEIGHT_BOUND_FACTOR = 1.0
+"""Default W: this times the steady model error over sqrt(M) (see :func:`default_weight_bound`)."""
+_STARTS = {1: {"k_x": 0.3, "k_v": 0.3, "l_x": 0.2}, -1: {"k_x": 0.9, "k_v": 0.05, "l_x": 1.0}}
+"""Initial guesses per tanh sign (the sign -1 needs slow loops to survive a delay)."""
 
 
-DEFAULT_SPEC = DesignSpec()
-"""The paper's robot and experiment: Pioneer 2-DX, payload 0-6 kg, theta within 10 %, circle
-(59)."""
-
-_SPEC_KEYS = {f for f in DesignSpec.__dataclass_fields__ if f != "robot"}
-
-
-def spec_from_dict(data: dict) -> DesignSpec:
-    """A :class:`DesignSpec` from a plain dict (the TOML layout: a ``[robot]`` table with
-    ``preset`` or ``theta`` and optional ``a, T0, v_max, w_max``; a ``[design]`` table with the
-    other fields). Unknown keys are errors."""
-    unknown = set(data) - {"robot", "design"}
-    if unknown:
-        raise ValueError(f"unknown table(s) {sorted(unknown)}; expected 'robot' and 'design'")
-    robot = robot_from_table(data.get("robot", "pioneer_2dx"))
-    design = dict(data.get("design", {}))
-    bad = set(design) - _SPEC_KEYS
-    if bad:
-        raise ValueError(f"unknown design key(s) {sorted(bad)}; accepted: {sorted(_SPEC_KEYS)}")
-    for key in ("payload_range", "weights", "position_gain_range"):
-        if key in design:
-            design[key] = tuple(design[key])
-    return DesignSpec(robot=robot, **design)
+def default_weight_bound(spec: DesignSpec) -> tuple[float, float]:
+    """``W = f_steady / sqrt(M)`` per channel: with every activation at 1 the M neurons can then
+    output the largest model error on the steady circle (:func:`rbfanalysis.certificate.
+    steady_model_error`), no more. A larger W gives the compensator more authority and the
+    certificate a larger hypothesis ``u_bar = f_bar + W sqrt(M)``; the spec's ``weight_bound``
+    overrides it."""
+    if spec.weight_bound is not None:
+        return spec.weight_bound
+    f = steady_model_error(spec)
+    return tuple(WEIGHT_BOUND_FACTOR * fi / math.sqrt(spec.M) for fi in f)
 
 
-def load_spec(path) -> DesignSpec:
-    """Read a design spec from a TOML file (see :func:`spec_from_dict`)."""
-    path = Path(path)
-    try:
-        with path.open("rb") as f:
-            data = tomllib.load(f)
-    except FileNotFoundError:
-        raise ValueError(f"spec file {path} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"spec file {path} is not valid TOML: {exc}") from None
-    return spec_from_dict(data)
-
-
-# --- the model error that the compensator must learn -------------------------------------------
-
-@lru_cache(maxsize=None)
-def _ideal_compensation_fn():
-    args = [v, omega, v_c, omega_c, v_c_next, omega_c_next, *Omega, *Omega_tilde, k_v, k_w]
-    expr = dyn.ideal_compensation().subs({sp.Symbol("delta_v", real=True): 0,
-                                          sp.Symbol("delta_omega", real=True): 0})
-    return to_numpy(expr, args)
-
-
-@lru_cache(maxsize=32)
-def model_error_bound(spec: DesignSpec) -> float:
-    """Largest ideal compensation (35), derived, over the uncertainty set on the steady circle.
-
-    With the compensator off this is the NN approximation error ``w_tilde^T xi`` (w = 0), per
-    channel, in the units of the commands; the larger of the two channels is returned.
-    """
-    vel = np.array([spec.radius * spec.rate, spec.rate])
-    f = _ideal_compensation_fn()
-    Om_nom = spec.robot.Omega
-    worst = 0.0
-    for _, th in spec.uncertainty_points():
-        Om_true = RobotParams(theta=tuple(th), a=spec.robot.a, T0=spec.robot.T0).Omega
-        u = np.ravel(f(*vel, *vel, *vel, *Om_true, *(Om_nom - Om_true), 0.5, 0.5))
-        worst = max(worst, float(np.max(np.abs(u))))
-    return worst
-
-
-# --- conditions as sympy expressions --------------------------------------------------------------
-
-@dataclass(frozen=True)
-class _ConditionForm:
-    name: str
-    expr: sp.Expr  # the quantity, a function of the decision variables
-    sense: str  # "<=", ">=" or "=="
-    limit: float
-    relaxable: bool = False  # a target of the spec (may be relaxed to explain infeasibility)
-
-
-#: The solver's stand-in for max(k_x, k_y): an extra decision variable with k_max >= k_x, k_y.
-#: Every condition increases with it, so any feasible k_max >= max(k_x, k_y) is conservative.
-K_MAX = sp.Symbol("k_max", positive=True)
-
-
-def _kmax(for_solver: bool):
-    return K_MAX if for_solver else sp.Max(k_x, k_y)
-
-
-def _smooth(expr: sp.Expr) -> sp.Expr:
-    """The solver form of a condition: Max/Min of gains replaced by K_MAX (conservative, since
-    the conditions increase with each), ``min(K h0, ||L||)`` of (7) by ``K h0``."""
-    def repl(e):
-        if isinstance(e, (sp.Max, sp.Min)) and set(e.args) == {k_x, k_y}:
-            return K_MAX
-        if isinstance(e, sp.Min):
-            return [arg for arg in e.args if not arg.has(l_x)][0]
-        return e
-    return expr.replace(lambda e: isinstance(e, (sp.Max, sp.Min)), repl)
-
-
-def _ball(spec: DesignSpec, channel: int) -> sp.Expr:
-    """The velocity ball radius (48) of one channel as a function of the decision variables."""
-    ch = lyap.channel_symbols(spec.M)
-    k = (k_v, k_w)[channel]
-    Om = float(spec.robot.Omega[channel])
-    if spec.conditions == "corrected":
-        r = lyap.velocity_ball_radius(spec.M).subs(lyap.norm_xi_sq, spec.M)
-    else:
-        r = printed_equations()["48"]
-    return r.subs({ch.k: k, ch.Omega: Om, lyap.u_bar: spec.u_bar})
-
-
-def _lyapunov_coefficient(spec: DesignSpec, channel: int) -> sp.Expr:
-    """The coefficient of e^2 in the sufficient condition (47): must be positive."""
-    ch = lyap.channel_symbols(spec.M)
-    k = (k_v, k_w)[channel]
-    if spec.conditions == "corrected":
-        f = sp.expand(lyap.velocity_sufficient_condition(spec.M))
-        coeff = f.coeff(lyap._abs_e, 2).subs(lyap.norm_xi_sq, spec.M)
-    else:
-        coeff = 1 - ch.k**2 - eta**2  # the denominator of the printed (48)
-    return coeff.subs(ch.k, k)
-
-
-def _position_bound(spec: DesignSpec) -> sp.Expr:
-    e_norm = sp.sqrt(_ball(spec, 0) ** 2 + _ball(spec, 1) ** 2)
-    if spec.conditions == "corrected":
-        facts = kin.norm_facts()
-        b = kin.ultimate_bound_small().subs({kin.norm_H: facts[kin.norm_H],
-                                             kin.norm_K: _kmax(False),
-                                             kin.lambda_min: 1 - _kmax(False) ** 2})
-    else:
-        b = printed_equations()["54"]
-    return b.subs({kin.norm_e: e_norm, T0: spec.robot.T0, a: spec.robot.a})
-
-
-def _command_bounds(spec: DesignSpec) -> tuple[sp.Expr, sp.Expr]:
-    chord = 2 * spec.radius * math.sin(spec.rate * spec.robot.T0 / 2)
-    subs = {kin.norm_dref: chord, kin.norm_h0: spec.max_initial_error, kin.norm_K: _kmax(False),
-            kin.norm_L: sp.sqrt(l_x**2 + l_y**2), T0: spec.robot.T0, a: spec.robot.a}
-    vb, wb = kin.command_bound()
-    return vb.subs(subs), wb.subs(subs)
-
-
-def _conditions(spec: DesignSpec) -> list[_ConditionForm]:
+def predictor_choice(spec: DesignSpec, gains: Gains) -> tuple[str, str]:
+    """Whether the design takes a delay predictor, and why: a predictor over d samples makes the
+    nominal velocity loop ``v(k+1) = alpha v(k) + u(k-d)/Omega_1`` with the inverse dynamics on
+    the predicted state exact for a delay of exactly d; for a shorter actual delay the loop is
+    ``[[alpha(1 - k - alpha), -(k + alpha)], [-(k + alpha) alpha, -(k + alpha)]]`` (d = 1 on an
+    undelayed robot), unstable for the Pioneer's alpha. The spec covers delays 0 to
+    ``delay_steps``, so the design takes none."""
+    if spec.delay_steps == 0:
+        return "none", "no command delay to predict"
     Om = spec.robot.Omega
-    eq46 = printed_equations()["46"]  # eta = k/Omega_i
-    ch = lyap.channel_symbols(spec.M)
-    vb, wb = _command_bounds(spec)
-    conds = [
-        _ConditionForm("eq46_v: eta = k_v/Omega_1", eta - eq46.subs({ch.k: k_v, ch.Omega: Om[0]}),
-                       "==", 0.0),
-        _ConditionForm("eq46_w: eta = k_w/Omega_2", eta - eq46.subs({ch.k: k_w, ch.Omega: Om[1]}),
-                       "==", 0.0),
-    ]
-    lo, hi = spec.position_gain_range
-    for name, k, low, high in (("k_x", k_x, lo, hi), ("k_y", k_y, lo, hi),
-                               ("k_v", k_v, 0.0, 1.0), ("k_w", k_w, 0.0, 1.0)):
-        conds.append(_ConditionForm(f"{name} > {low:g}", k, ">=", low))
-        conds.append(_ConditionForm(f"{name} < {high:g}", k, "<=", high))
-    conds += [
-        _ConditionForm("lyapunov_v (47): 1 - k_v^2 - eta^2 M > 0" if spec.conditions ==
-                       "corrected" else "lyapunov_v (48): q_v - eta^2 > 0",
-                       _lyapunov_coefficient(spec, 0), ">=", 0.0),
-        _ConditionForm("lyapunov_w (47): 1 - k_w^2 - eta^2 M > 0" if spec.conditions ==
-                       "corrected" else "lyapunov_w (48): q_w - eta^2 > 0",
-                       _lyapunov_coefficient(spec, 1), ">=", 0.0),
-        _ConditionForm("position ultimate bound (54) <= target", _position_bound(spec), "<=",
-                       spec.position_bound_target, True),
-        _ConditionForm("position decay max(k_x, k_y) <= target", _kmax(False), "<=",
-                       spec.decay_target, True),
-        _ConditionForm("velocity decay k_v <= target", k_v, "<=", spec.decay_target, True),
-        _ConditionForm("velocity decay k_w <= target", k_w, "<=", spec.decay_target, True),
-        _ConditionForm("command |v_c| <= v_max (7)", vb, "<=", spec.robot.v_max, True),
-        _ConditionForm("command |w_c| <= w_max (7)", wb, "<=", spec.robot.w_max, True),
-        _ConditionForm("l_x > 0", l_x, ">=", 0.0),
-        _ConditionForm("l_y > 0", l_y, ">=", 0.0),
-    ]
-    if spec.conditions == "printed":
-        conds += [_ConditionForm("k_x/l_x < 1 (after (9))", k_x / l_x, "<=", 1.0),
-                  _ConditionForm("k_y/l_y < 1 (after (9))", k_y / l_y, "<=", 1.0)]
-    return conds
+    alpha, k = Om[3] / Om[0], gains.k_v
+    A = np.array([[alpha * (1 - k - alpha), -(k + alpha)], [-(k + alpha) * alpha, -(k + alpha)]])
+    rho = float(np.max(np.abs(np.linalg.eigvals(A))))
+    return "none", (f"a one-sample predictor would make the nominal velocity loop at delay 0 "
+                    f"{'unstable' if rho >= 1 else 'stable'} (spectral radius {rho:.3g}); the "
+                    f"spec covers delays 0 to {spec.delay_steps}")
 
 
 # --- results -----------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
-class Condition:
-    """One condition of the certificate: ``value sense limit`` holds with ``margin`` to spare."""
-
-    name: str
-    value: float
-    sense: str
-    limit: float
-    margin: float
-    holds: bool
-
-    def to_dict(self) -> dict:
-        return {"name": self.name, "value": self.value, "sense": self.sense,
-                "limit": self.limit, "margin": self.margin, "holds": self.holds}
-
-
-@dataclass(frozen=True)
-class Certificate:
-    """Every condition re-evaluated in numpy after the solve."""
-
-    conditions: tuple[Condition, ...]
-    velocity_ball: tuple[float, float]
-    position_bound: float
-
-    @property
-    def holds(self) -> bool:
-        return all(c.holds for c in self.conditions)
-
-    def to_dict(self) -> list[dict]:
-        return [c.to_dict() for c in self.conditions]
-
-
-@dataclass(frozen=True)
 class SolverInfo:
-    """What the solver reported."""
+    """What the solver reported (over all the solves of a synthesis)."""
 
     status: str
     success: bool
@@ -409,281 +113,516 @@ class SolverInfo:
     solves: int = 1
 
     def to_dict(self) -> dict:
+        """JSON-ready."""
         return {"status": self.status, "success": self.success, "iterations": self.iterations,
                 "time": self.time, "solves": self.solves}
 
 
 @dataclass(frozen=True)
+class Relaxation:
+    """A condition that the spec must relax, by how much, and in words."""
+
+    condition: str
+    by: float
+    advice: str
+
+    def to_dict(self) -> dict:
+        """JSON-ready."""
+        return {"condition": self.condition, "by": self.by, "advice": self.advice}
+
+
+@dataclass(frozen=True, eq=False)
 class GainDesign:
-    """A synthesized design: the gains, its certificate and how it was obtained."""
+    """A synthesized design: the gains, the controller settings, the certificate and how it was
+    obtained.
+
+    Attributes
+    ----------
+    spec : DesignSpec
+    gains : Gains
+        Including ``weight_bound``.
+    settings : Settings
+        The tanh sign, the weight bound and the learning law.
+    certificate : Certificate
+    solver : SolverInfo
+    choices : dict
+        The choices the synthesis took and why (``tanh_sign``, ``predictor``).
+    uncertainty_checked : tuple of int
+        Points added as robust-stability constraints per round.
+    """
 
     spec: DesignSpec
     gains: Gains
+    settings: Settings
     certificate: Certificate
     solver: SolverInfo
-    u_bar: float
+    choices: dict = field(default_factory=dict)
     uncertainty_checked: tuple = ()
 
+    @property
+    def u_bar(self) -> float:
+        """The larger channel's hypothesis bound ``f_bar + W sqrt(M)`` (command units)."""
+        return max(self.certificate.u_bar)
+
+    @property
+    def predictor(self) -> str:
+        """``"none"``: the design takes no delay predictor (see :func:`predictor_choice`)."""
+        return self.choices.get("predictor", "none")
+
+    def scenario(self, **overrides) -> Scenario:
+        """A scenario that runs the design's whole controller: its gains (and weight bound),
+        learning law, tanh sign, the spec's robot and reference; the robot's command delay and
+        position noise of the spec (bounded as the certificate covers); no payload, friction or
+        slip unless given in ``overrides`` (any :class:`rbfanalysis.Scenario` field)."""
+        spec = self.spec
+        base = dict(robot=spec.robot, trajectory=circle(spec.radius, spec.rate),
+                    controller="rbf", gains=self.gains, tanh_sign=self.settings.tanh_sign,
+                    update_law=self.settings.update_law,
+                    disturbances=Disturbances(delay=spec.delay_steps,
+                                              noise=Noise(position=spec.position_noise,
+                                                          bound=spec.noise_bound)))
+        base.update(overrides)
+        return Scenario(**base)
+
     def to_dict(self) -> dict:
+        """The JSON payload of ``rbfanalysis design`` (the DESIGN contract: ``gains``, ``eta``,
+        ``certificate``, ``solver``, and the controller settings)."""
+        g, cert = self.gains, self.certificate
+        return {"gains": {n: getattr(g, n) for n in GAIN_NAMES if n != "eta"},
+                "eta": g.eta, "certificate": cert.to_dict(), "certificate_holds": cert.holds,
+                "velocity_ball": list(cert.velocity_bound), "position_bound": cert.position_bound,
+                "bounds": cert.bounds_dict(), "approx_error_bound": self.u_bar,
+                "conditions_form": self.spec.conditions, "solver": self.solver.to_dict(),
+                "feasible": True, "update_law": self.settings.update_law,
+                "tanh_sign": self.settings.tanh_sign, "delay_steps": self.spec.delay_steps,
+                "weight_bound": list(self.settings.weight_bound), "predictor": self.predictor,
+                "choices": dict(self.choices),
+                "controller_scenario": scenario_to_dict(self.scenario())}
+
+    def __repr__(self) -> str:
         g = self.gains
-        return {"gains": {n: getattr(g, n) for n in _NAMES if n != "eta"},
-                "eta": g.eta, "certificate": self.certificate.to_dict(),
-                "certificate_holds": self.certificate.holds,
-                "velocity_ball": list(self.certificate.velocity_ball),
-                "position_bound": self.certificate.position_bound,
-                "approx_error_bound": self.u_bar, "conditions_form": self.spec.conditions,
-                "solver": self.solver.to_dict(), "feasible": True}
+        return (f"GainDesign(k_x={g.k_x:.4g}, k_y={g.k_y:.4g}, k_v={g.k_v:.4g}, "
+                f"k_w={g.k_w:.4g}, eta={g.eta:.4g}, tanh_sign={self.settings.tanh_sign}, "
+                f"certificate={self.certificate!r})")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class InfeasibleDesign:
     """No gains meet the spec: what must be relaxed, and by how much."""
 
     spec: DesignSpec
-    relaxations: tuple[tuple[str, float, str], ...]
+    relaxations: tuple[Relaxation, ...]
     solver: SolverInfo
-    u_bar: float
+    u_bar: float = math.nan
 
     def to_dict(self) -> dict:
+        """JSON-ready (``feasible: false`` and the relaxations)."""
         return {"feasible": False, "gains": None, "eta": None, "certificate": [],
-                "relax": [{"condition": n, "by": by, "advice": adv}
-                          for n, by, adv in self.relaxations],
+                "relax": [r.to_dict() for r in self.relaxations],
                 "approx_error_bound": self.u_bar, "solver": self.solver.to_dict()}
 
+    def __repr__(self) -> str:
+        return f"InfeasibleDesign(relax={[r.condition for r in self.relaxations]})"
 
-# --- the program -------------------------------------------------------------------------------
+
+# --- the program ---------------------------------------------------------------------------------
+
+_ARGS = (kx_s, ky_s, lx_s, ly_s, kv_s, kw_s, eta_s, K_MAX, C_N, bd.R)
+"""The sympy symbols of the decision variables, in the order of :data:`_VARIABLES`."""
+_VARIABLES = GAIN_NAMES + ("k_max", "c_n", "R")
+
+
+@dataclass(frozen=True)
+class _Form:
+    """A condition of the program: ``expr sense limit`` (``relaxable``: a target of the spec)."""
+
+    name: str
+    expr: sp.Expr
+    sense: str
+    limit: float
+    relaxable: bool = False
+
+
+def _printed_forms(spec: DesignSpec, settings: Settings) -> list[_Form]:
+    """The paper's conditions as printed (for comparison): the printed (48) with the derived
+    ``u_bar`` feeding the printed (54), ``q - eta^2 > 0`` and ``k/l < 1``."""
+    from .paper import printed_equations
+    from .symbolic import kinematics as kin
+    from .symbolic import lyapunov as lyap
+    from .symbolic.symbols import T0, a
+    from .certificate import model_error_bound
+    ch = lyap.channel_symbols(spec.M)
+    b = model_error_bound(spec)
+    W = settings.weight_bound
+    u = [b.f_bar[i] + W[i] * math.sqrt(spec.M) for i in range(2)]
+    Om = spec.robot.Omega
+    balls = [printed_equations()["48"].subs({ch.k: k, ch.Omega: Om[i], lyap.u_bar: u[i]})
+             for i, k in enumerate((kv_s, kw_s))]
+    bound = printed_equations()["54"].subs({kin.norm_e: sp.sqrt(balls[0] ** 2 + balls[1] ** 2),
+                                           T0: spec.robot.T0, a: spec.robot.a})
+    return [
+        _Form("lyapunov_v (48): q_v - eta^2 > 0", 1 - kv_s ** 2 - eta_s ** 2, ">=", 0.0),
+        _Form("lyapunov_w (48): q_w - eta^2 > 0", 1 - kw_s ** 2 - eta_s ** 2, ">=", 0.0),
+        _Form("k_x/l_x < 1 (after (9))", kx_s / lx_s, "<=", 1.0),
+        _Form("k_y/l_y < 1 (after (9))", ky_s / ly_s, "<=", 1.0),
+        _Form("position ultimate bound (54) <= target", bound.subs(
+            {sp.Min(kx_s, ky_s): K_MAX, sp.Max(kx_s, ky_s): K_MAX}), "<=",
+            spec.position_bound_target, True),
+    ]
+
+
+def _forms(spec: DesignSpec, settings: Settings) -> list[_Form]:
+    """Every condition of the program for one tanh sign (the certificate's, in sympy)."""
+    Om = spec.robot.Omega
+    lo, hi = spec.position_gain_range
+    T0, a = spec.robot.T0, spec.robot.a
+    chord = 2 * spec.radius * math.sin(spec.rate * T0 / 2)
+    h0 = spec.max_initial_error
+    q0 = chord + h0 + K_MAX * h0  # (7) for the largest initial error, min(K h0, ||L||) <= K h0
+    forms = [
+        _Form("eq46_v: eta = k_v/Omega_1", eta_s - kv_s / Om[0], "==", 0.0),
+        _Form("eq46_w: eta = k_w/Omega_2", eta_s - kw_s / Om[1], "==", 0.0),
+        _Form(f"k_x > {lo:g}", kx_s, ">=", lo), _Form(f"k_x < {hi:g}", kx_s, "<=", hi),
+        _Form(f"k_y > {lo:g}", ky_s, ">=", lo), _Form(f"k_y < {hi:g}", ky_s, "<=", hi),
+        _Form("k_v > 0", kv_s, ">=", 0.0), _Form("k_v < 1", kv_s, "<=", 1.0),
+        _Form("k_w > 0", kw_s, ">=", 0.0), _Form("k_w < 1", kw_s, "<=", 1.0),
+        _Form("k_max >= k_x", K_MAX - kx_s, ">=", 0.0),
+        _Form("k_max >= k_y", K_MAX - ky_s, ">=", 0.0),
+        _Form("position decay max(k_x, k_y) <= target", K_MAX, "<=", spec.decay_target, True),
+        _Form("velocity decay k_v <= target", kv_s, "<=", spec.decay_target, True),
+        _Form("velocity decay k_w <= target", kw_s, "<=", spec.decay_target, True),
+        _Form("command |v_c| <= v_max (7) for the largest initial error", q0 / T0, "<=",
+              spec.robot.v_max, True),
+        _Form("command |w_c| <= w_max (7) for the largest initial error", q0 / (a * T0), "<=",
+              spec.robot.w_max, True),
+    ]
+    if spec.conditions == "printed":
+        return forms + _printed_forms(spec, settings)
+    c = chain(spec, settings)
+    forms += [
+        _Form("lyapunov_v: 1 - k_v^2 (1 + eta^2 M) > 0",
+              1 - kv_s ** 2 * (1 + eta_s ** 2 * spec.M), ">=", 0.0),
+        _Form("lyapunov_w: 1 - k_w^2 (1 + eta^2 M) > 0",
+              1 - kw_s ** 2 * (1 + eta_s ** 2 * spec.M), ">=", 0.0),
+        _Form("c_n >= noise factor x", C_N - c["noise_factor_x"], ">=", 0.0),
+        _Form("c_n >= noise factor y", C_N - c["noise_factor_y"], ">=", 0.0),
+        _Form("R >= R_needed(R) (the bound is invariant)", bd.R - c["R_needed"], ">=", 0.0),
+        _Form("position ultimate bound (comparison, with noise and slip) <= target", bd.R, "<=",
+              spec.position_bound_target, True),
+    ]
+    return forms
+
 
 @lru_cache(maxsize=32)
-def _compiled(spec: DesignSpec):
-    """CasADi and numpy forms of every condition and of the objective terms of ``spec``."""
-    conds = _conditions(spec)
-    z = ca.SX.sym("z", len(_DECISION) + 1)  # the gains, eta, and K_MAX
-    zs = [z[i] for i in range(len(_DECISION) + 1)]
-    args = (*_DECISION, K_MAX)
-    g_ca = [to_casadi(_smooth(c.expr), args, zs) for c in conds]
-    g_np = [to_numpy(c.expr, _DECISION) for c in conds]
-    bound = _position_bound(spec)
-    bound_ca = ca.Function("position_bound", [z], [to_casadi(_smooth(bound), args, zs)])
-    balls = [to_numpy(_ball(spec, i), _DECISION) for i in range(2)]
-    return conds, ca.Function("conditions", [z], [ca.vertcat(*g_ca)]), g_np, bound_ca, \
-        to_numpy(bound, _DECISION), balls
+def _compiled(spec: DesignSpec, settings: Settings):
+    """The program's conditions as one CasADi Function of the decision vector (built once per
+    spec and settings)."""
+    forms = _forms(spec, settings)
+    z = ca.SX.sym("z", len(_VARIABLES))
+    vals = [z[i] for i in range(len(_VARIABLES))]
+    g = [to_casadi(f.expr, _ARGS, vals) for f in forms]
+    return forms, ca.Function("conditions", [z], [ca.vertcat(*g)], ["z"], ["g"])
 
 
-def _initial_guess(spec: DesignSpec) -> np.ndarray:
+def _initial_guess(spec: DesignSpec, settings: Settings) -> dict:
+    start = _STARTS[settings.tanh_sign]
     Om = spec.robot.Omega
-    k = 0.3
-    return np.array([0.3, 0.3, 0.2, 0.2, k, k * Om[1] / Om[0], k / Om[0], 0.3])
+    lo, hi = spec.position_gain_range
+    k = min(max(start["k_x"], lo + 0.01), hi - 0.01) if hi > lo else lo
+    k_v = start["k_v"]
+    return {"k_x": k, "k_y": k, "l_x": start["l_x"], "l_y": start["l_x"], "k_v": k_v,
+            "k_w": k_v * Om[1] / Om[0], "eta": k_v / Om[0], "k_max": k, "c_n": 1.0 + k,
+            "R": spec.position_bound_target}
 
 
-def _objective(spec: DesignSpec, z, bound_ca):
+def _objective(spec: DesignSpec, z: dict):
+    """The spec's objective over the named decision variables (``z`` name -> MX)."""
     Om1 = float(spec.robot.Omega[0])
-    b = bound_ca(z) / spec.position_bound_target
-    decay = z[7] + z[4] + z[5]  # the position and velocity loops' contraction factors
-    # l_x, l_y enter no corrected condition: keep them at the largest initial error, where the
-    # tanh of (7) is still near its linear range
-    reg = 1e-4 * ((z[2] - spec.max_initial_error) ** 2 + (z[3] - spec.max_initial_error) ** 2)
+    bound = z["R"] / spec.position_bound_target
+    decay = z["k_max"] + z["k_v"] + z["k_w"]  # the loops' contraction factors
+    # l_x, l_y are fixed by no target: keep them near 1 m
+    reg = L_REG * ((z["l_x"] - 1.0) ** 2 + (z["l_y"] - 1.0) ** 2)
     if spec.objective == "largest_eta":
-        return -z[6] * Om1 + 1e-2 * z[7] + reg
+        return -z["eta"] * Om1 + TIE * bound + reg
     if spec.objective == "smallest_bound":
-        return b + reg
+        return bound + reg
     if spec.objective == "fastest_decay":
-        return decay + 1e-3 * b + reg
+        return decay + TIE * bound + reg
     w1, w2, w3 = spec.weights
-    return w1 * b + w2 * decay - w3 * z[6] * Om1 + reg
+    return w1 * bound + w2 * decay - w3 * z["eta"] * Om1 + reg
 
 
-def _required_margin(spec: DesignSpec, c: _ConditionForm) -> float:
+def _required_margin(spec: DesignSpec, f: _Form) -> float:
     """The margin the solver keeps on an inequality: relative to its limit (absolute for 0)."""
-    return spec.margin * (abs(c.limit) if c.limit != 0 else 1.0)
+    return spec.margin * (abs(f.limit) if f.limit != 0 else 1.0)
 
 
-def _solve(spec: DesignSpec, slack: bool, extra=None, eta_min: float | None = None):
-    conds, g_fun, _, bound_ca, _, _ = _compiled(spec)
+def _solve(spec: DesignSpec, settings: Settings, slack: bool, extra=(),
+           eta_min: float | None = None):
+    """One IPOPT solve; with ``slack``, the targets may be exceeded at a cost (to explain an
+    infeasible spec). Returns ``(ok, z, slacks, info, forms)``."""
+    forms, g_fun = _compiled(spec, settings)
     opti = ca.Opti()
-    z = opti.variable(len(_DECISION) + 1)
-    opti.subject_to(z[7] >= z[0])
-    opti.subject_to(z[7] >= z[1])
-    g = g_fun(z)
-    slacks = opti.variable(len(conds)) if slack else None
-    for i, c in enumerate(conds):
-        s = slacks[i] if slack and c.relaxable else 0
-        m = _required_margin(spec, c)
-        if c.sense == "==":
-            opti.subject_to(g[i] == c.limit)
-        elif c.sense == "<=":
-            opti.subject_to(g[i] <= c.limit - m + s)
+    # decision variables, named as the paper's symbols
+    z = {name: opti.variable() for name in _VARIABLES}
+    zv = ca.vertcat(*[z[name] for name in _VARIABLES])
+    g = g_fun(zv)
+    slacks = opti.variable(len(forms)) if slack else None
+    # constraints: the conditions, each with the spec's margin
+    for i, f in enumerate(forms):
+        s = slacks[i] if slack and f.relaxable else 0
+        m = _required_margin(spec, f)
+        if f.sense == "==":
+            opti.subject_to(g[i] == f.limit)
+        elif f.sense == "<=":
+            opti.subject_to(g[i] <= f.limit - m + s)
         else:
-            opti.subject_to(g[i] >= c.limit + m - s)
-    opti.subject_to(opti.bounded(1e-3, z[2:4], 2.0))  # l_x, l_y: keep the search in a box
-    for constraint in (extra or ()):
+            opti.subject_to(g[i] >= f.limit + m - s)
+    opti.subject_to(opti.bounded(L_BOX[0], z["l_x"], L_BOX[1]))
+    opti.subject_to(opti.bounded(L_BOX[0], z["l_y"], L_BOX[1]))
+    opti.subject_to(opti.bounded(0.0, z["R"], 10.0))
+    for constraint in extra:
         opti.subject_to(constraint(z))
     if eta_min is not None:
-        opti.subject_to(z[6] >= eta_min)
+        opti.subject_to(z["eta"] >= eta_min)
+    # objective
     if slack:
         opti.subject_to(slacks >= 0)
-        opti.minimize(ca.sum1(slacks) + 1e-6 * _objective(spec, z, bound_ca))
+        opti.minimize(ca.sum1(slacks) + SLACK_WEIGHT * _objective(spec, z))
     else:
-        opti.minimize(_objective(spec, z, bound_ca))
-    opti.set_initial(z, _initial_guess(spec))
+        opti.minimize(_objective(spec, z))
+    for name, value in _initial_guess(spec, settings).items():
+        opti.set_initial(z[name], value)
     opti.solver("ipopt", {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"})
     t = time.perf_counter()
     try:
         sol = opti.solve()
-        ok = True
-        stats = sol.stats()
-        zv = np.asarray(sol.value(z), dtype=float).ravel()
-        sv = np.asarray(sol.value(slacks), dtype=float).ravel() if slack else None
+        ok, stats = True, sol.stats()
+        value = sol.value
     except RuntimeError:
-        ok = False
-        stats = opti.stats()
-        zv = np.asarray(opti.debug.value(z), dtype=float).ravel()
-        sv = np.asarray(opti.debug.value(slacks), dtype=float).ravel() if slack else None
+        ok, stats = False, opti.stats()
+        value = opti.debug.value
+    zs = {name: float(value(z[name])) for name in _VARIABLES}
+    sv = np.asarray(value(slacks), dtype=float).ravel() if slack else None
     info = SolverInfo(status=str(stats.get("return_status", "unknown")), success=ok,
                       iterations=int(stats.get("iter_count", -1)),
                       time=time.perf_counter() - t)
-    return ok, zv, sv, info, conds
+    return ok, zs, sv, info, forms
 
 
-def certify(spec: DesignSpec, gains: Gains, robust: bool = True) -> Certificate:
-    """Evaluate every condition of ``spec`` for ``gains`` in numpy (independent of any solve);
-    with ``robust``, also the linearized cascade's spectral radius over the uncertainty set
-    (eigenvalues of the symbolic Jacobian at each point's fixed point)."""
-    conds, _, g_np, _, bound_np, balls = _compiled(spec)
-    z = [getattr(gains, n) for n in _NAMES]
-    out = []
-    for c, f in zip(conds, g_np):
-        value = float(f(*z))
-        if c.sense == "==":
-            margin = EQUALITY_TOL - abs(value - c.limit)  # within the tolerance of an equality
-            holds = margin > 0
-        elif c.sense == "<=":
-            margin = c.limit - value
-            holds = margin > 0
-        else:
-            margin = value - c.limit
-            holds = margin > 0
-        out.append(Condition(c.name, value, c.sense, c.limit, margin, bool(holds)))
-    if robust:
-        rho = robust_stability(spec, gains).spectral_radius
-        worst = float(np.nanmax(rho)) if np.all(np.isfinite(rho)) else math.inf
-        out.append(Condition("linearized loop stable over the uncertainty set: max spectral "
-                             "radius < 1", worst, "<=", 1.0, 1.0 - worst, worst < 1.0))
-    return Certificate(tuple(out), (float(balls[0](*z)), float(balls[1](*z))), float(bound_np(*z)))
+def _gains_from(z: dict, spec: DesignSpec, weight_bound) -> Gains:
+    return Gains(**{n: z[n] for n in GAIN_NAMES}, M=spec.M, weight_bound=weight_bound)
 
 
-def _gains_from(z: np.ndarray, spec: DesignSpec) -> Gains:
-    return Gains(k_x=z[0], k_y=z[1], l_x=z[2], l_y=z[3], k_v=z[4], k_w=z[5], eta=z[6], M=spec.M)
+__all__ += ["GAIN_NAMES"]
 
 
-def _explain(spec: DesignSpec, sv: np.ndarray, conds) -> tuple[tuple[str, float, str], ...]:
-    out = []
-    for c, s in zip(conds, sv):
-        if s <= 1e-6 or c.sense == "==":
-            continue
-        advice = f"relax '{c.name}' by {s:.4g}"
-        if c.name.startswith("position ultimate bound"):
-            allowed = spec.position_bound_target - _required_margin(spec, c)
-            needed = allowed + s  # the smallest bound the other conditions allow
-            u_needed = spec.u_bar * allowed / needed  # the bound is proportional to u_bar
-            advice = (f"the ultimate-bound target {spec.position_bound_target:g} m needs "
-                      f"{needed:.4g} m, or an approximation-error bound of {u_needed:.4g} or "
-                      f"less (now {spec.u_bar:.4g})")
-        elif c.name.startswith("command"):
-            advice += (f" (or a largest initial error below {spec.max_initial_error:g} m: the "
-                       "r~/T0 term of (7) is not saturated)")
-        out.append((c.name, float(s), advice))
-    return tuple(out)
-
-
-#: Power of the state matrix in the robust-stability constraint: rho(A) <= ||A^m||_F^(1/m).
-STABILITY_POWER = 64
-#: Largest spectral radius accepted over the uncertainty set.
-STABILITY_RADIUS = 0.999
-
-
-def _operating_point(spec: DesignSpec, gains: Gains):
-    from .linear import OperatingPoint
-    from .trajectories import circle
-    return OperatingPoint(robot=spec.robot, gains=gains, trajectory=circle(spec.radius, spec.rate))
-
-
-def robust_stability(spec: DesignSpec, gains: Gains, n_random: int = 16, seed: int = 0):
-    """The linear analyses over the uncertainty set: spectral radius of the linearized cascade
-    (compensator off) at each payload of ``payload_range`` x (vertices, centre and ``n_random``
-    seeded points of the box of relative theta errors).
-
-    Returns :class:`rbfanalysis.UncertaintyResult`.
-    """
-    from .robustness import uncertainty_sweep
-    masses = tuple(sorted(set(spec.payload_range)))
-    return uncertainty_sweep(_operating_point(spec, gains), masses=masses,
-                             rel_error=spec.theta_rel_error, n_random=n_random, seed=seed)
-
+# --- robustness over the uncertainty set, with the command delay ---------------------------------
 
 @lru_cache(maxsize=None)
-def _state_matrix_function():
-    """The symbolic Jacobian A of the cascade (:mod:`rbfanalysis.symbolic.loop`) as one CasADi
-    Function of (state, inputs, params), built once."""
+def _jacobian_functions(tanh_sign: int, delay: int, learning: bool = False):
+    """The symbolic Jacobians (A, B, C, D) of the cascade with the delay line (and the
+    quasi-static learning law) as CasADi Functions of (state, inputs, params), built once."""
     from .symbolic.convert import casadi_function
     from .symbolic.loop import closed_loop_jacobians, loop_symbols
-    syms = loop_symbols()
-    A = closed_loop_jacobians()[0]
+    syms = loop_symbols(0, 1, 1, delay, learning)
     args = [*syms.state, *syms.inputs, *syms.params]
-    return casadi_function("cascade_state_matrix", A, args), syms
+    mats = closed_loop_jacobians(tanh_sign, 0, 1, 1, delay, learning)
+    return tuple(casadi_function(f"cascade_{n}", m, args) for n, m in zip("ABCD", mats)), syms
 
 
-def _stability_constraint(spec: DesignSpec, gains: Gains, mass: float, param_error):
-    """A constraint builder excluding gains whose linearized loop is unstable at one point of the
-    uncertainty set: ``||A(gains)^m||_F <= STABILITY_RADIUS^m`` (sufficient for rho(A) below it),
-    with A the symbolic Jacobian of the cascade at the fixed point of the current design."""
-    from .disturbances import Disturbances
+def _linear_point(spec, gains, settings, mass, param_error, delay, share=None):
+    """The symbolic Jacobians at the fixed point of the current design at one point of the
+    uncertainty set, as functions of the named decision variables (with the quasi-static
+    learning law of gain ``share * eta M`` when ``share`` is given)."""
     from ._cascade import loop_params
-    from .linear import linearize_loop
-    op = _operating_point(spec, gains).replace(
-        disturbances=Disturbances(payload=Payload(mass=mass) if mass > 0 else None,
-                                  param_error=tuple(param_error)))
+    from .linear import OperatingPoint, linearize_loop
+    op = OperatingPoint(robot=spec.robot, gains=gains, tanh_sign=settings.tanh_sign,
+                        trajectory=circle(spec.radius, spec.rate),
+                        disturbances=Disturbances(payload=Payload(mass=mass) if mass > 0
+                                                  else None, param_error=tuple(param_error),
+                                                  delay=delay),
+                        learning_gain=None if share is None else share * gains.eta * spec.M)
     z_eq = linearize_loop(op).z_eq
-    F_A, syms = _state_matrix_function()
+    fns, syms = _jacobian_functions(settings.tanh_sign, delay, share is not None)
     params = loop_params(op)
-    gain_index = {name: _NAMES.index(name) for name in ("k_x", "k_y", "l_x", "l_y", "k_v", "k_w")}
-    m_exp = int(math.log2(STABILITY_POWER))
+    n = len(syms.state)
+
+    def value(z, name):
+        if name == "G":
+            return share * z["eta"] * spec.M
+        return z[name] if name in GAIN_NAMES else float(params[name])
+
+    def matrices(z):
+        p = [value(z, name) for name in syms.param_names]
+        x = ca.vertcat(*z_eq.tolist(), *[0.0] * len(syms.inputs), *p)
+        shapes = ((n, n), (n, len(syms.inputs)), (6, n), (6, len(syms.inputs)))
+        return [ca.reshape(f(x), *s) for f, s in zip(fns, shapes)]
+    return matrices
+
+
+def _stability_constraint(spec, gains, settings, mass, param_error, delay, share=None):
+    """Excludes gains whose linearized loop is unstable at one point of the uncertainty set:
+    ``||A(gains)^m||_F <= STABILITY_RADIUS^m`` (sufficient for rho(A) below it), A at the fixed
+    point of the current design (re-checked by eigenvalues after each solve)."""
+    matrices = _linear_point(spec, gains, settings, mass, param_error, delay, share)
+    squarings = int(math.log2(STABILITY_POWER))
 
     def build(z):
-        p = [z[gain_index[name]] if name in gain_index else float(params[name])
-             for name in syms.param_names]
-        Am = ca.reshape(F_A(ca.vertcat(*z_eq.tolist(), *[0.0] * len(syms.inputs), *p)), 5, 5)
-        for _ in range(m_exp):
+        Am = matrices(z)[0]
+        for _ in range(squarings):
             Am = ca.mtimes(Am, Am)
         return ca.sumsqr(Am) <= STABILITY_RADIUS ** (2 * STABILITY_POWER)
     return build
 
 
-def _uncertainty_constraints(spec: DesignSpec, gains: Gains) -> list:
-    res = robust_stability(spec, gains)
-    rho = res.spectral_radius
-    bad = np.flatnonzero(~(rho < STABILITY_RADIUS))
-    if bad.size == 0:
-        return []
-    # the worst few points (NaN: no fixed point, treated as worst)
-    order = bad[np.argsort(-np.nan_to_num(rho[bad], nan=np.inf))][:3]
-    return [_stability_constraint(spec, gains, float(res.masses[i]), res.param_errors[i])
-            for i in order]
+def _noise_constraint(spec, gains, settings, mass, delay, channel):
+    """Keeps the H2 command noise of one channel within the limit at one payload: the
+    stationary covariance ``P = A P A^T + B B^T`` of the linearized loop driven by the position
+    noise, solved in vectorised form (``(I - A (x) A) vec P = vec B B^T``)."""
+    matrices = _linear_point(spec, gains, settings, mass, (0.0,) * 6, delay)
+    limit = spec.command_noise_limit[channel] * (1 - spec.margin)
+
+    def build(z):
+        A, B, C, D = matrices(z)
+        Bn, Cu, Du = B[:, 4:6], C[4 + channel, :], D[4 + channel, 4:6]
+        n = A.shape[0]
+        P = ca.reshape(ca.solve(ca.MX.eye(n * n) - ca.kron(A, A),
+                                ca.vec(ca.mtimes(Bn, Bn.T))), n, n)
+        var = ca.mtimes(ca.mtimes(Cu, P), Cu.T) + ca.sumsqr(Du)
+        return spec.position_noise ** 2 * var <= limit ** 2
+    return build
+
+
+def robust_stability(spec: DesignSpec, gains: Gains, tanh_sign: int = -1, delay: int = 0,
+                     n_random: int = 16, seed: int = 0):
+    """The linear analyses over the uncertainty set: the spectral radius of the linearized
+    cascade (compensator off, ``delay`` samples of command delay) at each payload of
+    ``payload_range`` x (vertices, centre and ``n_random`` seeded points of the box of relative
+    theta errors).
+
+    Returns
+    -------
+    rbfanalysis.UncertaintyResult
+    """
+    return robust_radius(spec, gains, tanh_sign, delay, n_random, seed)
+
+
+SEED_POINTS = 2
+"""Worst points of the uncertainty set (per delay and learning gain) of the initial guess that
+seed the program before its first solve, so that it starts near the robust region."""
+
+
+def _robust_constraints(spec, gains, settings, seed_points: int = 0) -> list:
+    """Constraints at the failing points of the current design: the worst few unstable points
+    of the uncertainty set per delay, and the command noise where it exceeds its limit; with
+    ``seed_points``, that many worst points whether they fail or not."""
+    from .certificate import command_noise
+    out = []
+    for d in range(spec.delay_steps + 1):
+        # the learning loop at its largest gain (a smaller one learns more slowly; the
+        # certificate checks it too)
+        for share in (None, 1.0):
+            res = robust_radius(spec, gains, settings.tanh_sign, d, learning_gain=None
+                                if share is None else share * gains.eta * spec.M)
+            rho = res.spectral_radius
+            bad = np.flatnonzero(~(rho < STABILITY_RADIUS))
+            if seed_points:
+                bad = np.arange(rho.size)
+            order = bad[np.argsort(-np.nan_to_num(rho[bad], nan=np.inf))][:seed_points or 3]
+            out += [_stability_constraint(spec, gains, settings, float(res.masses[i]),
+                                          res.param_errors[i], d, share) for i in order]
+        noise = command_noise(spec, gains, settings.tanh_sign, d)
+        for ch in range(2):
+            if not noise[ch] < spec.command_noise_limit[ch] * (1 - spec.margin):
+                out += [_noise_constraint(spec, gains, settings, m, d, ch)
+                        for m in sorted(set(spec.payload_range))]
+    return out
+
+
+def _robust_solve(spec, settings, robust, max_rounds, extra=(), eta_min=None):
+    """Solve; with ``robust``, add the failing points as constraints and solve again. Returns
+    ``(ok, z, info, extra, checked, slacks, forms)``; on failure the relaxed program's slacks
+    explain it (None when that failed too)."""
+    extra = list(extra)
+    if robust and not extra:
+        start = _initial_guess(spec, settings)
+        extra = _robust_constraints(spec, _gains_from(start, spec, settings.weight_bound),
+                                    settings, SEED_POINTS)
+    solves, total, iters = 0, 0.0, 0
+    checked: tuple = ()
+    info = None
+    for _ in range(max_rounds):
+        ok, z, _, info, forms = _solve(spec, settings, False, extra, eta_min)
+        solves, total, iters = solves + 1, total + info.time, iters + max(info.iterations, 0)
+        if not ok:
+            ok_s, _, sv, info_s, forms = _solve(spec, settings, True, extra, eta_min)
+            info = SolverInfo(info.status, False, iters + max(info_s.iterations, 0),
+                              total + info_s.time, solves + 1)
+            return False, z, info, extra, checked, (sv if ok_s else None), forms
+        if not robust:
+            break
+        new = _robust_constraints(spec, _gains_from(z, spec, settings.weight_bound), settings)
+        checked += (len(new),)
+        if not new:
+            break
+        extra += new
+    info = SolverInfo(info.status, True, iters, total, solves)
+    return True, z, info, extra, checked, None, forms
+
+
+# --- the synthesis -------------------------------------------------------------------------------
+
+def _printed_certificate(spec, gains, settings, robust) -> Certificate:
+    """The certificate of the printed conditions: each printed form re-evaluated in numpy, the
+    robust conditions as for the corrected ones, the printed balls (48) and bound (54)."""
+    from .certificate import certify
+    from .symbolic.convert import to_numpy
+    forms, _ = _compiled(spec, settings)
+    base = certify(spec, gains, settings, robust)
+    z = {n: getattr(gains, n) for n in GAIN_NAMES}
+    z.update(k_max=max(gains.k_x, gains.k_y), c_n=1.0, R=0.0)
+    vals = [z[n] for n in _VARIABLES]
+    printed = _printed_forms(spec, settings)
+    conds = [c for c in base.conditions if "position ultimate bound" not in c.name
+             and not c.name.startswith("lyapunov")]
+    from .certificate import Condition
+    for f in printed:
+        conds.append(Condition.check(f.name, float(to_numpy(f.expr, _ARGS)(*vals)), f.sense,
+                                     f.limit, "rule"))
+    bound = float(to_numpy(printed[-1].expr, _ARGS)(*vals))
+    return replace(base, conditions=tuple(conds), position_bound=bound)
+
+
+def _tanh_choice(spec: DesignSpec) -> tuple[tuple[int, ...], str]:
+    """The tanh signs to try, and why. With a command delay of d >= 1 samples and perfect
+    velocity tracking the position loop of (7) is ``r~(k+1) = r~(k) - (1 + s k) r~(k-1)`` (d = 1):
+    for s = +1 the product of the roots of ``z^2 - z + 1 + k`` is 1 + k > 1, unstable for every
+    k > 0; so the printed sign is tried only without delay."""
+    if spec.tanh_sign is not None:
+        return (spec.tanh_sign,), "given by the spec"
+    if spec.delay_steps >= 1:
+        return (-1,), ("-1: with the printed +1 and one sample of delay the kinematic loop has "
+                       "the characteristic polynomial z^2 - z + 1 + k, roots of modulus "
+                       "sqrt(1 + k) > 1 for every k")
+    return (1, -1), "the better certified objective of +1 and -1"
 
 
 def synthesize(spec: DesignSpec = DEFAULT_SPEC, robust: bool = True,
                max_rounds: int = 6) -> GainDesign | InfeasibleDesign:
-    """Choose gains and eta that meet ``spec``; certify them.
+    """Choose gains, eta and the tanh sign that meet ``spec``; certify them.
 
     Parameters
     ----------
     spec : DesignSpec
-        What the design must achieve.
+        What the design must achieve and what its certificate covers.
     robust : bool
-        Check each solution with the linear analyses over the uncertainty set
-        (:func:`robust_stability`); where the linearized cascade is not stable at some point, add
-        that point as a constraint (:data:`STABILITY_POWER`) and solve again, until the set is
-        covered or ``max_rounds`` solves have been made (then the design is reported with the
-        failing condition in its certificate).
+        Check each solution with the linear analyses over the uncertainty set for every delay
+        from 0 to ``spec.delay_steps`` (stability and command noise); where they fail, add those
+        points as constraints and solve again, until covered or ``max_rounds`` solves have been
+        made (then the spec is reported infeasible, with what failed).
+    max_rounds : int
+        Largest number of solves per tanh sign (>= 1).
 
     Returns
     -------
@@ -693,57 +632,100 @@ def synthesize(spec: DesignSpec = DEFAULT_SPEC, robust: bool = True,
     --------
     >>> import rbfanalysis as rbf
     >>> design = rbf.synthesize()
-    >>> design.certificate.holds
-    True
+    >>> design.certificate.holds, design.settings.tanh_sign
+    (True, -1)
     """
-    ok, zv, info, extra, checked, sv, conds = _robust_solve(spec, robust, max_rounds)
-    if not ok:
-        if sv is None:
-            return InfeasibleDesign(spec, (("solver", math.nan, "the relaxed program did not "
-                                            "solve either: " + info.status),), info, spec.u_bar)
-        return InfeasibleDesign(spec, _explain(spec, sv, conds), info, spec.u_bar)
-    gains = _gains_from(zv, spec)
-    solver = info
-    cert = certify(spec, gains, robust=robust)
-    return GainDesign(spec, gains, cert, solver, spec.u_bar, checked)
-
-
-def _robust_solve(spec: DesignSpec, robust: bool, max_rounds: int, extra=(),
-                  eta_min: float | None = None):
-    """Solve; with ``robust``, add unstable uncertainty points as constraints and solve again.
-
-    Returns ``(ok, z, info, extra, checked, slacks, conds)``; on failure the slack program's
-    solution explains it (``slacks``; None if that failed too).
-    """
-    extra = list(extra)
-    solves, total_time, iters = 0, 0.0, 0
-    checked: tuple = ()
-    for _ in range(max_rounds):
-        ok, zv, _, info, conds = _solve(spec, slack=False, extra=extra, eta_min=eta_min)
-        solves += 1
-        total_time += info.time
-        iters += max(info.iterations, 0)
+    if not isinstance(spec, DesignSpec):
+        raise ValueError(f"spec must be a DesignSpec; got {type(spec).__name__}")
+    if isinstance(max_rounds, bool) or not isinstance(max_rounds, int) or max_rounds < 1:
+        raise ValueError(f"max_rounds must be an integer >= 1; got {max_rounds!r}")
+    W = default_weight_bound(spec)
+    signs, why = _tanh_choice(spec)
+    found, failures = [], []
+    for s in signs:
+        settings = Settings(s, W, spec.update_law)
+        ok, z, info, extra, checked, sv, forms = _robust_solve(spec, settings, robust, max_rounds)
         if not ok:
-            ok_s, _, sv, info_s, conds = _solve(spec, slack=True, extra=extra, eta_min=eta_min)
-            info = SolverInfo(info.status, False, iters + max(info_s.iterations, 0),
-                              total_time + info_s.time, solves + 1)
-            return False, zv, info, extra, checked, (sv if ok_s else None), conds
-        if not robust:
-            break
-        new = _uncertainty_constraints(spec, _gains_from(zv, spec))
-        checked += (len(new),)
-        if not new:
-            break
-        extra += new
-    info = SolverInfo(info.status, True, iters, total_time, solves)
-    return True, zv, info, extra, checked, None, conds
+            failures.append(_explain(spec, sv, forms, info))
+            continue
+        gains = _gains_from(z, spec, W)
+        cert = (certify(spec, gains, settings, robust) if spec.conditions == "corrected"
+                else _printed_certificate(spec, gains, settings, robust))
+        if not cert.holds:
+            failures.append(_unmet(spec, cert, info))
+            continue
+        value = float(_objective(spec, {n: z[n] for n in _VARIABLES}))
+        found.append((value, gains, settings, cert, info, checked))
+    if not found:
+        best = min(failures, key=lambda f: sum(r.by for r in f.relaxations
+                                               if math.isfinite(r.by)))
+        return best
+    value, gains, settings, cert, info, checked = min(found, key=lambda f: f[0])
+    choices = {"tanh_sign": why, "predictor": predictor_choice(spec, gains)[1]}
+    return GainDesign(spec, gains, settings, cert, info, choices, checked)
 
 
-# --- trade-off study ---------------------------------------------------------------------------
+def _explain(spec: DesignSpec, sv, forms, info) -> InfeasibleDesign:
+    """What the relaxed program had to relax, in words."""
+    if sv is None:
+        return InfeasibleDesign(spec, (Relaxation(
+            "solver", math.nan, "no gains meet the spec, and the relaxed program (targets may "
+            f"be exceeded) did not solve either (IPOPT: {info.status}); the robust-stability or "
+            "noise constraints of the uncertainty set may exclude every design: reduce "
+            "delay_steps, theta_rel_error or payload_range"),), info)
+    out = []
+    for f, s in zip(forms, sv):
+        if s <= 1e-6 or not f.relaxable:
+            continue
+        if f.name.startswith("position ultimate bound"):
+            needed = f.limit + s
+            advice = (f"the certified bound cannot go below about {needed:.4g} m here: raise "
+                      f"position_bound_target to {needed:.4g} m, or cover less (noise, slip, "
+                      "friction, uncertainty, delay)")
+        elif f.name.startswith("command"):
+            advice = (f"relax '{f.name}' by {s:.4g} (or a largest initial error below "
+                      f"{spec.max_initial_error:g} m: the r~/T0 term of (7) is not saturated)")
+        else:
+            advice = f"relax '{f.name}' by {s:.4g}"
+        out.append(Relaxation(f.name, float(s), advice))
+    if not out:
+        out.append(Relaxation("solver", math.nan, f"IPOPT reported '{info.status}' and the "
+                              "relaxed program needs no relaxation: a numerical failure; try "
+                              "another objective or margin"))
+    return InfeasibleDesign(spec, tuple(out), info)
 
-@dataclass(frozen=True)
+
+def _unmet(spec: DesignSpec, cert: Certificate, info) -> InfeasibleDesign:
+    """A solution whose certificate fails (after the robust rounds): what failed, and what to
+    relax."""
+    out = []
+    for c in cert.conditions:
+        if c.holds:
+            continue
+        if "stable over the uncertainty set" in c.name:
+            advice = (f"{c.name}: {c.value:.4g} after the robust rounds; reduce delay_steps, "
+                      "theta_rel_error or payload_range")
+        elif c.name.startswith("std of"):
+            advice = (f"{c.name}: {c.value:.4g} > {c.limit:g}; raise command_noise_limit or "
+                      "lower position_noise")
+        else:
+            advice = f"{c.name}: {c.value:.4g} {c.sense} {c.limit:g} fails by {-c.margin:.3g}"
+        out.append(Relaxation(c.name, -float(c.margin), advice))
+    return InfeasibleDesign(spec, tuple(out), info, max(cert.u_bar))
+
+
+# --- trade-off study -----------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
 class ParetoFront:
-    """Smallest certified position bound for each lower limit on the learning rate eta."""
+    """Smallest certified position bound for each lower limit on the learning rate eta.
+
+    Attributes
+    ----------
+    spec : DesignSpec
+    eta_min, eta, position_bound, k_v : ndarray
+    feasible : ndarray of bool
+    """
 
     spec: DesignSpec
     eta_min: np.ndarray
@@ -758,26 +740,44 @@ def pareto_front(spec: DesignSpec = DEFAULT_SPEC, n_points: int = 20,
     """The trade-off between learning rate and ultimate bound (epsilon-constraint method).
 
     For ``n_points`` values of ``eta_min`` from 0 up to the largest feasible eta, minimise the
-    position bound subject to ``eta >= eta_min``; with ``robust`` every point is also stable over
-    the uncertainty set (as in :func:`synthesize`) and certified.
+    certified position bound subject to ``eta >= eta_min``; with ``robust`` every point is also
+    stable over the uncertainty set (as in :func:`synthesize`) and certified.
+
+    Parameters
+    ----------
+    spec : DesignSpec
+    n_points : int
+        Points of the front (>= 2).
+    robust : bool
+
+    Returns
+    -------
+    ParetoFront
+
+    Raises
+    ------
+    ValueError
+        If ``n_points < 2`` or the spec is infeasible.
     """
-    if n_points < 2:
-        raise ValueError(f"n_points must be >= 2; got {n_points!r}")
-    top_spec = replace(spec, objective="largest_eta")
-    ok, z_top, _, extra, _, _, _ = _robust_solve(top_spec, robust, 6)
-    if not ok:
+    if isinstance(n_points, bool) or not isinstance(n_points, int) or n_points < 2:
+        raise ValueError(f"n_points must be an integer >= 2; got {n_points!r}")
+    top = synthesize(replace(spec, objective="largest_eta"), robust)
+    if not isinstance(top, GainDesign):
         raise ValueError("the spec is infeasible: no Pareto front (see synthesize)")
-    bound_spec = replace(spec, objective="smallest_bound")
-    grid = np.linspace(0.0, z_top[6], n_points)
+    settings = top.settings
+    bound_spec = replace(spec, objective="smallest_bound", tanh_sign=settings.tanh_sign)
+    _, _, _, extra, _, _, _ = _robust_solve(bound_spec, settings, robust, 6)
+    grid = np.linspace(0.0, top.gains.eta, n_points)
     out = {"eta": [], "bound": [], "k_v": [], "ok": []}
     for e_min in grid:
-        # the robustness constraints found for the fastest learner hold for the whole front
-        ok, zv, _, extra, _, _, _ = _robust_solve(bound_spec, robust, 3, extra, float(e_min))
-        cert = certify(bound_spec, _gains_from(zv, spec), robust=robust) if ok else None
+        ok, z, _, extra, _, _, _ = _robust_solve(bound_spec, settings, robust, 3, extra,
+                                                 float(e_min))
+        cert = certify(bound_spec, _gains_from(z, spec, settings.weight_bound), settings,
+                       robust) if ok else None
         ok = ok and cert.holds
-        out["eta"].append(zv[6] if ok else math.nan)
+        out["eta"].append(z["eta"] if ok else math.nan)
         out["bound"].append(cert.position_bound if ok else math.nan)
-        out["k_v"].append(zv[4] if ok else math.nan)
+        out["k_v"].append(z["k_v"] if ok else math.nan)
         out["ok"].append(ok)
     return ParetoFront(spec, grid, np.array(out["eta"]), np.array(out["bound"]),
                        np.array(out["k_v"]), np.array(out["ok"]))

@@ -78,6 +78,9 @@ class LoopSymbols:
         Compensator structure (``M = 0``: no compensator).
     delay : int
         Command delay, samples (its commands are the last ``2 delay`` states).
+    learning : bool
+        With the quasi-static model of the learning law (two states ``vN_v(k-1)``,
+        ``vN_w(k-1)`` before the delay line, parameter ``G``).
     """
 
     state: tuple
@@ -89,12 +92,15 @@ class LoopSymbols:
     t_a: int
     t_b: int
     delay: int = 0
+    learning: bool = False
 
 
 @lru_cache(maxsize=None)
-def loop_symbols(M: int = 0, t_a: int = 1, t_b: int = 1, delay: int = 0) -> LoopSymbols:
+def loop_symbols(M: int = 0, t_a: int = 1, t_b: int = 1, delay: int = 0,
+                 learning: bool = False) -> LoopSymbols:
     """The symbols of the one-step map; ``M = 0`` for the loop without compensator, ``delay``
-    the command delay in samples.
+    the command delay in samples, ``learning`` the quasi-static model of the learning law (see
+    :func:`closed_loop_map`).
 
     Examples
     --------
@@ -114,6 +120,8 @@ def loop_symbols(M: int = 0, t_a: int = 1, t_b: int = 1, delay: int = 0) -> Loop
     if M:
         hist_names = ([f"vN_{c}(k-{j})" for j in range(1, t_a) for c in ("v", "w")]
                       + [f"{c}(k-{j})" for j in range(1, t_b) for c in ("v", "w")])
+    if learning:
+        hist_names += ["vN_v(k-1)", "vN_w(k-1)"]
     # the delay line, oldest first: u(k-d) is applied at k
     hist_names += [f"u_{c}(k-{j})" for j in range(delay, 0, -1) for c in ("v", "w")]
     hist = sp.symbols(hist_names, real=True) if hist_names else ()
@@ -136,8 +144,11 @@ def loop_symbols(M: int = 0, t_a: int = 1, t_b: int = 1, delay: int = 0) -> Loop
         param_names = (param_names + ("Gamma",)
                        + tuple(f"W{i}_{j}" for i in range(M) for j in range(2))
                        + tuple(f"C{i}_{j}" for i in range(M) for j in range(P)))
+    if learning:
+        params = params + (sp.Symbol("G", nonnegative=True),)
+        param_names = param_names + ("G",)
     names = STATE_NAMES + tuple(hist_names)
-    return LoopSymbols(state, inputs, params, names, param_names, M, t_a, t_b, delay)
+    return LoopSymbols(state, inputs, params, names, param_names, M, t_a, t_b, delay, learning)
 
 
 def _law_at(law: sp.Matrix, pos, heading, ref_now, ref_next) -> sp.Matrix:
@@ -149,8 +160,13 @@ def _law_at(law: sp.Matrix, pos, heading, ref_now, ref_next) -> sp.Matrix:
 
 @lru_cache(maxsize=None)
 def closed_loop_map(tanh_sign: int = 1, M: int = 0, t_a: int = 1, t_b: int = 1,
-                    delay: int = 0) -> tuple[sp.Matrix, sp.Matrix]:
+                    delay: int = 0, learning: bool = False) -> tuple[sp.Matrix, sp.Matrix]:
     """The one-step map of the cascade in the moving frame and its outputs.
+
+    With ``learning``, the compensator learns as the law of (23)-(26) does while its activations
+    change slowly (quasi-static, ``xi(k-1)^T xi(k) ~ ||xi||^2``): ``v_N(k) = v_N(k-1) + G e(k)``
+    per channel with ``G = eta ||xi||^2`` (at most ``eta M``), an integral action on the
+    velocity error. The linearized learning loop, delay included, is then a linear analysis.
 
     Returns
     -------
@@ -168,7 +184,7 @@ def closed_loop_map(tanh_sign: int = 1, M: int = 0, t_a: int = 1, t_b: int = 1,
     >>> z_next.shape, y.shape
     ((5, 1), (6, 1))
     """
-    s = loop_symbols(M, t_a, t_b, delay)
+    s = loop_symbols(M, t_a, t_b, delay, learning)
     n = s.inputs[4:]
     p = dict(zip(s.param_names, s.params))
     ref0 = (p["r_ref0_x"], p["r_ref0_y"])
@@ -189,7 +205,9 @@ def closed_loop_map(tanh_sign: int = 1, M: int = 0, t_a: int = 1, t_b: int = 1,
 
     # frozen RBF compensator (19)-(21)
     n_line = 2 * delay
-    hist = s.state[5:len(s.state) - n_line]
+    n_learn = 2 if learning else 0
+    hist = s.state[5:len(s.state) - n_line - n_learn]
+    learned = list(s.state[len(s.state) - n_line - n_learn:len(s.state) - n_line])
     line = list(s.state[len(s.state) - n_line:])
     n_vn = 2 * (t_a - 1) if M else 0
     vN = sp.zeros(2, 1)
@@ -201,6 +219,11 @@ def closed_loop_map(tanh_sign: int = 1, M: int = 0, t_a: int = 1, t_b: int = 1,
             d2 = sum((S[j] - p[f"C{i}_{j}"]) ** 2 for j in range(P))
             xi = sp.exp(-d2 / (2 * Gamma**2))
             vN += sp.Matrix(W[i]) * xi
+    new_learned = []
+    if learning:
+        G = p["G"]
+        new_learned = [learned[0] + G * (vc[0] - y[3]), learned[1] + G * (vc[1] - y[4])]
+        vN = vN + sp.Matrix(new_learned)
     cmd = v_d + vN
     # the command delay: u(k-d) reaches the robot now, u(k) joins the line
     applied = line[:2] if delay else list(cmd)
@@ -219,7 +242,7 @@ def closed_loop_map(tanh_sign: int = 1, M: int = 0, t_a: int = 1, t_b: int = 1,
         new_hist = ((list(vN) + vn_hist)[:n_vn]
                     + ([y[3], y[4]] + v_hist)[:len(v_hist)])
     z_next = sp.Matrix(list(pos) + [x_next[2] + beta, x_next[3], x_next[4]] + new_hist
-                       + new_line)
+                       + new_learned + new_line)
     out = sp.Matrix([ref0[0] - s.state[0], ref0[1] - s.state[1], vc[0] - y[3], vc[1] - y[4],
                      cmd[0], cmd[1]])
     return z_next, out
@@ -227,7 +250,8 @@ def closed_loop_map(tanh_sign: int = 1, M: int = 0, t_a: int = 1, t_b: int = 1,
 
 @lru_cache(maxsize=None)
 def closed_loop_jacobians(tanh_sign: int = 1, M: int = 0, t_a: int = 1, t_b: int = 1,
-                          delay: int = 0) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix, sp.Matrix]:
+                          delay: int = 0, learning: bool = False
+                          ) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix, sp.Matrix]:
     """``(A, B, C, D)``: the Jacobians of :func:`closed_loop_map` w.r.t. the state and inputs.
 
     Examples
@@ -237,7 +261,7 @@ def closed_loop_jacobians(tanh_sign: int = 1, M: int = 0, t_a: int = 1, t_b: int
     >>> A.shape, B.shape, C.shape, D.shape
     ((5, 5), (5, 9), (6, 5), (6, 9))
     """
-    s = loop_symbols(M, t_a, t_b, delay)
-    z_next, out = closed_loop_map(tanh_sign, M, t_a, t_b, delay)
+    s = loop_symbols(M, t_a, t_b, delay, learning)
+    z_next, out = closed_loop_map(tanh_sign, M, t_a, t_b, delay, learning)
     x, u = sp.Matrix(s.state), sp.Matrix(s.inputs)
     return z_next.jacobian(x), z_next.jacobian(u), out.jacobian(x), out.jacobian(u)

@@ -1,0 +1,258 @@
+"""The Monte Carlo of a design's certificate: scenarios drawn from the covered set, the runs held
+to every certified bound, and the statistics of the count.
+
+Each run ``i`` draws from ``numpy.random.default_rng([seed, i])`` (so any chunk of runs is
+reproducible alone): a payload uniform in ``payload_range``, each theta_i off by a uniform
+relative error within ``theta_rel_error``, each friction coefficient uniform between 0 and the
+spec's, a slip ratio uniform between 0 and the spec's (the random slip at the spec's level,
+bounded), a command delay uniform in ``0 .. delay_steps``, the compensator's switch-on time
+uniform in ``[0, T_ON_MAX]``, and a start within :data:`START_OFFSET` of the reference's first
+point, heading within :data:`START_HEADING` of its direction, at rest; position noise at the
+spec's level, bounded. The run lasts :data:`DURATION`; from :data:`SETTLE_TIME` on (after the
+start's transient: the slowest linear mode, the heading at about 0.967 per sample, decays by 1e-3
+in 20 s) it must stay within every certified bound:
+
+``position``
+    ``||r_ref - r|| <= R`` (the certified position bound);
+``velocity``
+    ``|v_c - v| <= E_v``, ``|w_c - w| <= E_w`` (the certified velocity bounds);
+``hypothesis``
+    ``|nu| <= nu_bar`` per channel: the model error the velocity loop sees, compensator
+    included (``|w~^T xi| <= u_bar`` in velocity units);
+``weights``
+    ``||w_ch|| <= W_ch``;
+``premise``
+    the operating premise: body velocities in the spec's box, velocity changes per sample (of the
+    controller's target and of the applied command) within the acceleration limits, no saturation;
+``diverged``
+    the run left the sane range.
+
+A run violates the certificate if any of them fails; the check holds only with none. With k
+violations in N runs the 95 % upper bound on the violation probability is Clopper-Pearson's
+(:func:`violation_upper_bound`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+from ._checks import integer
+from .disturbances import Disturbances, Noise, Payload, Slip
+from .plant import Friction
+from .simulate import BatchMetrics, simulate_metrics
+
+__all__ = ["SETTLE_TIME", "DURATION", "T_ON_MAX", "START_OFFSET", "START_HEADING", "CHECKS",
+           "CONFIDENCE", "MonteCarloResult", "monte_carlo_scenarios", "violations",
+           "violation_upper_bound", "monte_carlo"]
+
+SETTLE_TIME = 30.0
+"""Time after which the runs are held to the certified bounds, s."""
+DURATION = 150.0
+"""Length of each run, s."""
+T_ON_MAX = 60.0
+"""Latest switch-on time of the compensator drawn, s."""
+START_OFFSET = 0.1
+"""Largest start offset from the reference's first point, per axis, m."""
+START_HEADING = 0.3
+"""Largest start heading error from the reference's direction, rad."""
+CHECKS = ("position", "velocity", "hypothesis", "weights", "premise", "diverged")
+"""The bounds each run is held to (see the module docstring)."""
+CONFIDENCE = 0.95
+"""Confidence of the upper bound on the violation probability."""
+BOUND_TOL = 1e-9
+"""Relative slack on each bound (round-off of the bound's own evaluation)."""
+
+
+def monte_carlo_scenarios(design, indices, seed: int = 0, update_law: str | None = None):
+    """The scenarios of runs ``indices`` of the Monte Carlo of ``design`` (see the module
+    docstring).
+
+    Parameters
+    ----------
+    design : GainDesign
+    indices : iterable of int
+        Run numbers (each seeded from ``[seed, i]``).
+    seed : int
+        Seed of the campaign (>= 0).
+    update_law : str, optional
+        Another learning law for the same draws (``"gradient"`` shows what the bounds need).
+
+    Returns
+    -------
+    list of Scenario
+    """
+    seed = integer("seed", seed, 0)
+    spec = design.spec
+    lo, hi = spec.payload_range
+    fmax = np.asarray(spec.friction.as_tuple())
+    out = []
+    for i in indices:
+        rng = np.random.default_rng([seed, int(i)])
+        mass = float(rng.uniform(lo, hi))
+        dist = Disturbances(
+            payload=Payload(mass=mass) if mass > 0 else None,
+            param_error=tuple(rng.uniform(-spec.theta_rel_error, spec.theta_rel_error, 6)),
+            friction=Friction(*(rng.uniform(0.0, 1.0, 4) * fmax)),
+            slip=Slip(float(rng.uniform(0.0, spec.slip.ratio)), spec.slip.std_longitudinal,
+                      spec.slip.std_lateral, bound=spec.slip.bound),
+            noise=Noise(position=spec.position_noise, bound=spec.noise_bound),
+            delay=int(rng.integers(0, spec.delay_steps + 1)))
+        sc = design.scenario(disturbances=dist, duration=DURATION, seed=int(i),
+                             t_on=float(rng.uniform(0.0, T_ON_MAX)))
+        r0 = sc.trajectory.samples(1, sc.robot.T0)
+        direction = math.atan2(*(r0[1] - r0[0])[::-1])
+        x0 = (*(r0[0] + rng.uniform(-START_OFFSET, START_OFFSET, 2)),
+              direction + rng.uniform(-START_HEADING, START_HEADING), 0.0, 0.0)
+        out.append(sc.replace(initial_state=x0,
+                              **({"update_law": update_law} if update_law else {})))
+    return out
+
+
+def violations(design, metrics: BatchMetrics) -> dict[str, np.ndarray]:
+    """Per run and per check of :data:`CHECKS`: True where the run violates it."""
+    cert, spec = design.certificate, design.spec
+    tol = 1 + BOUND_TOL
+    W = np.asarray(design.settings.weight_bound)
+    (v_lo, v_hi), (w_lo, w_hi) = spec.velocity_box
+    steps = np.asarray(spec.step_limits)
+    with np.errstate(invalid="ignore"):
+        out = {
+            "position": ~(metrics.distance_max <= cert.position_bound * tol),
+            "velocity": np.any(~(metrics.e_max <= np.asarray(cert.velocity_bound) * tol), axis=1),
+            "hypothesis": np.any(~(metrics.nu_max <= np.asarray(cert.nu_bar) * tol), axis=1),
+            "weights": np.any(~(metrics.weights_max <= W * tol), axis=1),
+            "premise": ((metrics.v_range[:, 0] < v_lo) | (metrics.v_range[:, 1] > v_hi)
+                        | (metrics.w_range[:, 0] < w_lo) | (metrics.w_range[:, 1] > w_hi)
+                        | np.any(metrics.target_accel_max > steps * tol, axis=1)
+                        | np.any(metrics.accel_max > steps * tol, axis=1)
+                        | (metrics.saturated_fraction > 0)),
+            "diverged": metrics.diverged,
+        }
+    return out
+
+
+def violation_upper_bound(k: int, n: int, confidence: float = CONFIDENCE) -> float:
+    """The one-sided Clopper-Pearson upper bound on a probability after k events in n trials
+    (``1 - (1 - confidence)^(1/n)`` for k = 0, about 3/n at 95 %)."""
+    n = integer("n", n, 1)
+    k = integer("k", k, 0)
+    if k >= n:
+        return 1.0
+    return float(stats.beta.ppf(confidence, k + 1, n - k))
+
+
+@dataclass(frozen=True, eq=False)
+class MonteCarloResult:
+    """The Monte Carlo of a design: counts per check, the worst margins, the statistics.
+
+    Attributes
+    ----------
+    runs : int
+    violations : int
+        Runs that violate any check.
+    per_check : dict
+        Runs violating each check of :data:`CHECKS`.
+    violation_probability_upper : float
+        The 95 % Clopper-Pearson upper bound on the probability that a run of the covered set
+        violates the certificate.
+    worst : dict
+        The largest ratio of each simulated quantity to its bound over the runs (< 1 inside).
+    update_law : str
+    seed : int
+    """
+
+    runs: int
+    violations: int
+    per_check: dict
+    violation_probability_upper: float
+    worst: dict
+    update_law: str
+    seed: int
+
+    @property
+    def holds(self) -> bool:
+        """True when no run violates the certificate."""
+        return self.violations == 0
+
+    def to_dict(self) -> dict:
+        """JSON-ready (``runs``, ``violations``, ``violation_probability_upper``, ...)."""
+        return {"runs": self.runs, "violations": self.violations,
+                "violation_probability_upper": self.violation_probability_upper,
+                "confidence": CONFIDENCE, "per_check": dict(self.per_check),
+                "worst": dict(self.worst), "update_law": self.update_law, "seed": self.seed,
+                "holds": self.holds}
+
+
+def _worst(design, m: BatchMetrics) -> dict:
+    cert = design.certificate
+    W = np.asarray(design.settings.weight_bound)
+    ok = ~m.diverged
+    if not ok.any():
+        return {}
+    return {"position": float(np.max(m.distance_max[ok]) / cert.position_bound),
+            "velocity": float(np.max(m.e_max[ok] / np.asarray(cert.velocity_bound))),
+            "hypothesis": float(np.max(m.nu_max[ok] / np.asarray(cert.nu_bar))),
+            "weights": float(np.max(m.weights_max[ok] / W)),
+            "accel": float(np.max(m.target_accel_max[ok] / np.asarray(design.spec.step_limits))),
+            "v_ref_std": [float(s) for s in np.max(m.v_ref_std[ok], axis=0)]}
+
+
+def monte_carlo(design, runs: int = 10000, seed: int = 0, update_law: str | None = None,
+                chunk: int = 1000, n_threads: int = 2, compile: bool = True,
+                progress=None) -> MonteCarloResult:
+    """Run the Monte Carlo of ``design`` in chunks (bounded memory; compiled kernel).
+
+    Parameters
+    ----------
+    design : GainDesign
+    runs : int
+        Number of runs (>= 1).
+    seed : int
+        Seed of the draws (>= 0).
+    update_law : str, optional
+        Run the same draws with another learning law.
+    chunk : int
+        Runs per batch (>= 1); each delay value is a separate batch inside a chunk.
+    n_threads : int
+        Threads of the batch.
+    compile : bool
+        Compiled C (default) or the CasADi VM.
+    progress : callable, optional
+        Called with the number of runs done after each chunk.
+
+    Returns
+    -------
+    MonteCarloResult
+    """
+    runs = integer("runs", runs, 1)
+    chunk = integer("chunk", chunk, 1)
+    counts = {name: 0 for name in CHECKS}
+    any_count = 0
+    worst: dict = {}
+    for start in range(0, runs, chunk):
+        idx = range(start, min(runs, start + chunk))
+        scenarios = monte_carlo_scenarios(design, idx, seed, update_law)
+        by_delay: dict[int, list] = {}
+        for sc in scenarios:
+            by_delay.setdefault(sc.disturbances.delay, []).append(sc)
+        for group in by_delay.values():
+            m = simulate_metrics(group, metrics_from=SETTLE_TIME, n_threads=n_threads,
+                                 compile=compile)
+            v = violations(design, m)
+            for name in CHECKS:
+                counts[name] += int(np.count_nonzero(v[name]))
+            any_count += int(np.count_nonzero(np.any(np.column_stack(list(v.values())),
+                                                     axis=1)))
+            for key, value in _worst(design, m).items():
+                if isinstance(value, list):
+                    worst[key] = [max(a, b) for a, b in zip(worst.get(key, value), value)]
+                else:
+                    worst[key] = max(worst.get(key, value), value)
+        if progress is not None:
+            progress(min(runs, start + chunk))
+    return MonteCarloResult(runs, any_count, counts, violation_upper_bound(any_count, runs),
+                            worst, update_law or design.settings.update_law, seed)
