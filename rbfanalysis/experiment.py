@@ -46,7 +46,7 @@ does not reduce the error.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -90,8 +90,31 @@ PAPER_DISTURBANCES = Disturbances(
 def paper_scenario(with_nn: bool = True, update_law: str = "gradient",
                    gains: Gains = PAPER_GAINS, disturbances: Disturbances = PAPER_DISTURBANCES,
                    duration: float = PAPER_DURATION, seed: int = 0,
-                   fidelity: str = "euler") -> Scenario:
+                   fidelity: str = "euler", design=None) -> Scenario:
     """The scenario of the paper's experiment (compensator on at 83 s when ``with_nn``).
+
+    Parameters
+    ----------
+    with_nn : bool
+        The full stack with the compensator, or the nominal inverse dynamics alone.
+    update_law : str
+        The compensator's learning law (ignored with ``design``: the design's).
+    gains : Gains
+        The gains (ignored with ``design``).
+    disturbances : Disturbances
+        What makes the robot differ from the model.
+    duration : float
+        s (> 83).
+    seed : int
+    fidelity : str
+    design : GainDesign, optional
+        Run the design's whole controller (:meth:`rbfanalysis.GainDesign.scenario`: gains, law,
+        tanh sign) on the experiment, with the design spec's command delay and position noise in
+        place of the experiment's, and the slip bounded as the certificate covers it.
+
+    Returns
+    -------
+    Scenario
 
     Examples
     --------
@@ -100,8 +123,17 @@ def paper_scenario(with_nn: bool = True, update_law: str = "gradient",
     >>> sc.controller, sc.t_on, sc.n_steps
     ('rbf', 83.0, 2500)
     """
+    controller = "rbf" if with_nn else "inverse_dynamics"
+    if design is not None:
+        spec = design.spec
+        d = disturbances
+        dist = replace(d, noise=Noise(position=spec.position_noise, bound=spec.noise_bound),
+                       slip=replace(d.slip, bound=spec.slip.bound), delay=spec.delay_steps)
+        return design.scenario(disturbances=dist, controller=controller, duration=duration,
+                               seed=seed, fidelity=fidelity, t_on=PAPER_T_ON,
+                               initial_state=(0.0, 0.0, 0.0, 0.0, 0.0))
     return Scenario(robot=PIONEER_2DX, disturbances=disturbances, trajectory=circle(),
-                    controller="rbf" if with_nn else "inverse_dynamics", gains=gains,
+                    controller=controller, gains=gains,
                     duration=duration, seed=seed, fidelity=fidelity, t_on=PAPER_T_ON,
                     initial_state=(0.0, 0.0, 0.0, 0.0, 0.0), update_law=update_law)
 
@@ -176,8 +208,24 @@ def _describe(d: Disturbances) -> dict:
 def reproduce(update_law: str = "gradient", duration: float = PAPER_DURATION,
               fidelity: str = "euler", seed: int = 0,
               disturbances: Disturbances = PAPER_DISTURBANCES,
-              gains: Gains = PAPER_GAINS) -> ReproduceResult:
+              gains: Gains = PAPER_GAINS, design=None) -> ReproduceResult:
     """Run the paper's experiment with and without the compensator (one batch of two).
+
+    Parameters
+    ----------
+    update_law, duration, fidelity, seed, disturbances, gains, design
+        As in :func:`paper_scenario` (``duration`` > 83 s).
+
+    Returns
+    -------
+    ReproduceResult
+
+    Raises
+    ------
+    ValueError
+        For a duration that does not exceed the switch-on time.
+    DivergenceError
+        If a run diverges.
 
     Examples
     --------
@@ -186,11 +234,13 @@ def reproduce(update_law: str = "gradient", duration: float = PAPER_DURATION,
     >>> res.window[1]
     100.0
     """
-    with_sc = paper_scenario(True, update_law, gains, disturbances, duration, seed, fidelity)
-    without_sc = paper_scenario(False, update_law, gains, disturbances, duration, seed, fidelity)
-    if duration <= PAPER_T_ON:
+    if not duration > PAPER_T_ON:
         raise ValueError(f"duration must exceed the switch-on time {PAPER_T_ON} s; "
                          f"got {duration!r}")
+    with_sc = paper_scenario(True, update_law, gains, disturbances, duration, seed, fidelity,
+                             design)
+    without_sc = paper_scenario(False, update_law, gains, disturbances, duration, seed,
+                                fidelity, design)
     with_r, without_r = simulate_batch([with_sc, without_sc])
     window = (max(PAPER_T_ON, duration - LAP), float(duration))
     return ReproduceResult(with_nn=with_r, without_nn=without_r, window=window)

@@ -46,7 +46,7 @@ from .plant import Friction
 from .simulate import BatchMetrics, simulate_metrics
 
 __all__ = ["SETTLE_TIME", "DURATION", "T_ON_MAX", "START_OFFSET", "START_HEADING", "CHECKS",
-           "CONFIDENCE", "MonteCarloResult", "monte_carlo_scenarios", "violations",
+           "CONFIDENCE", "MonteCarloResult", "monte_carlo_scenarios", "violations", "any_violation",
            "violation_upper_bound", "monte_carlo"]
 
 SETTLE_TIME = 30.0
@@ -59,8 +59,9 @@ START_OFFSET = 0.1
 """Largest start offset from the reference's first point, per axis, m."""
 START_HEADING = 0.3
 """Largest start heading error from the reference's direction, rad."""
-CHECKS = ("position", "velocity", "hypothesis", "weights", "premise", "diverged")
-"""The bounds each run is held to (see the module docstring)."""
+CHECKS = ("position", "velocity_v", "velocity_w", "hypothesis_v", "hypothesis_w", "weights_v",
+          "weights_w", "premise", "diverged")
+"""The bounds each run is held to (see the module docstring), per channel where they are."""
 CONFIDENCE = 0.95
 """Confidence of the upper bound on the violation probability."""
 BOUND_TOL = 1e-9
@@ -113,26 +114,33 @@ def monte_carlo_scenarios(design, indices, seed: int = 0, update_law: str | None
 
 
 def violations(design, metrics: BatchMetrics) -> dict[str, np.ndarray]:
-    """Per run and per check of :data:`CHECKS`: True where the run violates it."""
+    """Per run and per check of :data:`CHECKS`: True where the run violates it (NaN violates)."""
     cert, spec = design.certificate, design.spec
     tol = 1 + BOUND_TOL
     W = np.asarray(design.settings.weight_bound)
     (v_lo, v_hi), (w_lo, w_hi) = spec.velocity_box
     steps = np.asarray(spec.step_limits)
     with np.errstate(invalid="ignore"):
-        out = {
-            "position": ~(metrics.distance_max <= cert.position_bound * tol),
-            "velocity": np.any(~(metrics.e_max <= np.asarray(cert.velocity_bound) * tol), axis=1),
-            "hypothesis": np.any(~(metrics.nu_max <= np.asarray(cert.nu_bar) * tol), axis=1),
-            "weights": np.any(~(metrics.weights_max <= W * tol), axis=1),
+        out = {"position": ~(metrics.distance_max <= cert.position_bound * tol)}
+        for name, values, bound in (("velocity", metrics.e_max, cert.velocity_bound),
+                                    ("hypothesis", metrics.nu_max, cert.nu_bar),
+                                    ("weights", metrics.weights_max, W)):
+            for ch, sfx in enumerate(("v", "w")):
+                out[f"{name}_{sfx}"] = ~(values[:, ch] <= bound[ch] * tol)
+        out.update({
             "premise": ((metrics.v_range[:, 0] < v_lo) | (metrics.v_range[:, 1] > v_hi)
                         | (metrics.w_range[:, 0] < w_lo) | (metrics.w_range[:, 1] > w_hi)
                         | np.any(metrics.target_accel_max > steps * tol, axis=1)
                         | np.any(metrics.accel_max > steps * tol, axis=1)
                         | (metrics.saturated_fraction > 0)),
             "diverged": metrics.diverged,
-        }
+        })
     return out
+
+
+def any_violation(design, metrics: BatchMetrics) -> np.ndarray:
+    """Per run: True where the run violates any check of :data:`CHECKS`."""
+    return np.any(np.column_stack(list(violations(design, metrics).values())), axis=1)
 
 
 def violation_upper_bound(k: int, n: int, confidence: float = CONFIDENCE) -> float:
@@ -160,7 +168,8 @@ class MonteCarloResult:
         The 95 % Clopper-Pearson upper bound on the probability that a run of the covered set
         violates the certificate.
     worst : dict
-        The largest ratio of each simulated quantity to its bound over the runs (< 1 inside).
+        The largest simulated value of each bounded quantity over the runs (per channel where
+        the bound is; the velocity ranges' extremes).
     update_law : str
     seed : int
     """
@@ -187,18 +196,35 @@ class MonteCarloResult:
                 "holds": self.holds}
 
 
-def _worst(design, m: BatchMetrics) -> dict:
-    cert = design.certificate
-    W = np.asarray(design.settings.weight_bound)
+def _worst(m: BatchMetrics) -> dict:
+    """The largest simulated value of each bounded quantity over the runs that did not diverge
+    (per channel where the bound is)."""
     ok = ~m.diverged
     if not ok.any():
         return {}
-    return {"position": float(np.max(m.distance_max[ok]) / cert.position_bound),
-            "velocity": float(np.max(m.e_max[ok] / np.asarray(cert.velocity_bound))),
-            "hypothesis": float(np.max(m.nu_max[ok] / np.asarray(cert.nu_bar))),
-            "weights": float(np.max(m.weights_max[ok] / W)),
-            "accel": float(np.max(m.target_accel_max[ok] / np.asarray(design.spec.step_limits))),
-            "v_ref_std": [float(s) for s in np.max(m.v_ref_std[ok], axis=0)]}
+    per = (lambda a: [float(x) for x in np.max(a[ok], axis=0)])
+    return {"position": float(np.max(m.distance_max[ok])), "velocity": per(m.e_max),
+            "hypothesis": per(m.nu_max), "weights": per(m.weights_max),
+            "target_accel": per(m.target_accel_max), "accel": per(m.accel_max),
+            "v_range": [float(np.min(m.v_range[ok, 0])), float(np.max(m.v_range[ok, 1]))],
+            "w_range": [float(np.min(m.w_range[ok, 0])), float(np.max(m.w_range[ok, 1]))],
+            "saturated_fraction": float(np.max(m.saturated_fraction[ok])),
+            "v_ref_std": per(m.v_ref_std)}
+
+
+def _merge(a: dict, b: dict) -> dict:
+    """The larger of two worst-value dicts, entry by entry (ranges: the wider)."""
+    out = dict(a)
+    for key, value in b.items():
+        if key not in out:
+            out[key] = value
+        elif key in ("v_range", "w_range"):
+            out[key] = [min(out[key][0], value[0]), max(out[key][1], value[1])]
+        elif isinstance(value, list):
+            out[key] = [max(x, y) for x, y in zip(out[key], value)]
+        else:
+            out[key] = max(out[key], value)
+    return out
 
 
 def monte_carlo(design, runs: int = 10000, seed: int = 0, update_law: str | None = None,
@@ -246,12 +272,8 @@ def monte_carlo(design, runs: int = 10000, seed: int = 0, update_law: str | None
             for name in CHECKS:
                 counts[name] += int(np.count_nonzero(v[name]))
             any_count += int(np.count_nonzero(np.any(np.column_stack(list(v.values())),
-                                                     axis=1)))
-            for key, value in _worst(design, m).items():
-                if isinstance(value, list):
-                    worst[key] = [max(a, b) for a, b in zip(worst.get(key, value), value)]
-                else:
-                    worst[key] = max(worst.get(key, value), value)
+                                                     axis=1)))  # = any_violation
+            worst = _merge(worst, _worst(m))
         if progress is not None:
             progress(min(runs, start + chunk))
     return MonteCarloResult(runs, any_count, counts, violation_upper_bound(any_count, runs),

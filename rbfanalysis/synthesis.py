@@ -64,9 +64,13 @@ TIE = 1e-2
 """Weight of the secondary objective terms (ties broken toward a small bound and fast decay)."""
 SLACK_WEIGHT = 1e-6
 """Weight of the objective in the relaxed program (the slacks dominate)."""
+BOUND_GAP = 1e-6
+"""The gains' simple bounds stay this far below 1 (the bounds divide by 1 - k)."""
+MAX_ITER = 500
+"""IPOPT iterations per solve (a program that needs more is reported as not solved)."""
 WEIGHT_BOUND_FACTOR = 1.0
 """Default W: this times the steady model error over sqrt(M) (see :func:`default_weight_bound`)."""
-_STARTS = {1: {"k_x": 0.3, "k_v": 0.3, "l_x": 0.2}, -1: {"k_x": 0.9, "k_v": 0.05, "l_x": 1.0}}
+_STARTS = {1: {"k_x": 0.3, "k_v": 0.1, "l_x": 0.2}, -1: {"k_x": 0.9, "k_v": 0.05, "l_x": 1.0}}
 """Initial guesses per tanh sign (the sign -1 needs slow loops to survive a delay)."""
 
 
@@ -166,8 +170,9 @@ class GainDesign:
 
     @property
     def predictor(self) -> str:
-        """``"none"``: the design takes no delay predictor (see :func:`predictor_choice`)."""
-        return self.choices.get("predictor", "none")
+        """``"none"``: the design takes no delay predictor (see :func:`predictor_choice`; the
+        reason is ``choices["predictor"]``)."""
+        return "none"
 
     def scenario(self, **overrides) -> Scenario:
         """A scenario that runs the design's whole controller: its gains (and weight bound),
@@ -378,9 +383,14 @@ def _solve(spec: DesignSpec, settings: Settings, slack: bool, extra=(),
             opti.subject_to(g[i] <= f.limit - m + s)
         else:
             opti.subject_to(g[i] >= f.limit + m - s)
-    opti.subject_to(opti.bounded(L_BOX[0], z["l_x"], L_BOX[1]))
-    opti.subject_to(opti.bounded(L_BOX[0], z["l_y"], L_BOX[1]))
-    opti.subject_to(opti.bounded(0.0, z["R"], 10.0))
+    # simple bounds (IPOPT keeps its iterates inside them): the gains' ranges, where every
+    # expression of the program is defined
+    lo, hi = spec.position_gain_range
+    for name, (a, b) in {"k_x": (lo, hi), "k_y": (lo, hi), "k_max": (0.0, 1.0 - BOUND_GAP),
+                         "k_v": (0.0, 1.0 - BOUND_GAP), "k_w": (0.0, 1.0 - BOUND_GAP),
+                         "eta": (0.0, 10.0), "l_x": L_BOX, "l_y": L_BOX, "c_n": (0.0, 3.0),
+                         "R": (0.0, 10.0)}.items():
+        opti.subject_to(opti.bounded(a, z[name], b))
     for constraint in extra:
         opti.subject_to(constraint(z))
     if eta_min is not None:
@@ -393,7 +403,9 @@ def _solve(spec: DesignSpec, settings: Settings, slack: bool, extra=(),
         opti.minimize(_objective(spec, z))
     for name, value in _initial_guess(spec, settings).items():
         opti.set_initial(z[name], value)
-    opti.solver("ipopt", {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"})
+    opti.solver("ipopt", {"print_time": False, "detect_simple_bounds": True,
+                          "show_eval_warnings": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+                          "ipopt.max_iter": MAX_ITER})
     t = time.perf_counter()
     try:
         sol = opti.solve()
@@ -469,10 +481,16 @@ def _stability_constraint(spec, gains, settings, mass, param_error, delay, share
     squarings = int(math.log2(STABILITY_POWER))
 
     def build(z):
-        Am = matrices(z)[0]
+        # log ||A^m||_F by repeated squaring, normalised at each step so that nothing
+        # overflows where the current design is far from stable: A^(2^i) = exp(s_i) C_i
+        C = matrices(z)[0]
+        s = 0
         for _ in range(squarings):
-            Am = ca.mtimes(Am, Am)
-        return ca.sumsqr(Am) <= STABILITY_RADIUS ** (2 * STABILITY_POWER)
+            C = ca.mtimes(C, C)
+            n = ca.sqrt(ca.sumsqr(C))
+            C, s = C / n, 2 * s + ca.log(n)
+        return s <= STABILITY_POWER * math.log(STABILITY_RADIUS)
+    build.kind = f"stability, delay {delay}" + ("" if share is None else ", learning")
     return build
 
 
@@ -491,6 +509,7 @@ def _noise_constraint(spec, gains, settings, mass, delay, channel):
                                 ca.vec(ca.mtimes(Bn, Bn.T))), n, n)
         var = ca.mtimes(ca.mtimes(Cu, P), Cu.T) + ca.sumsqr(Du)
         return spec.position_noise ** 2 * var <= limit ** 2
+    build.kind = f"noise of {('v_ref', 'w_ref')[channel]}, delay {delay}"
     return build
 
 
@@ -559,7 +578,8 @@ def _robust_solve(spec, settings, robust, max_rounds, extra=(), eta_min=None):
             ok_s, _, sv, info_s, forms = _solve(spec, settings, True, extra, eta_min)
             info = SolverInfo(info.status, False, iters + max(info_s.iterations, 0),
                               total + info_s.time, solves + 1)
-            return False, z, info, extra, checked, (sv if ok_s else None), forms
+            return False, z, info, extra, checked, ((sv, extra) if ok_s else (None, extra)), \
+                forms
         if not robust:
             break
         new = _robust_constraints(spec, _gains_from(z, spec, settings.weight_bound), settings)
@@ -646,34 +666,58 @@ def synthesize(spec: DesignSpec = DEFAULT_SPEC, robust: bool = True,
         settings = Settings(s, W, spec.update_law)
         ok, z, info, extra, checked, sv, forms = _robust_solve(spec, settings, robust, max_rounds)
         if not ok:
-            failures.append(_explain(spec, sv, forms, info))
+            failures.append((s, _explain(spec, sv[0], forms, info, sv[1])))
             continue
         gains = _gains_from(z, spec, W)
         cert = (certify(spec, gains, settings, robust) if spec.conditions == "corrected"
                 else _printed_certificate(spec, gains, settings, robust))
         if not cert.holds:
-            failures.append(_unmet(spec, cert, info))
+            failures.append((s, _unmet(spec, cert, info)))
             continue
         value = float(_objective(spec, {n: z[n] for n in _VARIABLES}))
         found.append((value, gains, settings, cert, info, checked))
     if not found:
-        best = min(failures, key=lambda f: sum(r.by for r in f.relaxations
-                                               if math.isfinite(r.by)))
-        return best
+        return min((f for _, f in failures),
+                   key=lambda f: sum(r.by for r in f.relaxations if math.isfinite(r.by)))
     value, gains, settings, cert, info, checked = min(found, key=lambda f: f[0])
+    if len(signs) > 1:
+        if failures:
+            (s_bad, f_bad), = failures
+            why = (f"{settings.tanh_sign:+d}: with {s_bad:+d} the spec is infeasible ("
+                   f"{f_bad.relaxations[0].advice})")
+        else:
+            why = f"{settings.tanh_sign:+d}: the better certified objective of +1 and -1"
     choices = {"tanh_sign": why, "predictor": predictor_choice(spec, gains)[1]}
     return GainDesign(spec, gains, settings, cert, info, choices, checked)
 
 
-def _explain(spec: DesignSpec, sv, forms, info) -> InfeasibleDesign:
+def _extra_advice(extra) -> list[Relaxation]:
+    """Advice for the constraints the robust rounds added (they cannot be relaxed by slacks)."""
+    kinds = sorted({getattr(c, "kind", "") for c in extra} - {""})
+    out = []
+    if any(k.startswith("stability") for k in kinds):
+        out.append(Relaxation("robust stability", math.nan, (
+            "the linearized loop had to be kept stable at points of the uncertainty set ("
+            + "; ".join(k for k in kinds if k.startswith("stability")) + "): if that excludes "
+            "every design, reduce delay_steps, theta_rel_error or payload_range")))
+    if any(k.startswith("noise") for k in kinds):
+        out.append(Relaxation("command noise", math.nan, (
+            "the command noise (H2) had to be kept within its limit ("
+            + "; ".join(k for k in kinds if k.startswith("noise")) + "): raise "
+            "command_noise_limit or lower position_noise")))
+    return out
+
+
+def _explain(spec: DesignSpec, sv, forms, info, extra=()) -> InfeasibleDesign:
     """What the relaxed program had to relax, in words."""
     if sv is None:
         return InfeasibleDesign(spec, (Relaxation(
             "solver", math.nan, "no gains meet the spec, and the relaxed program (targets may "
             f"be exceeded) did not solve either (IPOPT: {info.status}); the robust-stability or "
             "noise constraints of the uncertainty set may exclude every design: reduce "
-            "delay_steps, theta_rel_error or payload_range"),), info)
-    out = []
+            "delay_steps, theta_rel_error or payload_range"),) + tuple(_extra_advice(extra)),
+            info)
+    out = _extra_advice(extra)
     for f, s in zip(forms, sv):
         if s <= 1e-6 or not f.relaxable:
             continue
@@ -688,7 +732,7 @@ def _explain(spec: DesignSpec, sv, forms, info) -> InfeasibleDesign:
         else:
             advice = f"relax '{f.name}' by {s:.4g}"
         out.append(Relaxation(f.name, float(s), advice))
-    if not out:
+    if not any(math.isfinite(r.by) for r in out) and not extra:
         out.append(Relaxation("solver", math.nan, f"IPOPT reported '{info.status}' and the "
                               "relaxed program needs no relaxation: a numerical failure; try "
                               "another objective or margin"))

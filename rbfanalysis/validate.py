@@ -2,20 +2,28 @@
 
 Each check reports the theory's number, the simulated number and whether the claim holds:
 
-- the velocity ball (48), corrected and as printed, against the velocity loop of the numeric plant
-  and inverse-dynamics law (14)-(17) driven by an NN approximation error of the assumed size:
-  alternating, constant, random and adversarial sequences;
+- the velocity loop's comparison bound ``u_bar / (Omega (1 - k))`` (the certified velocity bound
+  without noise) and the printed (48) against the numeric plant and inverse-dynamics law
+  (14)-(17) driven by an NN approximation error of the design's size: alternating, constant,
+  random and adversarial sequences;
 - the ultimate bound on the position error, (54) corrected and as printed, and (58), against the
-  numeric kinematic loop (7) with injected velocity errors of a given size;
-- the decay per step that the conditions promise (k_v, k_w for the velocity loop (36), max(k_x,
-  k_y) for the position loop (8)) against the simulated decay;
-- the linear analyses' predictions (spectral radius, stability verdict) against nonlinear runs;
-- a synthesized design's certificate against a Monte Carlo of its uncertainty set (the batched
-  simulator, 1,000 scenarios by default): the fraction of runs that stay within the certified
-  bound after entering it.
+  numeric kinematic loop (7) with injected velocity errors; the certified position bound with
+  bounded position noise (the noise factor of :mod:`rbfanalysis.symbolic.bounded`) against the
+  same loop with adversarial noise;
+- the decay per step that the conditions promise against the simulated decay;
+- the linear analyses' predictions (spectral radius, stability verdict; with the command delay;
+  the quasi-static learning loop) against nonlinear runs;
+- the design's controller on the paper's experiment with one sample of delay and the spec's
+  position noise: within its certified bound, the command noise within its limit, the
+  compensator's effect;
+- a Monte Carlo of the design's covered set (:mod:`rbfanalysis.montecarlo`, 10,000 runs by
+  default): zero violations of every certified bound, with the count and the 95 % upper bound
+  on the violation probability; the same draws with the unbounded gradient law for comparison.
 
-Checks of the printed paper are reported too; they are expected to fail where the audit found the
-printed form wrong, and only a failing check of the corrected theory counts as a failure.
+Checks of the printed paper (``form="printed"``) and of the gradient law (``form="gradient"``)
+are reported too; they are expected to fail where the audit found the printed form wrong or the
+law does not prove the certificate's hypothesis; only a failing check of the corrected theory
+counts as a failure.
 """
 
 from __future__ import annotations
@@ -25,32 +33,34 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._checks import in_range, integer
+from ._checks import integer
 from .controllers import InverseDynamicsController, KinematicController
 from .disturbances import Disturbances, Payload
+from .experiment import LAP, PAPER_DURATION
 from .linear import OperatingPoint, analyze, linearize_loop
+from .montecarlo import monte_carlo
 from .params import PAPER_GAINS, Gains, RobotParams
 from .paper import printed_equations
 from .plant import Plant, euler_step
 from .scenario import Scenario
 from .simulate import DivergenceError, simulate_batch
+from .spec import DEFAULT_SPEC
+from .symbolic import bounded as bd
 from .symbolic import kinematics as kin
 from .symbolic import lyapunov as lyap
 from .symbolic.convert import to_numpy
 from .symbolic.symbols import T0, a, eta, k_x, k_y, l_x, l_y
-from .synthesis import DEFAULT_SPEC, GainDesign, synthesize
+from .synthesis import GainDesign, synthesize
 from .trajectories import circle, line
 
-__all__ = ["Check", "ValidationReport", "validate", "NN_ERROR_SEQUENCES", "SETTLE_TIME",
-           "MONTE_CARLO_FRACTION"]
-
-#: Time after which the Monte Carlo runs are held to the ultimate bound, s.
-SETTLE_TIME = 20.0
-#: Fraction of Monte Carlo runs that must stay within the certified bound.
-MONTE_CARLO_FRACTION = 0.99
+__all__ = ["Check", "ValidationReport", "validate", "NN_ERROR_SEQUENCES", "FORMS"]
 
 NN_ERROR_SEQUENCES = ("alternating", "constant", "random", "adversarial")
 """Shapes of the injected NN approximation error u(k), |u(k)| <= u_bar."""
+FORMS = ("corrected", "printed", "gradient")
+"""What a check tests: the derivation's claims, the paper's as printed, the unbounded law."""
+BOUND_TOL = 1e-9
+"""Relative slack of a simulated peak against its bound (round-off of the bound)."""
 
 
 @dataclass(frozen=True)
@@ -65,8 +75,13 @@ class Check:
         measured value.
     holds : bool
     form : str
-        ``"corrected"`` (the derivation's) or ``"printed"`` (the paper's as printed).
+        One of :data:`FORMS`.
     note : str
+    runs, violations : int, optional
+        For Monte Carlo checks: the number of runs and of runs that violate the claim.
+    violation_probability_upper : float, optional
+        For Monte Carlo checks: the 95 % Clopper-Pearson upper bound on the probability of a
+        violation.
     """
 
     name: str
@@ -75,13 +90,30 @@ class Check:
     holds: bool
     form: str = "corrected"
     note: str = ""
+    runs: int | None = None
+    violations: int | None = None
+    violation_probability_upper: float | None = None
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "theory": self.theory, "simulated": self.simulated,
-                "holds": self.holds, "form": self.form, "note": self.note}
+        """JSON-ready (the DESIGN contract: ``name``, ``theory``, ``simulated``, ``holds``)."""
+        out = {"name": self.name, "theory": self.theory, "simulated": self.simulated,
+               "holds": self.holds, "form": self.form, "note": self.note}
+        if self.runs is not None:
+            out.update(runs=self.runs, violations=self.violations,
+                       violation_probability_upper=self.violation_probability_upper)
+        return out
+
+    def __str__(self) -> str:
+        mark = "holds" if self.holds else "FAILS"
+        extra = ""
+        if self.runs is not None:
+            extra = (f"  [{self.violations} of {self.runs} runs violate; P(violation) <= "
+                     f"{self.violation_probability_upper:.2g} at 95 %]")
+        return (f"{mark:5s} {self.form:9s} theory {self.theory:10.4g}  simulated "
+                f"{self.simulated:10.4g}  {self.name}{extra}")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ValidationReport:
     """All checks; ``passed`` is True when every check of the corrected theory holds."""
 
@@ -90,6 +122,7 @@ class ValidationReport:
 
     @property
     def passed(self) -> bool:
+        """True when every check of the corrected theory holds."""
         return all(c.holds for c in self.checks if c.form == "corrected")
 
     @property
@@ -98,11 +131,12 @@ class ValidationReport:
         return tuple(c.name for c in self.checks if c.form == "printed" and not c.holds)
 
     def to_dict(self) -> dict:
+        """JSON-ready."""
         return {"checks": [c.to_dict() for c in self.checks], "passed": self.passed,
                 "printed_violations": list(self.printed_violations)}
 
 
-# --- velocity loop: the ball (48) -----------------------------------------------------------------
+# --- velocity loop: the comparison bound and the printed (48) ---------------------------------
 
 def _nn_error(kind: str, u_bar: float, n: int, rng: np.random.Generator):
     """u(k) for k < n (2 channels); ``adversarial`` is decided online (None here)."""
@@ -117,7 +151,7 @@ def _nn_error(kind: str, u_bar: float, n: int, rng: np.random.Generator):
     raise ValueError(f"NN error sequence must be one of {NN_ERROR_SEQUENCES}; got {kind!r}")
 
 
-def _velocity_peak(robot: RobotParams, gains: Gains, u_bar: float, kind: str, n: int = 400,
+def _velocity_peak(robot: RobotParams, gains: Gains, u_bar, kind: str, n: int = 400,
                    seed: int = 0) -> np.ndarray:
     """Largest |e| per channel over the second half of a run of the numeric plant and law.
 
@@ -125,7 +159,8 @@ def _velocity_peak(robot: RobotParams, gains: Gains, u_bar: float, kind: str, n:
     ``v_N = -u`` is an NN approximation error ``w_tilde^T xi = u``.
     """
     rng = np.random.default_rng(seed)
-    u_seq = _nn_error(kind, u_bar, n, rng)
+    u_bar = np.broadcast_to(np.asarray(u_bar, dtype=float), (2,))
+    u_seq = _nn_error(kind, 1.0, n, rng)
     law = InverseDynamicsController(robot, gains)
     vc = np.array([0.0707, 0.0942])  # the circle's speeds (59)
     x = np.array([0.0, 0.0, 0.0, *vc])
@@ -133,30 +168,31 @@ def _velocity_peak(robot: RobotParams, gains: Gains, u_bar: float, kind: str, n:
     for k in range(n):
         e = vc - x[3:]
         # adversarial: the error that pushes e(k+1) = -K e + u/Omega farthest from 0
-        u = -u_bar * np.sign(e + (e == 0)) if u_seq is None else u_seq[k]
+        u = -u_bar * np.sign(e + (e == 0)) if u_seq is None else u_bar * u_seq[k]
         x = euler_step(x, law.step(x[3:], vc, vc) - u, robot.theta, robot.a, robot.T0)
         if k >= n // 2:
             peak = np.maximum(peak, np.abs(vc - x[3:]))
     return peak
 
 
-def _velocity_checks(design: GainDesign, u_bars) -> list[Check]:
+def _velocity_checks(design: GainDesign) -> list[Check]:
     robot, g, M = design.spec.robot, design.gains, design.spec.M
     ch = lyap.channel_symbols(M)
-    corrected = to_numpy(lyap.velocity_ball_radius(M).subs(lyap.norm_xi_sq, M),
-                         [lyap.u_bar, ch.k, ch.Omega, eta])
+    comparison = to_numpy(bd.velocity_comparison_bound(ch.k).subs(
+        {bd.p_bar: 0, bd.nu_bar: lyap.u_bar / ch.Omega}), [lyap.u_bar, ch.k, ch.Omega])
     printed = to_numpy(printed_equations()["48"], [lyap.u_bar, ch.k, ch.Omega, eta])
     out = []
-    for u_bar in u_bars:
+    for label, u_bar in (("the design's u_bar", design.certificate.u_bar), ("5", (5.0, 5.0))):
         peaks = np.max([_velocity_peak(robot, g, u_bar, kind) for kind in NN_ERROR_SEQUENCES],
                        axis=0)
         for i, (name, k) in enumerate((("v", g.k_v), ("omega", g.k_w))):
             Om = robot.Omega[i]
             sim = float(peaks[i])
-            for form, f in (("corrected", corrected), ("printed", printed)):
-                theory = float(f(u_bar, k, Om, g.eta))
-                out.append(Check(f"velocity ball (48), e_{name}, u_bar = {u_bar:g}", theory, sim,
-                                 sim <= theory * (1 + 1e-9), form,
+            for form, theory in (("corrected", float(comparison(u_bar[i], k, Om))),
+                                 ("printed", float(printed(u_bar[i], k, Om, g.eta)))):
+                out.append(Check(f"velocity bound ({'comparison' if form == 'corrected' else '48'}"
+                                 f"), e_{name}, u_bar = {label}", theory, sim,
+                                 sim <= theory * (1 + BOUND_TOL), form,
                                  "worst of alternating, constant, random, adversarial NN errors"))
     return out
 
@@ -223,10 +259,12 @@ def _decay_checks(robot: RobotParams, gains_list) -> list[Check]:
             x = euler_step(x, law.step(x[3:], vc, vc), robot.theta, robot.a, robot.T0)
         errs = np.abs(np.array(errs))
         for i, (name, k) in enumerate((("v", g.k_v), ("omega", g.k_w))):
-            rate = float(np.exp(np.mean(np.diff(np.log(errs[:, i])))))
+            # only the samples well above round-off (a fast loop reaches 1e-13 in 12 samples)
+            used = errs[errs[:, i] > 1e-9 * errs[0, i], i]
+            rate = float(np.exp(np.mean(np.diff(np.log(used)))))
             out.append(Check(f"velocity decay per sample (36), e_{name}, {label} gains", k, rate,
                              abs(rate - k) <= 1e-6 * max(k, 1e-3), "corrected",
-                             "geometric mean of |e(k+1)/e(k)| over 11 samples"))
+                             "geometric mean of |e(k+1)/e(k)| over the samples above 1e-9 |e(0)|"))
         # position loop (8) with perfect velocity tracking: ||h~(k+1)|| <= max(k) ||h~(k)||
         kc = KinematicController(robot, g)
         plant = Plant(robot, fidelity="kinematic")
@@ -300,42 +338,149 @@ def _linear_checks(robot: RobotParams, gains: Gains) -> list[Check]:
     return out
 
 
-# --- Monte Carlo of a design's uncertainty set -------------------------------------------------
+# --- the certified position bound with noise ----------------------------------------------------
 
-def _monte_carlo(design: GainDesign, n: int, seed: int, duration: float) -> list[Check]:
+def _noise_position_peak(design: GainDesign, e_max, noise: str, n: int = 600) -> float:
+    """Largest ||h~|| over the second half of the numeric kinematic loop (7) with perfect
+    tracking, the design's gains and tanh sign, a velocity error of size ``e_max`` along the
+    heading (alternating) and position noise of the spec's bound: constant, alternating or
+    random (uniform) per axis, with alternating slip at the spec's bound."""
+    from .certificate import slip_bound
+    spec, g = design.spec, design.gains
+    robot = spec.robot
+    law = KinematicController(robot, g, tanh_sign=design.settings.tanh_sign)
+    plant = Plant(robot, fidelity="kinematic")
+    rng = np.random.default_rng(1)
+    refs = circle(spec.radius, spec.rate).samples(n + 2, robot.T0)
+    x = np.array([refs[0, 0], refs[0, 1], 0.0, 0.0, 0.0])
+    nb, d_bar = spec.noise_max, slip_bound(spec)
+    peak = 0.0
+    for k in range(n):
+        if noise == "constant":
+            nz = np.array([nb, -nb])
+        elif noise == "alternating":
+            nz = nb * (-1.0) ** k * np.array([1.0, 1.0])
+        else:
+            nz = rng.uniform(-nb, nb, 2)
+        vc = law.step(x[:3] + np.array([*nz, 0.0]), refs[k], refs[k + 1])
+        e = np.array([e_max[0] * (-1.0) ** k, e_max[1] * (-1.0) ** k])
+        slip = d_bar * (-1.0) ** k * np.array([math.cos(x[2]), math.sin(x[2])])
+        x = plant.step(x, vc - e, slip=slip)
+        if k >= n // 2:
+            peak = max(peak, float(np.hypot(*(refs[k + 1] - x[:2]))))
+    return peak
+
+
+def _noise_checks(design: GainDesign) -> list[Check]:
+    cert = design.certificate
+    out = []
+    for kind in ("constant", "alternating", "random"):
+        sim = _noise_position_peak(design, cert.velocity_bound, kind)
+        out.append(Check(f"certified position bound with bounded noise and slip, {kind} noise",
+                         cert.position_bound, sim, sim <= cert.position_bound * (1 + BOUND_TOL),
+                         "corrected", "perfect velocity tracking up to the certified velocity "
+                         "bound (alternating), position noise at its bound, slip at its bound"))
+    return out
+
+
+# --- linear predictions against nonlinear runs ----------------------------------------------------
+
+def _designed_linear_checks(design: GainDesign) -> list[Check]:
+    """The designed loop with one sample of delay: linear spectral radius against the decay of a
+    small deviation in the nonlinear simulation; and the quasi-static learning loop's verdict."""
+    spec, g = design.spec, design.gains
+    out = []
+    for d in range(min(spec.delay_steps, 1) + 1):
+        op = OperatingPoint(robot=spec.robot, gains=g, trajectory=circle(spec.radius, spec.rate),
+                            disturbances=Disturbances(delay=d), tanh_sign=design.settings.tanh_sign)
+        res = analyze(op)
+        rate = _deviation_rate(op, k1=60, k2=260)
+        out.append(Check(f"linear spectral radius vs nonlinear decay, designed gains, delay {d}",
+                         res.spectral_radius, rate, abs(rate - res.spectral_radius) <= 0.01,
+                         "corrected", "rate of a 1e-4 deviation between samples 60 and 260"))
+    return out
+
+
+# --- the design on the paper's experiment ---------------------------------------------------------
+
+def _paper_experiment_checks(design: GainDesign) -> list[Check]:
+    """The designed controller on the paper's experiment (6 kg, friction, slip; switch-on at 83 s)
+    with the spec's command delay and position noise (:func:`rbfanalysis.paper_scenario` with
+    ``design``)."""
+    from .experiment import paper_scenario
+    from .montecarlo import SETTLE_TIME
     spec = design.spec
-    rng = np.random.default_rng(seed)
-    lo, hi = spec.payload_range
-    base = Scenario(robot=spec.robot, trajectory=circle(spec.radius, spec.rate), controller="rbf",
-                    gains=design.gains, duration=duration, t_on=min(83.0, duration / 2),
-                    initial_state=(0.0, 0.0, 0.0, 0.0, 0.0))
-    scenarios = []
-    for i in range(n):
-        err = tuple(rng.uniform(-spec.theta_rel_error, spec.theta_rel_error, size=6))
-        mass = float(rng.uniform(lo, hi))
-        dist = Disturbances(payload=Payload(mass=mass) if mass > 0 else None, param_error=err,
-                            saturation=True)
-        scenarios.append(base.replace(disturbances=dist, seed=i))
-    summary = simulate_batch(scenarios, lean=True)
+    with_nn, without = simulate_batch([paper_scenario(True, design=design),
+                                       paper_scenario(False, design=design)])
+    after = with_nn.t >= SETTLE_TIME
+    window = (PAPER_DURATION - LAP, PAPER_DURATION)
+    ratio = with_nn.distance_stats(window)["mean"] / without.distance_stats(window)["mean"]
+    std = np.std(with_nn.v_ref[after], axis=0)
+    note = (f"delay {spec.delay_steps}, position noise {spec.position_noise:g} m bounded at "
+            f"{spec.noise_bound:g} sigma, the paper's payload, friction and slip")
+    peak = float(with_nn.distance[after].max())
     bound = design.certificate.position_bound
-    # "ultimately": after the start 0.75 m off the circle has settled (the slowest linear mode,
-    # the heading at 0.966 per sample, decays by 1e-3 in 20 s)
-    after = summary.t >= SETTLE_TIME
-    tails = summary.distance[:, after]
-    worst_per_run = tails.max(axis=1)
-    outside = int(np.sum(worst_per_run > bound))
-    fraction = 1.0 - outside / n
-    worst = float(worst_per_run.max())
-    return [Check(f"certificate vs Monte Carlo ({n} scenarios: payload, theta errors)", bound,
-                  worst, fraction >= MONTE_CARLO_FRACTION, "corrected",
-                  f"fraction of runs within the certified bound after {SETTLE_TIME:g} s: "
-                  f"{fraction:.4f}, {outside} outside (holds when >= {MONTE_CARLO_FRACTION}; "
-                  "the certificate assumes |w~^T xi| <= u_bar, which the update law (26) does "
-                  "not enforce)")]
+    lim = spec.command_noise_limit
+    return [
+        Check("paper experiment (designed): distance after settling <= certified bound", bound,
+              peak, peak <= bound, "corrected", note),
+        Check("paper experiment (designed): std of v_ref <= command noise limit", lim[0],
+              float(std[0]), bool(std[0] <= lim[0]), "corrected", note),
+        Check("paper experiment (designed): std of w_ref <= command noise limit", lim[1],
+              float(std[1]), bool(std[1] <= lim[1]), "corrected", note),
+        Check("paper experiment (designed): last-lap mean distance, with / without compensator "
+              "<= 1/2 (the compensator halves it)", 0.5, float(ratio), bool(ratio <= 0.5),
+              "corrected", note),
+    ]
 
 
-def validate(design: GainDesign | None = None, n_monte_carlo: int = 1000, seed: int = 0,
-             duration: float = 150.0) -> ValidationReport:
+# --- the Monte Carlo of the certificate ------------------------------------------------------------
+
+def _monte_carlo_checks(design: GainDesign, n: int, seed: int, progress=None) -> list[Check]:
+    cert = design.certificate
+    out = []
+    for form, law in (("corrected", None), ("gradient", "gradient")):
+        if law == design.settings.update_law:
+            continue
+        mc = monte_carlo(design, runs=n, seed=seed, update_law=law, progress=progress)
+        w = mc.worst
+        label = mc.update_law
+        common = dict(form=form, runs=mc.runs)
+        nan2 = [math.nan, math.nan]
+        rows = [("position bound", cert.position_bound, w.get("position", math.nan), "position")]
+        for key, title, bound in (("velocity", "velocity bound e_{}", cert.velocity_bound),
+                                  ("hypothesis", "hypothesis |nu_{}| <= nu_bar", cert.nu_bar),
+                                  ("weights", "weights ||w_{}|| <= W",
+                                   design.settings.weight_bound)):
+            for ch, sfx in enumerate(("v", "w")):
+                rows.append((title.format(sfx), bound[ch], w.get(key, nan2)[ch], f"{key}_{sfx}"))
+        for name, theory, sim, key in rows:
+            k = mc.per_check[key]
+            out.append(Check(f"Monte Carlo ({label} law): {name}", float(theory), float(sim),
+                             k == 0, violations=k,
+                             violation_probability_upper=_upper(k, mc.runs), note=(
+                                 f"runs violating '{key}' after {_settle():g} s"), **common))
+        out.append(Check(f"Monte Carlo ({label} law): every certified bound and the premise, "
+                         f"{mc.runs} runs (payload, theta, friction, slip, delay 0-"
+                         f"{design.spec.delay_steps}, noise, start)", 0.0, float(mc.violations),
+                         mc.holds, violations=mc.violations,
+                         violation_probability_upper=mc.violation_probability_upper,
+                         note=f"violations per check: {mc.per_check}", **common))
+    return out
+
+
+def _upper(k, n):
+    from .montecarlo import violation_upper_bound
+    return violation_upper_bound(k, n)
+
+
+def _settle():
+    from .montecarlo import SETTLE_TIME
+    return SETTLE_TIME
+
+
+def validate(design: GainDesign | None = None, n_monte_carlo: int = 10000, seed: int = 0,
+             progress=None) -> ValidationReport:
     """Run every theory-vs-simulation check.
 
     Parameters
@@ -344,18 +489,24 @@ def validate(design: GainDesign | None = None, n_monte_carlo: int = 1000, seed: 
         The synthesized design to check (default: :func:`rbfanalysis.synthesize` of the default
         spec).
     n_monte_carlo : int
-        Scenarios of the Monte Carlo of the design's uncertainty set (>= 1).
+        Runs of the Monte Carlo of the design's covered set (>= 1); each is repeated with the
+        gradient law for comparison.
     seed : int
-        Seed of the Monte Carlo draws.
-    duration : float
-        Length of each Monte Carlo run, s (> :data:`SETTLE_TIME`).
+        Seed of the Monte Carlo draws (>= 0).
+    progress : callable, optional
+        Called with the number of Monte Carlo runs done after each chunk.
 
     Returns
     -------
     ValidationReport
+
+    Raises
+    ------
+    ValueError
+        For a bad ``n_monte_carlo`` or ``seed``, or an infeasible design.
     """
     n_monte_carlo = integer("n_monte_carlo", n_monte_carlo, 1)
-    duration = in_range("duration", duration, SETTLE_TIME)  # longer than the settling time
+    seed = integer("seed", seed, 0)
     if design is None:
         design = synthesize(DEFAULT_SPEC)
     if not isinstance(design, GainDesign):
@@ -363,9 +514,12 @@ def validate(design: GainDesign | None = None, n_monte_carlo: int = 1000, seed: 
     robot = design.spec.robot
     gains_list = [("designed", design.gains), ("paper", PAPER_GAINS)]
     checks = []
-    checks += _velocity_checks(design, (design.u_bar, 0.5))
+    checks += _velocity_checks(design)
     checks += _position_checks(robot, gains_list, e_max=0.05)
+    checks += _noise_checks(design)
     checks += _decay_checks(robot, gains_list)
     checks += _linear_checks(robot, PAPER_GAINS)
-    checks += _monte_carlo(design, int(n_monte_carlo), seed, duration)
+    checks += _designed_linear_checks(design)
+    checks += _paper_experiment_checks(design)
+    checks += _monte_carlo_checks(design, n_monte_carlo, seed, progress)
     return ValidationReport(tuple(checks), design)

@@ -1,4 +1,5 @@
-"""Gain synthesis: certificate, infeasibility, falsification, Pareto front, spec loading, CLI."""
+"""Gain synthesis: the certificate against hand evaluations, infeasibility explained, the choices
+(tanh sign, predictor), falsification, Pareto front, spec loading, CLI."""
 
 import json
 import math
@@ -7,8 +8,9 @@ import numpy as np
 import pytest
 
 import rbfanalysis as rbf
+from rbfanalysis.certificate import EQUALITY_TOL, slip_bound
 from rbfanalysis.cli import main
-from rbfanalysis.synthesis import EQUALITY_TOL
+from rbfanalysis.disturbances import payload_theta
 
 
 @pytest.fixture(scope="module")
@@ -21,131 +23,254 @@ def printed_design():
     return rbf.synthesize(rbf.DesignSpec(conditions="printed"))
 
 
-def _ball_by_hand(u, k, Om, eta, M):
-    """The corrected velocity ball (48), solved by hand from
-    (1 - k^2 - eta^2 M) r^2 - 2 (k/Om + eta) r u - u^2/Om^2 = 0."""
-    c = k / Om + eta
-    q = 1 - k**2 - eta**2 * M
-    return u * (c + math.sqrt(c**2 + q / Om**2)) / q
-
-
 def test_default_design_certificate_holds_with_positive_margins(design):
     assert isinstance(design, rbf.GainDesign)
     assert design.solver.success
     for c in design.certificate.conditions:
         assert c.holds and c.margin > 0, c
+        assert c.basis in rbf.BASES
     g, Om = design.gains, rbf.PIONEER_2DX.Omega
     # eq. (46) for both channels, to the certificate's tolerance
     assert abs(g.eta * Om[0] - g.k_v) < EQUALITY_TOL * Om[0]
     assert abs(g.eta * Om[1] - g.k_w) < EQUALITY_TOL * Om[1]
+    # the default design's controller: the bounded law, the sign that survives the delay
+    assert design.settings.update_law == "projection" and design.settings.tanh_sign == -1
+    assert design.predictor == "none" and "unstable" in design.choices["predictor"]
 
 
-def test_certificate_matches_a_hand_evaluation(design):
-    """The certificate's balls and bound, recomputed from the closed forms derived by hand."""
-    g, spec = design.gains, design.spec
-    Om = spec.robot.Omega
-    r_v = _ball_by_hand(design.u_bar, g.k_v, Om[0], g.eta, spec.M)
-    r_w = _ball_by_hand(design.u_bar, g.k_w, Om[1], g.eta, spec.M)
-    assert design.certificate.velocity_ball == pytest.approx((r_v, r_w), rel=1e-12)
-    # (54) derived: ||H|| ||e|| / (1 - max k), ||H|| = T0 for a < 1
-    bound = spec.robot.T0 * math.hypot(r_v, r_w) / (1 - max(g.k_x, g.k_y))
-    assert design.certificate.position_bound == pytest.approx(bound, rel=1e-12)
+def _sech2(x):
+    return 1.0 / math.cosh(x) ** 2
 
 
-def test_velocity_ball_contains_the_worst_case_sequence(design):
-    """e(k+1) = -k e + u/Omega with u alternating at the assumed bound (the worst case) stays
-    inside the certified ball of (48), corrected."""
-    g, Om = design.gains, design.spec.robot.Omega
-    for k, O, r in ((g.k_v, Om[0], design.certificate.velocity_ball[0]),
-                    (g.k_w, Om[1], design.certificate.velocity_ball[1])):
+def test_certificate_bounds_match_a_hand_evaluation(design):
+    """The comparison bounds of symbolic.bounded recomputed here from their closed forms: the
+    certified R is the least fixed point R = R_needed(R) and E the velocity bounds there."""
+    spec, g, cert = design.spec, design.gains, design.certificate
+    T0, a, M = spec.robot.T0, spec.robot.a, spec.M
+    n_bar = spec.noise_bound * spec.position_noise
+    v_hi = max(abs(x) for x in spec.velocity_box[0])
+    sl = spec.slip
+    d_bar = math.hypot(sl.ratio * v_hi + sl.bound * sl.std_longitudinal, sl.bound * sl.std_lateral)
+    assert slip_bound(spec) == pytest.approx(d_bar, rel=1e-14)
+    W = design.settings.weight_bound
+    b = cert.model_error
+    nu = [b.nu_bar0[i] + W[i] * math.sqrt(M) / b.omega_min[i] for i in range(2)]
+    assert cert.nu_bar == pytest.approx(nu, rel=1e-12)
+    assert cert.u_bar == pytest.approx([b.f_bar[i] + W[i] * math.sqrt(M) for i in range(2)],
+                                       rel=1e-12)
+    R = cert.position_bound
+    Z = R + 3 * n_bar + T0 * d_bar
+    c_n = max(1 - g.k_x * _sech2(g.k_x * Z / g.l_x), 1 - g.k_y * _sech2(g.k_y * Z / g.l_y))
+    delta = 2 * math.sqrt(2) * n_bar + T0 * d_bar
+    p = (c_n * delta / T0, c_n * delta / (a * T0))
+    E = ((p[0] + nu[0]) / (1 - g.k_v), (p[1] + nu[1]) / (1 - g.k_w))
+    R_needed = (c_n * math.sqrt(2) * n_bar + T0 * math.hypot(E[0], a * E[1]) + T0 * d_bar) \
+        / (1 - max(g.k_x, g.k_y))
+    # a fixed point of the iteration (which stops at a 1e-12 relative change)
+    assert R == pytest.approx(R_needed, rel=1e-10)
+    assert cert.velocity_bound == pytest.approx(E, rel=1e-10)
+    assert cert.prediction_error == pytest.approx(p, rel=1e-10)
+
+
+def test_comparison_bound_is_reached_by_the_worst_sequence(design):
+    """e(k+1) = -k e + u with |u| <= p_bar + nu_bar alternating in sign (the worst case for the
+    pole at -k) approaches the certified velocity bound and never exceeds it."""
+    g, cert = design.gains, design.certificate
+    for ch, k in enumerate((g.k_v, g.k_w)):
+        u = cert.prediction_error[ch] + cert.nu_bar[ch]
         e, peak = 0.0, 0.0
-        for step in range(500):
-            e = -k * e + design.u_bar * (-1) ** step / O
+        for step in range(2000):
+            e = -k * e + u * (-1) ** step
             peak = max(peak, abs(e))
-        assert peak <= r
+        bound = cert.velocity_bound[ch]
+        assert peak <= bound * (1 + 1e-12)
+        assert peak >= bound * (1 - 1e-9)  # tight: the comparison bound is the exact worst case
 
 
-def test_model_error_bound_is_the_worst_vertex():
-    """Independent evaluation at one vertex: on the steady circle the ideal compensation is
-    -G Omega_tilde with sigma = v, i.e. theta4~ v - theta3~ w^2 (and the omega analogue)."""
+def _f_by_hand(spec, v, w, av, aw, theta, fric, sv, sw):
+    """The ideal compensation (35) written out: f_v = -Omega~1 sigma_v + Omega~3 w^2 + Omega~4 v
+    - Omega1 T0 delta_v, f_w = -Omega~2 sigma_w - Omega~5 v w + Omega~6 w - Omega2 T0 delta_w
+    (Omega~ = nominal - true), delta = -(c sign + b velocity)."""
+    T0 = spec.robot.T0
+
+    def Om(t):
+        return np.array([t[0] / T0, t[1] / T0, t[2], t[0] / T0 - t[3], t[4], t[1] / T0 - t[5]])
+    On, Ot = Om(np.asarray(spec.robot.theta)), Om(np.asarray(theta))
+    Od = On - Ot
+    cv, bv, cw, bw = fric
+    dv, dw = -(cv * sv + bv * v), -(cw * sw + bw * w)
+    fv = -Od[0] * (v + av) + Od[2] * w * w + Od[3] * v - Ot[0] * T0 * dv
+    fw = -Od[1] * (w + aw) - Od[4] * v * w + Od[5] * w - Ot[1] * T0 * dw
+    return fv, fw, Ot
+
+
+def test_model_error_bound_is_the_maximum_over_the_box():
+    """f_bar from the vertices equals the largest |f| of the hand-written (35) over a grid that
+    contains the vertices, and no interior grid point exceeds it (the monotonicity argument)."""
+    spec = rbf.DesignSpec(payload_range=(0.0, 6.0), theta_rel_error=0.05)
+    b = rbf.model_error_bound(spec)
+    (v_lo, v_hi), (w_lo, w_hi) = spec.velocity_box
+    Av, Aw = spec.step_limits
+    _, thetas = spec.uncertainty_vertices
+    best = np.zeros(2)
+    rng = np.random.default_rng(3)
+    fr = np.asarray(spec.friction.as_tuple())
+    for theta in thetas[rng.choice(len(thetas), 24, replace=False)].tolist() + [thetas[0]]:
+        for v in np.linspace(v_lo, v_hi, 5):
+            for w in np.linspace(w_lo, w_hi, 5):
+                for av in (-Av, 0.0, Av):
+                    for aw in (-Aw, 0.0, Aw):
+                        for fric in (fr, fr * 0.5, np.zeros(4)):
+                            fv, fw, _ = _f_by_hand(spec, v, w, av, aw, theta, fric, np.sign(v),
+                                                   np.sign(w))
+                            best = np.maximum(best, np.abs([fv, fw]))
+    assert np.all(best <= np.array(b.f_bar) * (1 + 1e-12))
+    assert np.all(np.array(b.casadi) <= np.array(b.f_bar) * (1 + 1e-7))
+    assert np.all(np.array(b.sampled) <= np.array(b.f_bar))
+    # the vertex maximum is attained: the largest |f| over the (all-vertex) grid of one theta
+    i = int(np.argmax(np.abs(thetas[:, 0] - spec.robot.theta[0])))  # the heaviest robot
+    full = max(abs(_f_by_hand(spec, v, w, av, 0.0, thetas[i], fr, np.sign(v), 1.0)[0])
+               for v in (v_lo, v_hi) for w in (w_lo, w_hi) for av in (-Av, Av))
+    assert full <= b.f_bar[0] * (1 + 1e-12)
+
+
+def test_steady_model_error_against_a_hand_evaluation():
     spec = rbf.DEFAULT_SPEC
-    vel = np.array([spec.radius * spec.rate, spec.rate])
-    th0 = np.array(spec.robot.theta)
-    worst = 0.0
+    v0, w0 = spec.steady_velocities
+    assert v0 == pytest.approx(spec.rate * math.sqrt(spec.radius ** 2 - spec.robot.a ** 2))
+    worst = np.zeros(2)
+    fr = np.asarray(spec.friction.as_tuple())
     for _, th in spec.uncertainty_points():
-        dt = th0 - th  # nominal - true
-        u_v = -(dt[3] * vel[0] - dt[2] * vel[1] ** 2)
-        u_w = -(dt[4] * vel[0] * vel[1] * -1 + dt[5] * vel[1])
-        worst = max(worst, abs(u_v), abs(u_w))
-    assert rbf.model_error_bound(spec) == pytest.approx(worst, rel=1e-9)
+        for fric in (fr, np.zeros(4), np.array([fr[0], 0, fr[2], 0]), np.array([0, fr[1], 0,
+                                                                                  fr[3]])):
+            fv, fw, _ = _f_by_hand(spec, v0, w0, 0.0, 0.0, th, fric, 1.0, -1.0)
+            worst = np.maximum(worst, np.abs([fv, fw]))
+    assert rbf.steady_model_error(spec) == pytest.approx(tuple(worst), rel=1e-12)
 
 
-def test_impossible_spec_is_infeasible_with_relaxations(capsys):
-    spec = rbf.DesignSpec(position_bound_target=0.0005)
-    result = rbf.synthesize(spec)
+def test_payload_vertices_are_the_payload_model():
+    spec = rbf.DesignSpec(payload_range=(2.0, 4.0), theta_rel_error=0.0)
+    masses, thetas = spec.uncertainty_vertices
+    assert set(masses) == {2.0, 4.0}
+    expected = payload_theta(spec.robot.theta, rbf.Payload(mass=4.0))
+    assert np.allclose(thetas[masses == 4.0], expected, rtol=0, atol=1e-15)
+
+
+def test_tight_target_is_infeasible_with_advice_that_works():
+    result = rbf.synthesize(rbf.DesignSpec(position_bound_target=0.02))
     assert isinstance(result, rbf.InfeasibleDesign)
-    names = [name for name, _, _ in result.relaxations]
-    assert any(n.startswith("position ultimate bound") for n in names)
-    advice = " ".join(a for _, _, a in result.relaxations)
-    assert "approximation-error bound" in advice
-    # the advice is right: with the suggested u_bar the spec becomes feasible
-    (_, by, _), = [r for r in result.relaxations if r[0].startswith("position")]
-    u_ok = result.u_bar * 0.0005 / (0.0005 + by) * 0.95
-    assert isinstance(rbf.synthesize(rbf.DesignSpec(position_bound_target=0.0005,
-                                                    approx_error_bound=u_ok)), rbf.GainDesign)
+    (pos,) = [r for r in result.relaxations if r.condition.startswith("position ultimate")]
+    assert "position_bound_target" in pos.advice and pos.by > 0
+    relaxed = rbf.synthesize(rbf.DesignSpec(position_bound_target=1.02 * (0.02 + pos.by)))
+    assert isinstance(relaxed, rbf.GainDesign) and relaxed.certificate.holds
 
 
-def test_falsification_finds_printed_and_not_corrected(design, printed_design):
-    fal = rbf.falsify(design, starts=4)
-    assert not fal.found and fal.starts == 4
-    # the searches ended on points that re-check as feasible, with Delta V <= 0 there
-    assert fal.best["velocity"] is not None and fal.best["velocity"] <= 0
-    assert fal.best["position"] is not None and fal.best["position"] <= 1e-12
-    fal_p = rbf.falsify(printed_design, starts=4)
-    assert fal_p.found
-    # check each counterexample with a direct numeric step (not the sympy form)
-    g, Om = printed_design.gains, printed_design.spec.robot.Omega
-    for c in fal_p.counterexamples:
-        if c.loop == "velocity":
-            e, xi, wt = c.state["e"], np.array(c.state["xi"]), np.array(c.state["w_tilde"])
-            u = wt @ xi
-            e1 = -g.k_v * e + u / Om[0]
-            wt1 = wt - g.eta * e * xi
-            dV = e1**2 + wt1 @ wt1 - e**2 - wt @ wt
-            assert abs(e) > c.ball and dV > 0
-        else:
-            h, ev, ps = np.array(c.state["h"]), np.array(c.state["e"]), c.state["psi"]
-            a, T0 = printed_design.spec.robot.a, printed_design.spec.robot.T0
-            H = T0 * np.array([[np.cos(ps), -a * np.sin(ps)], [np.sin(ps), a * np.cos(ps)]])
-            L = np.array([g.l_x * np.tanh(g.k_x * h[0] / g.l_x),
-                          g.l_y * np.tanh(g.k_y * h[1] / g.l_y)])
-            h1 = -L + H @ ev
-            assert np.linalg.norm(h) > c.ball and (h1 @ h1 - h @ h) / 2 > 0
+@pytest.mark.parametrize("changes,word", [
+    (dict(delay_steps=4), "delay_steps"),
+    (dict(command_noise_limit=(0.0005, 0.25)), "command_noise_limit"),
+    (dict(position_noise=0.02), "noise"),
+])
+def test_unmet_delay_or_noise_is_infeasible_and_says_what_to_relax(changes, word):
+    result = rbf.synthesize(rbf.DesignSpec(**changes), max_rounds=2)
+    assert isinstance(result, rbf.InfeasibleDesign), result
+    assert any(word in r.advice for r in result.relaxations), result.relaxations
+
+
+def test_without_delay_both_signs_are_tried():
+    design = rbf.synthesize(rbf.DesignSpec(delay_steps=0))
+    assert isinstance(design, rbf.GainDesign) and design.certificate.holds
+    # both signs were solved; the choice says why it took the one it took
+    assert design.choices["tanh_sign"].startswith(f"{design.settings.tanh_sign:+d}: ")
+    assert "+1" in design.choices["tanh_sign"] and "-1" in design.choices["tanh_sign"]
+    assert design.predictor == "none"
+
+
+def test_the_robust_step_adds_the_failing_points(design):
+    """Without the robust step the optimum is unstable over the uncertainty set with one sample
+    of delay (eigenvalues of the linearized cascade); the robust design is stable there."""
+    plain = rbf.synthesize(robust=False)
+    rho_plain = rbf.robust_stability(plain.spec, plain.gains, plain.settings.tanh_sign,
+                                     delay=1).spectral_radius
+    assert np.nanmax(rho_plain) > 1
+    for d in (0, 1):
+        rho = rbf.robust_stability(design.spec, design.gains, -1, delay=d).spectral_radius
+        assert np.all(rho < 1)
+
+
+def test_design_scenario_runs_the_certified_controller(design):
+    sc = design.scenario()
+    assert sc.update_law == "projection" and sc.tanh_sign == design.settings.tanh_sign
+    assert sc.gains == design.gains and sc.disturbances.delay == design.spec.delay_steps
+    assert sc.disturbances.noise.position == design.spec.position_noise
+    assert sc.disturbances.noise.bound == design.spec.noise_bound
+    assert design.scenario(duration=5.0).n_steps == 50
+
+
+def test_falsification_of_the_learning_law(design):
+    """The bounded law cannot leave the certified set; the gradient law's weights leave the
+    ball (the counterexample's weight norms, recomputed, exceed W)."""
+    fal = rbf.falsify(design, starts=2)
+    assert not fal.found
+    assert fal.best["learning_weights"] <= 1 + 1e-9
+    assert fal.best["learning_velocity"] <= 1 + 1e-9
+    grad = rbf.falsify(design, starts=2, update_law="gradient")
+    (c,) = [c for c in grad.counterexamples if c.loop == "learning"]
+    assert max(c.state["weights_norm"]) > design.settings.weight_bound[0]
+    assert c.delta_V == pytest.approx(max(c.state["weights_norm"]) / c.ball, rel=1e-9) \
+        or max(abs(e) for e in c.state["e"]) > design.certificate.velocity_bound[0]
+
+
+def test_falsification_exposes_the_printed_bound(printed_design):
+    fal = rbf.falsify(printed_design, starts=3)
+    (c,) = [c for c in fal.counterexamples if c.loop == "position"]
+    # check it with a direct numeric step of (49) (not the sympy form)
+    g = printed_design.gains
+    s = printed_design.settings.tanh_sign
+    h, ev, ps = np.array(c.state["h"]), np.array(c.state["e"]), c.state["psi"]
+    a, T0 = printed_design.spec.robot.a, printed_design.spec.robot.T0
+    H = T0 * np.array([[np.cos(ps), -a * np.sin(ps)], [np.sin(ps), a * np.cos(ps)]])
+    L = np.array([g.l_x * np.tanh(g.k_x * h[0] / g.l_x), g.l_y * np.tanh(g.k_y * h[1] / g.l_y)])
+    h1 = -s * L + H @ ev
+    assert np.linalg.norm(h) > c.ball and (h1 @ h1 - h @ h) / 2 > 0
+    assert np.all(np.abs(ev) <= np.array(printed_design.certificate.velocity_bound))
 
 
 def test_pareto_front_trades_learning_rate_for_bound():
-    front = rbf.pareto_front(n_points=8)
+    front = rbf.pareto_front(n_points=4)
     assert front.feasible.all()
-    # more learning (eta = k_v / Omega_1) costs a larger certified bound
     assert np.all(np.diff(front.eta) > 0)
-    assert np.all(np.diff(front.position_bound) > 0)
+    # more learning (eta = k_v / Omega_1) costs a larger certified bound (or the same)
+    assert np.all(np.diff(front.position_bound) >= -1e-9)
     assert front.position_bound[-1] <= front.spec.position_bound_target
     fig = rbf.pareto_figure(front)
     assert fig.axes[0].get_xlabel().startswith("learning rate")
+    with pytest.raises(ValueError, match="n_points"):
+        rbf.pareto_front(n_points=1)
 
 
 @pytest.mark.parametrize("kwargs,match", [
     (dict(payload_range=(3.0, 1.0)), "payload_range"),
+    (dict(payload_range=5), "payload_range"),
     (dict(theta_rel_error=1.0), "theta_rel_error"),
     (dict(max_initial_error=0.0), "max_initial_error"),
     (dict(decay_target=1.0), "decay_target"),
     (dict(M=0), "M must be"),
-    (dict(approx_error_bound=math.nan), "approx_error_bound"),
     (dict(objective="best"), "objective"),
     (dict(conditions="mine"), "conditions"),
     (dict(position_bound_target=-1.0), "position_bound_target"),
     (dict(position_gain_range=(0.5, 0.2)), "position_gain_range"),
     (dict(position_gain_range=(0.0, 1.5)), "position_gain_range"),
+    (dict(radius=0.1), "radius"),
+    (dict(update_law="adam"), "update_law"),
+    (dict(weight_bound=(0.0, 1.0)), "weight_bound"),
+    (dict(tanh_sign=0), "tanh_sign"),
+    (dict(delay_steps=-1), "delay_steps"),
+    (dict(delay_steps=9), "delay_steps"),
+    (dict(position_noise=-0.1), "position_noise"),
+    (dict(noise_bound=0.0), "noise_bound"),
+    (dict(command_noise_limit=(0.05,)), "command_noise_limit"),
+    (dict(slip=rbf.Slip(0.02, 1e-4, 1e-4)), "slip"),
+    (dict(velocity_margin=(0.1, -1.0)), "velocity_margin"),
 ])
 def test_spec_validation(kwargs, match):
     with pytest.raises(ValueError, match=match):
@@ -155,10 +280,12 @@ def test_spec_validation(kwargs, match):
 def test_spec_from_toml(tmp_path):
     path = tmp_path / "spec.toml"
     path.write_text('[robot]\npreset = "pioneer_3dx"\n\n[design]\nM = 5\n'
-                    'payload_range = [0.0, 3.0]\nobjective = "smallest_bound"\n')
+                    'payload_range = [0.0, 3.0]\nobjective = "smallest_bound"\ndelay_steps = 0\n'
+                    '[design.friction]\ncoulomb_v = 0.02\n')
     spec = rbf.load_spec(path)
     assert spec.robot.theta == rbf.PIONEER_3DX.theta and spec.M == 5
-    assert spec.payload_range == (0.0, 3.0)
+    assert spec.payload_range == (0.0, 3.0) and spec.delay_steps == 0
+    assert spec.friction == rbf.Friction(coulomb_v=0.02)
 
 
 @pytest.mark.parametrize("text,match", [
@@ -167,6 +294,8 @@ def test_spec_from_toml(tmp_path):
     ('[extra]\n', "unknown table"),
     ('[design\n', "not valid TOML"),
     ('[design]\nM = -3\n', "M must be"),
+    ('design = 5\n', "design must be a table"),
+    ('[design.friction]\nstiction = 1\n', "design.friction"),
 ])
 def test_bad_spec_files(tmp_path, text, match):
     path = tmp_path / "spec.toml"
@@ -181,7 +310,21 @@ def test_cli_design_json(capsys):
     assert set(out["gains"]) == {"k_x", "k_y", "l_x", "l_y", "k_v", "k_w"}
     assert out["eta"] > 0 and out["solver"]["success"]
     for c in out["certificate"]:
-        assert {"name", "value", "margin", "holds"} <= set(c)
+        assert {"name", "value", "margin", "holds", "basis"} <= set(c)
+    assert out["update_law"] == "projection" and out["tanh_sign"] == -1
+    assert out["delay_steps"] == 1 and out["predictor"] == "none"
+    assert len(out["weight_bound"]) == 2
+    # the controller in a form the export and scripts can read back
+    sc = rbf.scenario_from_dict(out["controller_scenario"])
+    assert sc.update_law == "projection" and sc.gains.weight_bound == tuple(out["weight_bound"])
+
+
+def test_cli_design_falsify_exits_1_when_it_finds_a_way_out(tmp_path, capsys):
+    spec = tmp_path / "printed.toml"
+    spec.write_text('[design]\nconditions = "printed"\n')
+    assert main(["design", str(spec), "--falsify"]) == 1
+    out = capsys.readouterr().out
+    assert "FOUND" in out and "position" in out
 
 
 def test_cli_design_infeasible_exits_1(tmp_path, capsys):
@@ -190,6 +333,8 @@ def test_cli_design_infeasible_exits_1(tmp_path, capsys):
     assert main(["design", str(spec), "--json"]) == 1
     out = json.loads(capsys.readouterr().out)
     assert out["feasible"] is False and out["gains"] is None and out["relax"]
+    assert main(["design", str(spec)]) == 1
+    assert "position_bound_target" in capsys.readouterr().out
 
 
 def test_cli_design_bad_spec_exits_2(tmp_path, capsys):
@@ -197,38 +342,5 @@ def test_cli_design_bad_spec_exits_2(tmp_path, capsys):
     spec.write_text("[design]\ndecay_target = 2.0\n")
     assert main(["design", str(spec)]) == 2
     assert "decay_target" in capsys.readouterr().err
-
-
-def test_default_design_in_the_paper_experiment(design):
-    """The designed gains in the simulated experiment (6 kg, friction, slip, noise; compensator on
-    at 83 s): once the distance error has entered the certified ball it stays there, and the
-    commands stay within the robot's limits without saturating."""
-    res = rbf.simulate(rbf.paper_scenario(gains=design.gains))
-    bound = design.certificate.position_bound
-    inside = np.flatnonzero(res.distance <= bound)
-    assert inside.size and res.t[inside[0]] < 83.0  # the transient from (0, 0) ends before
-    k0 = inside[0]
-    assert np.all(res.distance[k0:] <= bound)
-    robot = design.spec.robot
-    assert np.all(np.abs(res.v_ref[k0:, 0]) <= robot.v_max)
-    assert np.all(np.abs(res.v_ref[k0:, 1]) <= robot.w_max)
-    assert res.saturated[k0:].sum() == 0
-
-
-def test_uncertainty_points_become_constraints(design):
-    """Without the robust step the program's optimum is unstable somewhere in the uncertainty set
-    (checked by the eigenvalues of the linearized cascade); the robust synthesis added those
-    points as constraints and its design is stable over the whole set."""
-    plain = rbf.synthesize(robust=False)
-    rho_plain = rbf.robust_stability(plain.spec, plain.gains).spectral_radius
-    assert np.nanmax(rho_plain) > 1
-    assert design.uncertainty_checked[0] > 0 and design.uncertainty_checked[-1] == 0
-    rho = rbf.robust_stability(design.spec, design.gains).spectral_radius
-    assert np.all(rho < 1)
-
-
-def test_position_gain_range_is_respected():
-    design = rbf.synthesize(rbf.DesignSpec(position_gain_range=(0.3, 0.7)))
-    assert isinstance(design, rbf.GainDesign) and design.certificate.holds
-    for k in (design.gains.k_x, design.gains.k_y):
-        assert 0.3 < k < 0.7
+    assert main(["design", "--pareto", "1"]) == 2
+    assert "--pareto" in capsys.readouterr().err

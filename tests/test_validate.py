@@ -1,27 +1,48 @@
-"""`validate`: theory against simulation, and that its checks can fail."""
+"""`validate`: theory against simulation, the Monte Carlo of the certificate, and that its checks
+can fail."""
 
 import dataclasses
 import json
 
+import numpy as np
 import pytest
+from scipy import stats
 
 import rbfanalysis as rbf
 from rbfanalysis.cli import main
 
 
 @pytest.fixture(scope="module")
-def report():
-    return rbf.validate(n_monte_carlo=40, duration=60.0)
+def design():
+    return rbf.synthesize()
+
+
+@pytest.fixture(scope="module")
+def report(design):
+    return rbf.validate(design, n_monte_carlo=200)
 
 
 def test_corrected_theory_holds_and_printed_is_violated(report):
-    assert report.passed
     failing = [c.name for c in report.checks if c.form == "corrected" and not c.holds]
-    assert failing == []
+    assert failing == [] and report.passed
+    # every bound check of the corrected theory: theory >= simulated (to the round-off of the
+    # bound's own evaluation: the comparison bound is reached exactly)
+    for c in report.checks:
+        if c.form == "corrected" and "bound" in c.name and "<=" not in c.name:
+            assert c.theory * (1 + 1e-9) >= c.simulated, c
     # the audit's findings show up in simulation: the printed (54) is too small for the
     # alternating velocity error, and the printed (48) has the wrong power of u_bar
     assert any(n.startswith("position bound (54)") for n in report.printed_violations)
-    assert any(n.startswith("velocity ball (48)") for n in report.printed_violations)
+    assert any(n.startswith("velocity bound (48)") for n in report.printed_violations)
+
+
+def test_comparison_velocity_bound_is_reached(report):
+    """The alternating NN error reaches the comparison bound u_bar / (Omega (1 - k)) (tight)."""
+    tight = [c for c in report.checks if c.form == "corrected"
+             and c.name.startswith("velocity bound (comparison)")]
+    assert len(tight) == 4
+    for c in tight:
+        assert c.simulated == pytest.approx(c.theory, rel=1e-6)
 
 
 def test_position_bound_is_reached_by_the_worst_case(report):
@@ -32,26 +53,88 @@ def test_position_bound_is_reached_by_the_worst_case(report):
     assert tight and tight[0].simulated == pytest.approx(tight[0].theory, rel=1e-2)
 
 
-def test_a_wrong_certificate_fails_the_monte_carlo():
-    design = rbf.synthesize()
+def test_monte_carlo_of_the_certificate(report):
+    (mc,) = [c for c in report.checks if c.form == "corrected"
+             and c.name.startswith("Monte Carlo (projection law): every")]
+    assert mc.runs == 200 and mc.violations == 0 and mc.holds
+    # zero violations in N runs: the 95 % upper bound is 1 - 0.05^(1/N)
+    assert mc.violation_probability_upper == pytest.approx(1 - 0.05 ** (1 / 200), rel=1e-12)
+
+
+def test_the_gradient_law_leaves_the_certified_set(report):
+    """The same draws with the unbounded gradient law: its weights leave the ball that the
+    certificate's hypothesis needs (the check can fail)."""
+    (mc,) = [c for c in report.checks if c.form == "gradient"
+             and c.name.startswith("Monte Carlo (gradient law): every")]
+    assert mc.violations > 0 and not mc.holds
+    weights = [c for c in report.checks if c.form == "gradient" and "weights" in c.name]
+    assert any(c.simulated > c.theory for c in weights)
+
+
+def test_designed_controller_on_the_paper_experiment(report):
+    rows = {c.name: c for c in report.checks if c.name.startswith("paper experiment")}
+    assert len(rows) == 4 and all(c.holds for c in rows.values())
+    std = rows["paper experiment (designed): std of v_ref <= command noise limit"]
+    assert std.simulated < 0.05  # the issue's limit on the command noise
+
+
+def _shrunk(design, factor):
     cert = dataclasses.replace(design.certificate,
-                               position_bound=design.certificate.position_bound / 100)
-    wrong = dataclasses.replace(design, certificate=cert)
-    rep = rbf.validate(wrong, n_monte_carlo=20, duration=40.0)
-    mc = [c for c in rep.checks if c.name.startswith("certificate vs Monte Carlo")][0]
-    assert not mc.holds and not rep.passed
+                               position_bound=design.certificate.position_bound * factor)
+    return dataclasses.replace(design, certificate=cert)
+
+
+def test_monte_carlo_position_check_just_past_its_threshold(design):
+    """Just above the worst simulated distance the check holds; just below it fails."""
+    m = rbf.monte_carlo(design, runs=60, seed=3)
+    worst = m.worst["position"]
+    above = rbf.monte_carlo(_shrunk(design, worst * 1.001 / design.certificate.position_bound),
+                            runs=60, seed=3)
+    below = rbf.monte_carlo(_shrunk(design, worst * 0.999 / design.certificate.position_bound),
+                            runs=60, seed=3)
+    assert above.per_check["position"] == 0 and below.per_check["position"] >= 1
+
+
+def test_monte_carlo_draws_are_reproducible_per_run(design):
+    chunk = rbf.monte_carlo_scenarios(design, range(10), seed=5)
+    alone = rbf.monte_carlo_scenarios(design, [7], seed=5)[0]
+    assert chunk[7] == alone
+    delays = {s.disturbances.delay for s in rbf.monte_carlo_scenarios(design, range(40), 5)}
+    assert delays == {0, 1}
+
+
+@pytest.mark.parametrize("k,n", [(0, 10), (0, 10000), (3, 100), (17, 250)])
+def test_clopper_pearson_bound(k, n):
+    """The bound p is where seeing k or fewer events in n trials has probability 5 %."""
+    p = rbf.violation_upper_bound(k, n)
+    assert stats.binom.cdf(k, n, p) == pytest.approx(0.05, rel=1e-9)
 
 
 @pytest.mark.parametrize("kwargs,match", [(dict(n_monte_carlo=0), "n_monte_carlo"),
-                                          (dict(duration=10.0), "duration")])
+                                          (dict(seed=-1), "seed")])
 def test_validate_rejects_bad_input(kwargs, match):
     with pytest.raises(ValueError, match=match):
         rbf.validate(**kwargs)
 
 
 def test_cli_validate_json(capsys):
-    assert main(["validate", "--json", "--n-monte-carlo", "20"]) == 0
+    assert main(["validate", "--json", "--n-monte-carlo", "40"]) == 0
     out = json.loads(capsys.readouterr().out)
     for c in out["checks"]:
         assert {"name", "theory", "simulated", "holds"} <= set(c)
+    mc = [c for c in out["checks"] if c["name"].startswith("Monte Carlo")]
+    assert mc and all({"runs", "violations", "violation_probability_upper"} <= set(c) for c in mc)
     assert out["passed"] is True and out["printed_violations"]
+
+
+def test_cli_validate_text_shows_the_counts(capsys):
+    assert main(["validate", "--n-monte-carlo", "30"]) == 0
+    out = capsys.readouterr().out
+    assert "of 30 runs violate" in out and "expected to fail" in out
+
+
+@pytest.mark.parametrize("argv,option", [(["--seed", "-1"], "--seed"),
+                                         (["--n-monte-carlo", "0"], "--n-monte-carlo")])
+def test_cli_validate_bad_options_exit_2_before_work(capsys, argv, option):
+    assert main(["validate", *argv]) == 2
+    assert option in capsys.readouterr().err

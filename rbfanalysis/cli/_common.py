@@ -9,7 +9,8 @@ import sys
 from pathlib import Path
 
 __all__ = ["EXIT_OK", "EXIT_CHECK_FAILED", "EXIT_BAD_INPUT", "BadInput", "emit_json",
-           "json_text", "write_text_atomic", "out_dir", "add_common", "parse_gains"]
+           "json_text", "write_text_atomic", "out_dir", "add_common", "parse_gains",
+           "progress_bar"]
 
 EXIT_OK = 0
 EXIT_CHECK_FAILED = 1
@@ -102,3 +103,43 @@ def parse_gains(text: str | None):
     return replace(PAPER_GAINS, **changes)
 
 
+
+
+class progress_bar:
+    """A tqdm progress bar on stderr, only where stderr is a terminal (never in ``--json``
+    output or a log); used as a context manager and called with the number of items done.
+
+    Parameters
+    ----------
+    total : int
+        Items in all.
+    desc : str
+        Label.
+    enabled : bool
+        False turns it off (``--json``).
+    """
+
+    def __init__(self, total: int, desc: str, enabled: bool = True):
+        self._bar = None
+        self._offset = 0
+        self._last = 0
+        if enabled and sys.stderr.isatty():
+            from tqdm import tqdm
+            self._bar = tqdm(total=total, desc=desc, file=sys.stderr, leave=False)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self._bar is not None:
+            self._bar.close()
+        return False
+
+    def __call__(self, done: int) -> None:
+        # a caller may restart its count (a second pass): keep the bar increasing
+        if done < self._last:
+            self._offset += self._last
+        self._last = done
+        if self._bar is not None:
+            self._bar.n = min(self._bar.total, self._offset + done)
+            self._bar.refresh()

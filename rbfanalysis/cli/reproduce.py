@@ -26,6 +26,7 @@ def run(args) -> int:
         raise BadInput(f"--out must be a directory; {out} is a file")
     if args.designed and args.gains:
         raise BadInput("--designed and --gains exclude each other")
+    design = None
     if args.designed:
         from ..synthesis import GainDesign, synthesize
         design = synthesize()
@@ -36,8 +37,8 @@ def run(args) -> int:
         gains = parse_gains(args.gains)
     try:
         res = reproduce(update_law=args.update_law or _LAW_OF_SIGN[args.update_sign],
-                        duration=args.duration,
-                        fidelity=args.fidelity, seed=args.seed, gains=gains)
+                        duration=args.duration, fidelity=args.fidelity, seed=args.seed,
+                        gains=gains, design=design)
     except DivergenceError as exc:
         sys.stderr.write(f"rbfanalysis reproduce: {exc}\n")
         return EXIT_CHECK_FAILED
@@ -107,7 +108,8 @@ def add_parser(sub) -> None:
                    help="override PAPER_GAINS, e.g. k_x=0.3,k_v=0.4 (k_w and eta are not "
                         "adjusted to eq. 46)")
     p.add_argument("--designed", action="store_true",
-                   help="use the gains of the built-in synthesis (rbfanalysis design)")
+                   help="run the built-in synthesis's controller (rbfanalysis design: gains, "
+                        "learning law, tanh sign) with its spec's delay and position noise")
     p.set_defaults(func=run)
 
     p = sub.add_parser("simulate", help="one run from a TOML scenario; writes a CSV")
