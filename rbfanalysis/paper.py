@@ -1,18 +1,36 @@
 """The paper's equations as printed, transcribed once as sympy, and the audit against the
 derivation in :mod:`rbfanalysis.symbolic`.
 
-Transcription choices (the text is a scan): hats on Omega in (27) and (33) are read as tildes,
-the 5-entry second row of (12) as ``[0 0 0 0 v*omega omega]``, the untilded h of (50) as h~, and
-the stray transposes of (46) as products. Each entry compares the printed and the derived form of
-the same quantity; ``difference = printed - derived`` after simplification, and the status is
-``consistent`` exactly when it is zero.
+Transcription choices (the text is a scan, and a few indices are ambiguous):
+
+- hats on Omega in (27) and (33) are read as tildes, the 5-entry second row of (12) as
+  ``[0 0 0 0 v*omega omega]``, the untilded h of (50) as h~, the stray transposes of (46) as
+  products, and the ``sum_i |w~_i|`` of (48) as a bound ``ubar >= |w~^T xi|`` (it is one, since
+  0 < xi_i <= 1);
+- the error index of the update: (26) prints e(k), but step (d) measures e(k+1) and step (e)
+  updates with it. (26) is transcribed with e(k+1) and xi(S(k)), the gradient of J through the
+  weights that produced v(k+1) and the update the simulator runs. (43) and (44)-(48) are
+  transcribed as printed, with e(k): (43) is audited against the e(k+1) update, and the derived
+  (44)-(48) are those of the update that (43) prints (as in :mod:`rbfanalysis.symbolic.lyapunov`);
+- q of (44) is read as (45)-(48) use it, ``q = 1 - k^2 > 0``; (42), which prints
+  ``Q = K^T K - I < 0``, is audited against that use.
+
+Each entry compares the printed and the derived form of the same quantity; ``difference =
+printed - derived`` after simplification, and the status is ``consistent`` exactly when it is
+zero. Each inconsistent entry has a ``kind`` (:data:`KINDS`): ``mistake`` (wrong given everything
+before it, corrected), ``follows`` (right given an earlier printed mistake, its ``root``),
+``repeats`` (the mistake of its ``root`` made again), ``notation`` (a symbol reused for another
+quantity), ``cosmetic`` (wrong as printed, with no consequence for the controller or the bound).
+``root`` is the equation where the mistake starts (the entry itself unless it follows or repeats
+one); consistent entries have ``kind = root = None``. ``premise`` states what the verdict assumes
+and ``consequence`` what the root mistake changes for the controller or the bound.
 
 Equations audited: (4)-(10), (12)-(18), (20), (21), (26)-(29), (31), (33)-(38), (40)-(58).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import sympy as sp
@@ -35,6 +53,10 @@ __all__ = ["AuditEntry", "AuditResult", "audit", "audit_table_text", "audit_tabl
 
 CONSISTENT = "consistent"
 INCONSISTENT = "inconsistent"
+MISTAKE, FOLLOWS, REPEATS, NOTATION, COSMETIC = "mistake", "follows", "repeats", "notation", \
+    "cosmetic"
+#: The kinds of finding, in the order the summary counts them.
+KINDS = (MISTAKE, FOLLOWS, REPEATS, NOTATION, COSMETIC)
 
 
 @dataclass(frozen=True)
@@ -53,6 +75,15 @@ class AuditEntry:
         ``"consistent"`` or ``"inconsistent"``.
     note : str
         One line on the consistent form.
+    kind : str or None
+        For an inconsistent entry, one of :data:`KINDS`; None when consistent.
+    root : str or None
+        The equation where the mistake starts (``id`` itself unless the entry follows or repeats
+        an earlier one); None when consistent.
+    premise : str
+        What the verdict assumes (empty when it rests on nothing beyond the printed text).
+    consequence : str
+        What the root mistake changes for the controller or the bound (empty when consistent).
     """
 
     id: str
@@ -61,13 +92,18 @@ class AuditEntry:
     difference: sp.Basic
     status: str
     note: str
+    kind: str | None = None
+    root: str | None = None
+    premise: str = ""
+    consequence: str = ""
 
     def to_dict(self) -> dict:
         """The JSON form of the DESIGN contract (plus LaTeX of each form)."""
         return {"id": self.id, "status": self.status, "printed": sp.sstr(self.printed),
                 "derived": sp.sstr(self.derived), "difference": sp.sstr(self.difference),
-                "note": self.note, "printed_latex": latex(self.printed),
-                "derived_latex": latex(self.derived)}
+                "note": self.note, "kind": self.kind, "root": self.root,
+                "premise": self.premise, "consequence": self.consequence,
+                "printed_latex": latex(self.printed), "derived_latex": latex(self.derived)}
 
 
 @dataclass(frozen=True)
@@ -87,8 +123,46 @@ class AuditResult:
         """The numbers of the equations whose printed form is inconsistent."""
         return tuple(e.id for e in self.entries if e.status == INCONSISTENT)
 
+    @property
+    def counts(self) -> dict[str, int]:
+        """The number of inconsistent equations of each kind (every kind of :data:`KINDS`)."""
+        return {kind: sum(e.kind == kind for e in self.entries) for kind in KINDS}
+
+    def groups(self) -> tuple[tuple[str, tuple[AuditEntry, ...]], ...]:
+        """The findings grouped by root, in the paper's order: ``(root, (root entry, the entries
+        that follow or repeat it...))``."""
+        roots = [e.id for e in self.entries if e.status == INCONSISTENT and e.root == e.id]
+        return tuple((r, tuple(sorted((e for e in self.entries if e.root == r),
+                                      key=lambda e: (e.id != r, int(e.id)))))
+                     for r in roots)
+
+    def headline(self) -> str:
+        """One line: how many equations, how many inconsistent, the counts by kind."""
+        c = self.counts
+        return (f"{len(self.entries)} equations audited, {len(self.inconsistent)} inconsistent as "
+                f"printed: {c[MISTAKE]} independent mistakes, {c[FOLLOWS]} follow from an earlier "
+                f"printed mistake, {c[REPEATS]} repeat one, {c[NOTATION]} notation, "
+                f"{c[COSMETIC]} cosmetic")
+
+    def findings_markdown(self) -> str:
+        """The findings as a Markdown table grouped by root mistake (the README's table)."""
+        lines = ["| root | eq. | kind | finding | consequence for the controller or the bound |",
+                 "|---|---|---|---|---|"]
+        for root, entries in self.groups():
+            for e in entries:
+                consequence = e.consequence if e.id == root else f"as ({root})"
+                lines.append(f"| ({root}) | ({e.id}) | {e.kind} | {_md(e.note)} | "
+                             f"{_md(consequence)} |")
+        return "\n".join(lines) + "\n"
+
     def to_dict(self) -> dict:
-        return {"equations": [e.to_dict() for e in self.entries]}
+        return {"equations": [e.to_dict() for e in self.entries], "counts": self.counts,
+                "summary": self.headline()}
+
+
+def _md(text: str) -> str:
+    """Text for a Markdown table cell (a bare | would end the cell)."""
+    return text.replace("|", "\\|")
 
 
 def _is_zero(expr) -> bool:
@@ -146,8 +220,8 @@ def printed_equations() -> dict[str, sp.Basic]:
     k, Om, e, u = ch.k, ch.Omega, ch.e, ch.u
     xi_sq = (ch.xi.T * ch.xi)[0, 0]
     rho = u**2 / Om**2  # (41), printed "xi^T w~ Omega^-2 w~^T xi"
-    w_tilde_next = ch.w_tilde - eta * e * ch.xi  # (43) as printed
-    q_42 = k**2 - 1  # (42): Q = K^T K - I = diag(q_v, q_w)
+    w_tilde_next = ch.w_tilde - eta * e * ch.xi  # (43) as printed: e(k), xi(S(k))
+    q = 1 - k**2  # q of (44) as (45)-(48) use it (q e^2 >= ..., sqrt(1 / (q - eta^2)))
     norm_IK2 = 1 - sp.Min(k_x, k_y)**2  # ||I - K_xy^2||_2 for diagonal K_xy
     L_printed = sp.Matrix([l_x, l_y])
     H = kin.H_matrix()
@@ -196,13 +270,13 @@ def printed_equations() -> dict[str, sp.Basic]:
         "41": rho,
         "42": sp.diag(k_v**2 - 1, k_w**2 - 1),
         "43": w_tilde_next,
-        "44": -q_42 * e**2 + 2 * e * k * u / Om + rho - 2 * eta * e * u + eta**2 * e**2 * xi_sq,
-        "45": (1 - k**2) * e**2 - (2 * e * k * u / Om + rho - 2 * eta * e * u
+        "44": -q * e**2 + 2 * e * k * u / Om + rho - 2 * eta * e * u + eta**2 * e**2 * xi_sq,
+        "45": q * e**2 - (2 * e * k * u / Om + rho - 2 * eta * e * u
                                     + eta**2 * e**2 * xi_sq),
         "46": k / Om,
-        "47": (1 - k**2) * lyap._abs_e**2 - lyap.u_bar**2 / Om**2
+        "47": q * lyap._abs_e**2 - lyap.u_bar**2 / Om**2
         - eta**2 * lyap.norm_xi_sq * lyap._abs_e**2,
-        "48": sp.sqrt(lyap.u_bar / (1 - k**2 - eta**2)) / Om,
+        "48": sp.sqrt(lyap.u_bar / (q - eta**2)) / Om,
         "49": -_L + H * e_vec,
         "50": -K_xy * h_vec + H * e_vec,
         "51": (h_vec.T * h_vec)[0, 0] / 2,
@@ -223,10 +297,24 @@ def printed_equations() -> dict[str, sp.Basic]:
 
 # --- the derived forms -----------------------------------------------------------------------
 
+#: e(k+1) of one channel, the error that step (d) measures and the simulator's update uses.
+E_NEXT = sp.Symbol("e(k+1)", real=True)
+
+
+def _q_as_used() -> sp.Matrix:
+    """Q of (42) as (44) uses it, ``Delta V = -q e^2 + ...``: minus the e^2 coefficient of the
+    derived Delta V without NN error and learning (w~ = 0, eta = 0), per channel."""
+    ch = lyap.channel_symbols(3)
+    dV = lyap.lyapunov_difference_velocity(3).subs({w: 0 for w in ch.w_tilde}).subs(eta, 0)
+    q = -sp.expand(dV).coeff(ch.e, 2)
+    return sp.diag(q.subs(ch.k, k_v), q.subs(ch.k, k_w))
+
+
+
 def _derived_equations() -> dict[str, sp.Basic]:
     M = 3
     ch = lyap.channel_symbols(M)
-    Om, e, u = ch.Omega, ch.e, ch.u
+    Om, u = ch.Omega, ch.u
     step = model.discrete_model().rhs
     ratios = model.omega_ratios()
     Y, D, eta_vec = dyn.inverse_dynamics()
@@ -248,7 +336,9 @@ def _derived_equations() -> dict[str, sp.Basic]:
                            delta_omega: -dyn.delta_29[1] / (_O2 * T0)})
     e37 = lyap.velocity_error_step(ch)
     dV = lyap.lyapunov_difference_velocity(M)
-    w_tilde_next = ch.w_tilde - eta * e * ch.xi  # from the derived (26) with sign(dv/dv_N) = +1
+    # the update the simulator runs (step (d)-(e)): w(k+1) = w(k) + eta e(k+1) xi(S(k)) with
+    # sign(dv/dv_N) = +1, i.e. w~(k+1) = w~(k) - eta e(k+1) xi(S(k)) for w~ = w* - w
+    w_tilde_next = ch.w_tilde - eta * E_NEXT * ch.xi
     S = sp.Matrix(sp.symbols("S_1:3", real=True))
     c = sp.Matrix(sp.symbols("c_1:3", real=True))
     dw_v, _ = lyap.weight_gradient_update(2)
@@ -286,7 +376,7 @@ def _derived_equations() -> dict[str, sp.Basic]:
         "38": lyap.lyapunov_velocity(ch),
         "40": sp.expand(e37**2),
         "41": u**2 / Om**2,
-        "42": K_vel.T * K_vel - sp.eye(2),
+        "42": _q_as_used(),
         "43": w_tilde_next,
         "44": dV,
         "45": -dV,
@@ -350,22 +440,27 @@ _NOTES: dict[str, tuple[str, str]] = {
     "38": ("Lyapunov candidate", ""),
     "40": ("", "with the corrected (37) the cross term is -2 e k Omega^-1 w~^T xi"),
     "41": ("rho = (w~^T xi)^2 / Omega_i^2 (the printed 'Omega_1^-2' read as Omega_1^(-2))", ""),
-    "42": ("Q = K^T K - I < 0 for k < 1; note (44) then needs +q e^2, not -q e^2", ""),
-    "43": ("follows from the corrected (26) (Delta w = +eta e xi); the printed (26) would give "
-           "w~ + eta e xi. The analysis uses e(k) where step (d) uses e(k+1)", ""),
-    "44": ("", "Delta V = -(1-k^2) e^2 - 2(k/Omega + eta) e w~^T xi + rho + eta^2 ||xi||^2 e^2: "
-               "the e^2 term has q of (42) with the wrong sign and the k cross term the wrong "
-               "sign"),
-    "45": ("", "the k cross term enters with the opposite sign (it follows (44))"),
-    "46": ("", "with the corrected (37) and the update (43) the cross terms are -2(k/Omega + "
-               "eta) e w~^T xi: no eta > 0 cancels them; the printed eta = k/Omega cancels them "
-               "only with the sign error of (37) (or with the printed sign of (26), which the "
-               "gradient (23)-(25) contradicts). The corrected bound (48) keeps the cross term"),
+    "42": ("Q = I - K^T K > 0 for k < 1, as (44)-(48) use it",
+           "(44)-(48) use q = 1 - k^2 > 0 (-q e^2 in (44), q e^2 >= ... in (45) and (47), "
+           "sqrt(1 / (q - eta^2)) in (48)), i.e. Q = I - K^T K; the printed K^T K - I < 0 has the "
+           "opposite sign"),
+    "43": ("(43) is the update the simulator runs",
+           "the algorithm (d)-(e) and the simulator update with e(k+1): w~(k+1) = w~(k) - eta "
+           "e(k+1) xi(S(k)); the printed e(k) makes it a different law (its sign is the "
+           "gradient's, not the printed (26)'s)"),
+    "44": ("", "with q = 1 - k^2 the e^2 term is right; the k cross term has the sign of the "
+               "printed (37): along the corrected (37), Delta V = -(1-k^2) e^2 - 2(k/Omega + eta) "
+               "e w~^T xi + rho + eta^2 ||xi||^2 e^2"),
+    "45": ("", "the k cross term enters with the sign of the printed (37), as in (44)"),
+    "46": ("", "along the corrected (37) the cross terms of (44) are -2(k/Omega + eta) e w~^T xi: "
+               "no eta > 0 cancels them (that needs eta = -k/Omega); the printed eta = k/Omega "
+               "cancels them along the printed (37), or with the printed sign of (26)"),
     "47": ("", "the cross term does not cancel: (1-k^2-eta^2||xi||^2) e^2 - 2(k/Omega+eta)|e| "
                "ubar - ubar^2/Omega^2 > 0"),
     "48": ("", "radius ubar (k/O + eta + sqrt((k/O+eta)^2 + (1-k^2-eta^2 M)/O^2)) / (1-k^2-eta^2 "
-               "M) with ubar >= |w~^T xi| (<= sum |w~_i|) and ||xi||^2 <= M; printed has sqrt of "
-               "a sum of |w~| and eta^2 for eta^2 ||xi||^2"),
+               "M) with ubar >= |w~^T xi| and ||xi||^2 <= M; even from the printed (47) the radius "
+               "is ubar / (O sqrt(q - eta^2 M)): the printed one has the square root of a sum of "
+               "|w~_i|, and eta^2 for eta^2 ||xi||^2"),
     "49": ("r~(k+1) = -L(r~) + H e, H = T0 J(psi)", ""),
     "50": ("linearization of (49) at r~ = 0 (the printed h read as h~)", ""),
     "51": ("Lyapunov candidate V = h~^T h~ / 2", ""),
@@ -385,14 +480,131 @@ _NOTES: dict[str, tuple[str, str]] = {
 }
 
 
+#: (kind, root) of each finding: where a mistake starts and how the other findings relate to it.
+_KINDS: dict[str, tuple[str, str]] = {
+    "4": (NOTATION, "4"), "5": (NOTATION, "5"), "29": (NOTATION, "29"),
+    "6": (MISTAKE, "6"), "9": (MISTAKE, "9"), "10": (MISTAKE, "10"), "12": (REPEATS, "10"),
+    "13": (REPEATS, "10"), "15": (REPEATS, "10"), "20": (MISTAKE, "20"), "26": (MISTAKE, "26"),
+    "34": (MISTAKE, "34"), "35": (MISTAKE, "35"), "36": (MISTAKE, "36"), "37": (REPEATS, "36"),
+    "40": (FOLLOWS, "36"), "44": (FOLLOWS, "36"), "45": (FOLLOWS, "36"), "46": (FOLLOWS, "36"),
+    "47": (FOLLOWS, "36"), "42": (COSMETIC, "42"), "43": (MISTAKE, "43"), "48": (MISTAKE, "48"),
+    "52": (COSMETIC, "52"), "53": (COSMETIC, "53"), "54": (MISTAKE, "54"),
+    "55": (COSMETIC, "55"), "56": (COSMETIC, "56"),
+}
+
+_VELOCITY_PREMISE = ("along the corrected (37), with the update (43) as printed (e(k), the "
+                     "gradient's sign); q = 1 - k^2 as in (45)-(48)")
+_PREMISES: dict[str, str] = {
+    "4": "delta_rx, delta_ry are the slip velocities of (1)",
+    "5": "delta_v, delta_omega are the accelerations of (2)",
+    "6": "with the structure of (5) as printed (-Omega_5/Omega_2 in front of v omega)",
+    "7": "the target r_ref(k+1) + L(r~(k)) of (7) as printed",
+    "8": "perfect velocity tracking, v = v^c (as the text states), and the law (7) as printed",
+    "9": "perfect velocity tracking and the law (7) as printed",
+    "10": "the nominal model (5) without disturbances, with the Omega of (6)",
+    "12": "as (10)", "13": "as (10)",
+    "14": "G as derived in (15)", "15": "v(k+1) = sigma(k) in the regressor of (10)",
+    "17": "eta as derived in (13)",
+    "20": "Gamma > 0; (47)-(48) need 0 < xi_i <= 1",
+    "26": ("(26)'s e(k) read as the e(k+1) of step (d) (a transcription choice); "
+           "sign(dv/dv_N) = +1, as dv(k+1)/dv_N(k) = 1/Omega_i > 0"),
+    "27": "Omega_tilde = Omega_nominal - Omega (the printed hat read as tilde)",
+    "28": "the law (18) on the nominal Omega + Omega_tilde",
+    "29": "the plant (5) with the delta of (2)",
+    "31": "the lumped delta_29 = -D T0 delta of (29)",
+    "33": "e = v^c - v (32)",
+    "34": "v_N = w^T xi (21) and w~ = w* - w",
+    "35": "the ideal compensation makes e(k+1) = -K e(k); delta is the lumped delta_29",
+    "36": "v_N = w^T xi (21), w*^T xi the ideal compensation (35), w~ = w* - w",
+    "37": "as (36)",
+    "40": "along the corrected (37)",
+    "41": "the printed 'Omega_1^-2' read as Omega_1^(-2)",
+    "42": "Q as (44)-(48) use it: Delta V = -q e^2 + ... with q > 0",
+    "43": ("against the update the simulator runs, w(k+1) = w(k) + eta e(k+1) xi(S(k)): the "
+           "gradient (23)-(25) applied at step (e) with the e(k+1) of step (d), sign(dv/dv_N) = +1"),
+    "44": _VELOCITY_PREMISE, "45": _VELOCITY_PREMISE,
+    "46": ("with the gradient update (23)-(25) as (43) writes it and the corrected (37); with the "
+           "printed sign of (26) (w~(k+1) = w~(k) + eta e(k) xi) the printed eta = k/Omega does "
+           "cancel the cross terms"),
+    "47": _VELOCITY_PREMISE + "; |w~^T xi| <= ubar",
+    "48": _VELOCITY_PREMISE + "; |w~^T xi| <= ubar, ||xi||^2 <= M (0 < xi_i <= 1)",
+    "49": "v = v^c - e (32) and the law (7) as printed",
+    "50": "the linearization L(h~) ~ K_xy h~ at h~ = 0 (the printed h read as h~)",
+    "52": "along the linear loop (50), with V of (51)",
+    "53": ("along (50); cosmetic for k_x = k_y, where ||I - K_xy^2|| = lambda_min(I - K_xy^2) "
+           "(for k_x != k_y the printed condition is not sufficient)"),
+    "54": "the positive root of (53) with lambda_min(I - K_xy^2); ||H|| = T0 max(1, a)",
+    "55": "large errors of either sign",
+    "56": "L of (55) for positive errors (sign(h~) = +1), with V of (51)",
+    "57": "||L(h~)|| <= ||L||",
+}
+
+#: What each root finding changes for the controller or the bound.
+_CONSEQUENCES: dict[str, str] = {
+    "4": "none: delta is an unknown disturbance wherever it is used; with the delta of (1) the "
+         "step carries T0 delta",
+    "5": "none: as (4), for the delta of (2)",
+    "29": "none: from (31) on delta is the lumped unknown delta_29 = -D T0 delta that the "
+          "compensator learns",
+    "6": "the identified Omega_5 would carry the wrong sign, and with it the v omega term of the "
+         "nominal inverse dynamics (small for the Pioneer 2-DX, theta5 = -0.0038 s/m); the "
+         "package uses Omega_5 = theta5",
+    "9": "(7) as printed gives the pole -k (an alternating error), not the +k of (9): the same "
+         "contraction, but one sample of command delay makes the printed loop unstable "
+         "(z^2 - z + 1 + k) where the loop of (9) stays stable (z^2 - z + 1 - k)",
+    "10": "the printed regressor does not invert (5): v_ref is off by 2 Omega_4 v (about 4.1 v "
+          "for the Pioneer 2-DX) and omega_ref by 2 Omega_6 omega, so the nominal loop would not "
+          "follow e(k+1) = -K e(k); the package uses the derived signs",
+    "20": "as printed xi_i >= 1 grows without bound with ||S - c_i||; the bounds (47)-(48) "
+          "assume 0 < xi_i <= 1; the package uses the negative exponent",
+    "26": "as printed the update ascends J: run with update_sign=\"printed\" the error is not "
+          "reduced and the weights grow; the centre update needs the vector xi_i (S - c_i) / "
+          "Gamma^2",
+    "34": "the analysis only: v_N is set against (21); the controller is unaffected",
+    "35": "the analysis only: the compensator learns whatever the ideal compensation is; the "
+          "sign of G Omega_tilde matters only for reading w*",
+    "36": "the stability argument: with the corrected sign the cross terms of (44) are "
+          "-2 (k/Omega + eta) e w~^T xi and no eta > 0 cancels them, so the rule eta = k/Omega of "
+          "(46) (used by PAPER_GAINS) has no basis and the bound (47)-(48) must keep the cross "
+          "term (the derived radius)",
+    "42": "none once Q is read as I - K^T K; read literally, (45) and (47) could never hold and "
+          "the root in (48) would be imaginary",
+    "43": "(44)-(48), printed or corrected, analyse the e(k) law, not the update that the "
+          "algorithm (d)-(e) and the simulator run: the ball (48) is not proven for the law "
+          "that runs",
+    "48": "the printed ball grows like the square root of the NN error and misses the factor M "
+          "of ||xi||^2: for large errors it is too small (validate shows the simulation leaving "
+          "it); the corrected radius keeps the cross term",
+    "52": "none: the sign argument is the same for V and 2V",
+    "53": "none for k_x = k_y; for k_x != k_y the condition needs lambda_min(I - K_xy^2) = "
+          "1 - max(k_x, k_y)^2, which the derived (54) uses",
+    "54": "the printed bound is too small by (1 - k)/(1 + k) (a third at k = 0.5); an "
+          "alternating velocity error reaches the corrected ||H|| ||e|| / (1 - max(k_x, k_y))",
+    "55": "none: (57)-(58) use only ||L||, the same for either sign",
+    "56": "none: the condition (57) uses norms only",
+}
+
+
+def _classified(entry: AuditEntry) -> AuditEntry:
+    """The entry with its premise and, when inconsistent, its kind, root and consequence."""
+    premise = _PREMISES.get(entry.id, "")
+    if entry.status == CONSISTENT:
+        return replace(entry, premise=premise)
+    kind, root = _KINDS.get(entry.id, (None, None))
+    return replace(entry, kind=kind, root=root, premise=premise,
+                   consequence=_CONSEQUENCES.get(root, "") if root else "")
+
+
 @lru_cache(maxsize=None)
 def audit() -> AuditResult:
-    """Derive each audited equation and compare it with the printed one.
+    """Derive each audited equation, compare it with the printed one and classify the findings.
 
     Returns
     -------
     AuditResult
-        One entry per equation with ``status`` ``"consistent"`` or ``"inconsistent"``.
+        One entry per equation with ``status`` ``"consistent"`` or ``"inconsistent"`` and, for
+        the inconsistent ones, ``kind``, ``root`` and ``consequence``; every entry carries the
+        ``premise`` its verdict rests on.
 
     Examples
     --------
@@ -400,49 +612,50 @@ def audit() -> AuditResult:
     >>> result = rbf.audit()
     >>> result["9"].status, result["8"].status
     ('inconsistent', 'consistent')
+    >>> result["37"].kind, result["37"].root, result["8"].kind
+    ('repeats', '36', None)
+    >>> result.counts["mistake"]
+    11
     """
     printed = printed_equations()
     derived = _derived_equations()
     entries = []
     for eq_id, p_form in printed.items():
-        d_form = derived[eq_id]
         ok_note, bad_note = _NOTES[eq_id]
         if eq_id == "46":
-            # the printed condition against the derived cancellation requirement: the cross
-            # coefficient of (44) evaluated at the printed eta
-            coeff = lyap.cross_term_coefficient(3).subs(eta, p_form)
-            solutions = lyap.eq46_solution(3)
-            diff = sp.simplify(coeff)
-            status = CONSISTENT if diff == 0 and solutions else INCONSISTENT
-            derived_form = solutions[0] if solutions else d_form
-            entries.append(AuditEntry(eq_id, sp.Eq(eta, p_form), derived_form, diff, status,
-                                      ok_note if status == CONSISTENT else bad_note))
-            continue
-        entries.append(_entry(eq_id, p_form, d_form, ok_note, bad_note))
+            entry = _entry_46(p_form, derived[eq_id], ok_note, bad_note)
+        else:
+            entry = _entry(eq_id, p_form, derived[eq_id], ok_note, bad_note)
+        entries.append(_classified(entry))
     return AuditResult(tuple(entries))
 
 
-def _rows(result: AuditResult):
-    for e in result.entries:
-        yield e.id, e.status, e.note
+def _entry_46(p_form, d_form, ok_note, bad_note) -> AuditEntry:
+    """(46) is a choice of eta: the cross coefficient of the derived (44) at the printed eta."""
+    diff = sp.simplify(lyap.cross_term_coefficient(3).subs(eta, p_form))
+    solutions = lyap.eq46_solution(3)
+    ok = diff == 0 and bool(solutions)
+    return AuditEntry("46", sp.Eq(eta, p_form), solutions[0] if solutions else d_form, diff,
+                      CONSISTENT if ok else INCONSISTENT, ok_note if ok else bad_note)
 
 
 def audit_table_text(result: AuditResult) -> str:
-    """The audit as a plain-text table for the terminal."""
-    lines = [f"{'eq':>4}  {'status':<12}  note", f"{'-' * 4}  {'-' * 12}  {'-' * 60}"]
-    for eq_id, status, note in _rows(result):
-        lines.append(f"{eq_id:>4}  {status:<12}  {note}")
-    n_bad = len(result.inconsistent)
-    lines.append("")
-    lines.append(f"{len(result.entries)} equations audited, {n_bad} inconsistent as printed: "
-                 + ", ".join(result.inconsistent))
+    """The audit as a plain-text table for the terminal, with the counts by kind at the end."""
+    lines = [f"{'eq':>4}  {'status':<12}  {'kind':<8}  {'root':>4}  note",
+             f"{'-' * 4}  {'-' * 12}  {'-' * 8}  {'-' * 4}  {'-' * 60}"]
+    for e in result.entries:
+        lines.append(f"{e.id:>4}  {e.status:<12}  {e.kind or '':<8}  {e.root or '':>4}  {e.note}")
+    lines += ["", result.headline() + ".", "Inconsistent, by root: " + "; ".join(
+        f"({root}) " + " ".join(e.id for e in group) for root, group in result.groups())]
     return "\n".join(lines)
 
 
 def audit_table_markdown(result: AuditResult) -> str:
     """The audit as a Markdown table (with the printed and derived forms in LaTeX)."""
-    lines = ["| eq. | status | printed | derived | note |", "|---|---|---|---|---|"]
+    lines = ["| eq. | status | kind | root | printed | derived | note | premise |",
+             "|---|---|---|---|---|---|---|---|"]
     for e in result.entries:
-        lines.append(f"| ({e.id}) | {e.status} | ${latex(e.printed)}$ | "
-                     f"${latex(e.derived)}$ | {e.note} |")
+        root = f"({e.root})" if e.root else ""
+        lines.append(f"| ({e.id}) | {e.status} | {e.kind or ''} | {root} | ${latex(e.printed)}$ "
+                     f"| ${latex(e.derived)}$ | {_md(e.note)} | {_md(e.premise)} |")
     return "\n".join(lines) + "\n"

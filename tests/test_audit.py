@@ -5,12 +5,15 @@ direct numeric recursion, never from the sympy forms under audit.
 """
 
 import json
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
 import sympy as sp
 
 import rbfanalysis as rbf
+from rbfanalysis import paper
 from rbfanalysis.controllers import InverseDynamicsController, KinematicController
 from rbfanalysis.plant import Friction, euler_step
 from rbfanalysis.symbolic import dynamics as dyn
@@ -30,7 +33,21 @@ REQUIRED = ["4", "5", "6", "7", "8", "9", "10", "15", "16", "17", "18", "20", "2
             "37", "43", "44", "45", "46", "47", "48", "50", "52", "53", "54", "55", "56", "57",
             "58"]
 E_NEXT = sp.Matrix(sp.symbols("e_v(k+1) e_omega(k+1)", real=True))
+E1 = sp.Symbol("e(k+1)", real=True)  # one channel's e(k+1), as the audit of (43) writes it
 CH = lyap.channel_symbols(3)
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+# The classification the audit must report (the spec of issue 10, with (42) and (43) re-checked):
+# kind -> equations, and the root of each finding that follows or repeats an earlier one.
+EXPECTED_KINDS = {
+    "mistake": {"6", "9", "10", "20", "26", "34", "35", "36", "43", "48", "54"},
+    "follows": {"40", "44", "45", "46", "47"},
+    "repeats": {"12", "13", "15", "37"},
+    "notation": {"4", "5", "29"},
+    "cosmetic": {"42", "52", "53", "55", "56"},
+}
+EXPECTED_ROOTS = {"12": "10", "13": "10", "15": "10", "37": "36", "40": "36", "44": "36",
+                  "45": "36", "46": "36", "47": "36"}
 
 
 def forms(eq_id, args):
@@ -280,6 +297,38 @@ def check_40(rng):
     return close(P(*vals), c["e1"] ** 2, 1e-9), close(D(*vals), c["e1"] ** 2, 1e-9)
 
 
+def check_42(rng):
+    """Q as (44) uses it: without NN error and learning, Delta V of each channel is -q e^2
+    along the numeric plant (the ideal compensation gives e(k+1) = -K e(k))."""
+    s = _velocity_setup(rng)
+    e1 = s["e_next"](s["v_star"])
+    q_truth = -(e1**2 - s["e"] ** 2) / s["e"] ** 2
+    P, D = forms("42", [k_v, k_w])
+    return tuple(close(np.diag(np.asarray(f(*s["K"]), dtype=float)), q_truth, 1e-9)
+                 for f in (P, D))
+
+
+def check_43(rng):
+    """(43) against the update the simulator runs. Two runs from the same seed, N - 1 and N
+    samples long, differ only by the update at step N - 1; w~ = w* - w moves by minus the
+    weights' change, and xi(S(N-2)) follows from the recorded series (t_a = t_b = 1:
+    S(k) = [v(k), v^c(k+1)], no measurement noise, fixed centres)."""
+    g = rbf.Gains(M=3, t_a=1, t_b=1, eta=rng.uniform(0.05, 0.3), k_v=rng.uniform(0.2, 0.8),
+                  k_w=rng.uniform(0.2, 0.8))
+    sc = rbf.Scenario(controller="rbf", gains=g, centre_rate=0.0, weight_scale=0.05,
+                      initial_state=(0.0, 0.7, rng.uniform(-1, 1), 0.1, 0.05),
+                      disturbances=rbf.Disturbances(payload=rbf.Payload(mass=3.0)))
+    N, T0_ = 6, sc.robot.T0
+    run = rbf.simulate(sc.replace(duration=N * T0_), backend="numpy")
+    shorter = rbf.simulate(sc.replace(duration=(N - 1) * T0_), backend="numpy")
+    S = np.concatenate([run.state[N - 2, 3:], run.v_c_next[N - 2]])
+    xi = np.exp(-np.sum((S - run.centres) ** 2, axis=1) / (2 * g.Gamma**2))
+    truth = -(run.weights - shorter.weights)[:, 0]  # w~(k+1) - w~(k), linear channel
+    P, D = forms("43", [CH.e, E1, eta, *CH.w_tilde, *CH.xi])
+    vals = (run.e[N - 2, 0], run.e[N - 1, 0], g.eta, 0.0, 0.0, 0.0, *xi)  # w~(k) = 0
+    return close(P(*vals), truth, 1e-12), close(D(*vals), truth, 1e-12)
+
+
 def check_44(rng):
     P, D = forms("44", CH_ARGS)
     c = _channel_sample(rng)
@@ -302,19 +351,33 @@ def check_45(rng):
     return ok_p, ok_d
 
 
-def check_46(rng):
-    """With eta = k/Omega (46), Delta V must lose its e * w_tilde^T xi cross terms."""
-    c = _channel_sample(rng)
+def _cross_residual(c, eta_, update_sign=1):
+    """Delta V minus its cross-term-free part, for w~(k+1) = w~(k) - update_sign eta e xi."""
     u = c["wt"] @ c["xi"]
+    wt1 = c["wt"] - update_sign * eta_ * c["e"] * c["xi"]
+    dV = c["e1"] ** 2 + wt1 @ wt1 - c["e"] ** 2 - c["wt"] @ c["wt"]
+    return dV - (-(1 - c["k"] ** 2) * c["e"] ** 2 + u**2 / c["O"] ** 2
+                 + eta_**2 * (c["xi"] @ c["xi"]) * c["e"] ** 2)
 
-    def residual(eta_):  # Delta V minus its cross-term-free part
-        return _dV(c, eta_) - (-(1 - c["k"] ** 2) * c["e"] ** 2 + u**2 / c["O"] ** 2
-                               + eta_**2 * (c["xi"] @ c["xi"]) * c["e"] ** 2)
 
-    printed_ok = abs(residual(c["k"] / c["O"])) < 1e-9
-    # derived: no eta > 0 cancels; the cancelling value -k/Omega is negative
-    derived_ok = abs(residual(-c["k"] / c["O"])) < 1e-9 and not AUDIT["46"].derived.is_number
+def check_46(rng):
+    """With eta = k/Omega (46), Delta V along the update (43) must lose its e w~^T xi terms."""
+    c = _channel_sample(rng)
+    k_O = c["k"] / c["O"]
+    printed_ok = abs(_cross_residual(c, k_O)) < 1e-9
+    # derived: only the negative eta = -k/Omega cancels; no positive rate does
+    derived_ok = (abs(_cross_residual(c, -k_O)) < 1e-9
+                  and all(abs(_cross_residual(c, x)) > 1e-9 for x in (0.01, 0.1, 0.5, k_O, 2)))
     return printed_ok, derived_ok
+
+
+def test_eq46_cancels_the_cross_terms_with_the_printed_sign_of_26(rng):
+    """The premise of the verdict on (46): with the printed sign of (26), w~(k+1) = w~(k) +
+    eta e xi, the printed eta = k/Omega does cancel the cross terms of the corrected (44)."""
+    for _ in range(5):
+        c = _channel_sample(rng)
+        assert abs(_cross_residual(c, c["k"] / c["O"], update_sign=-1)) < 1e-9
+        assert abs(_cross_residual(c, c["k"] / c["O"], update_sign=1)) > 1e-6
 
 
 def check_47(rng):
@@ -424,7 +487,8 @@ NUMERIC_CHECKS = {
     "12": lambda rng: _requested_velocity_check("12", rng),
     "13": lambda rng: _requested_velocity_check("13", rng),
     "15": check_15, "20": check_20, "26": check_26, "29": check_29, "34": check_34,
-    "35": check_35, "36": check_36, "37": check_37, "40": check_40, "44": check_44,
+    "35": check_35, "36": check_36, "37": check_37, "40": check_40, "42": check_42,
+    "43": check_43, "44": check_44,
     "45": check_45, "46": check_46, "47": check_47, "48": check_48, "52": check_52,
     "53": check_53, "54": check_54, "55": check_55, "56": check_56,
 }
@@ -440,14 +504,135 @@ def test_printed_form_fails_where_derived_passes(eq_id, rng):
 def test_audit_json_contract():
     d = json.loads(json.dumps(AUDIT.to_dict()))
     for e in d["equations"]:
-        assert {"id", "status", "printed", "derived", "difference", "note"} <= set(e)
+        assert {"id", "status", "printed", "derived", "difference", "note", "kind", "root",
+                "premise"} <= set(e)
         assert isinstance(e["id"], str)
+        if e["status"] == "consistent":
+            assert e["kind"] is None and e["root"] is None
+        else:
+            assert e["kind"] in paper.KINDS and e["root"] in {x["id"] for x in d["equations"]}
+    by_kind = {kind: sum(e["kind"] == kind for e in d["equations"]) for kind in paper.KINDS}
+    assert d["counts"] == by_kind
+    assert d["counts"] == {kind: len(ids) for kind, ids in EXPECTED_KINDS.items()}
 
 
-def test_readme_lists_every_finding():
-    """The README's table of findings is the audit's (regenerate it when a note changes)."""
-    from pathlib import Path
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+def test_each_finding_is_classified_as_specified():
+    got = {kind: {e.id for e in AUDIT.entries if e.kind == kind} for kind in paper.KINDS}
+    assert got == EXPECTED_KINDS
     for e in AUDIT.entries:
-        if e.status == "inconsistent":
-            assert f"| ({e.id}) | {e.note} |" in readme, e.id
+        if e.status == "consistent":
+            assert (e.kind, e.root, e.consequence) == (None, None, "")
+        else:
+            assert e.root == EXPECTED_ROOTS.get(e.id, e.id), e.id
+
+
+def test_roots_are_earlier_inconsistent_mistakes():
+    """A finding that follows or repeats another names an earlier equation whose own kind is
+    mistake; every other finding is its own root and states its consequence."""
+    for e in AUDIT.entries:
+        if e.kind in ("follows", "repeats"):
+            root = AUDIT[e.root]
+            assert int(root.id) < int(e.id) and root.kind == "mistake", e.id
+            assert e.consequence == root.consequence
+        elif e.kind is not None:
+            assert e.root == e.id and e.consequence, e.id
+
+
+def test_premises_name_what_the_verdicts_rest_on():
+    """The verdicts that depend on a reading say which: the e(k) / e(k+1) index of (26) and (43),
+    the gradient update for (46), the reading of q for (42) and (44)."""
+    assert "e(k+1)" in AUDIT["26"].premise and "step (d)" in AUDIT["26"].premise
+    assert "e(k+1)" in AUDIT["43"].premise and "simulator" in AUDIT["43"].premise
+    assert "gradient update" in AUDIT["46"].premise and "printed sign of (26)" in \
+        AUDIT["46"].premise
+    for eq_id in ("44", "45", "47", "48"):
+        assert "(43) as printed (e(k)" in AUDIT[eq_id].premise and "q = 1 - k^2" in \
+            AUDIT[eq_id].premise, eq_id
+    assert "q > 0" in AUDIT["42"].premise
+    assert all(AUDIT[i].premise for i in AUDIT.inconsistent)
+
+
+def test_transcription_choices_list_the_update_index():
+    """The module docstring lists the e(k) / e(k+1) reading of (26) and (43) and the q of (44)."""
+    doc = " ".join(paper.__doc__.split())
+    assert "(26) prints e(k)" in doc and "(26) is transcribed with e(k+1)" in doc
+    assert "(43) and (44)-(48) are transcribed as printed, with e(k)" in doc
+    assert "q of (44) is read as (45)-(48) use it" in doc
+
+
+def test_eq43_and_eq26_use_the_index_the_premises_state():
+    e1 = {s.name for s in AUDIT["43"].derived.free_symbols}
+    assert "e(k+1)" in e1 and "e" not in e1  # the simulator's update, e(k+1) only
+    assert "e" in {s.name for s in AUDIT["43"].printed.free_symbols}  # as printed, e(k)
+    assert {"e_v(k+1)"} <= {s.name for s in AUDIT["26"].printed.free_symbols}
+
+
+def test_headline_counts_by_kind():
+    line = AUDIT.headline()
+    n_bad = len(AUDIT.inconsistent)
+    assert line.startswith(f"{len(AUDIT.entries)} equations audited, {n_bad} inconsistent")
+    c = AUDIT.counts
+    assert sum(c.values()) == n_bad
+    for phrase in (f"{c['mistake']} independent mistakes", f"{c['follows']} follow",
+                   f"{c['repeats']} repeat", f"{c['notation']} notation",
+                   f"{c['cosmetic']} cosmetic"):
+        assert phrase in line
+
+
+def test_groups_cover_every_finding_once():
+    grouped = [e.id for _, group in AUDIT.groups() for e in group]
+    assert sorted(grouped, key=int) == sorted(AUDIT.inconsistent, key=int)
+    for root, group in AUDIT.groups():
+        assert group[0].id == root and all(e.root == root for e in group)
+    assert [r for r, _ in AUDIT.groups()] == sorted({e.root for e in AUDIT.entries if e.root},
+                                                     key=int)
+
+
+def test_text_table_rows_and_summary():
+    text = paper.audit_table_text(AUDIT)
+    table, summary = text.split("\n\n")
+    rows = {line.split()[0]: line.split() for line in table.splitlines()[2:]}
+    assert set(rows) == {e.id for e in AUDIT.entries}
+    for e in AUDIT.entries:
+        if e.kind:
+            assert rows[e.id][1:4] == [e.status, e.kind, e.root], e.id
+        else:
+            assert rows[e.id][1] == "consistent" and rows[e.id][2] != "mistake", e.id
+    assert AUDIT.headline() in summary
+    assert "(36) 36 37 40 44 45 46 47" in summary
+
+
+def test_markdown_table_has_kind_root_and_premise():
+    md = paper.audit_table_markdown(AUDIT)
+    lines = md.splitlines()
+    assert lines[0].startswith("| eq. | status | kind | root |")
+    assert len(lines) == 2 + len(AUDIT.entries)
+    row = next(line for line in lines if line.startswith("| (37) |"))
+    assert row.startswith("| (37) | inconsistent | repeats | (36) |")
+    assert paper._md(AUDIT["37"].premise) in row
+    # a | inside a note must not split the cell: 8 columns, 9 unescaped bars per row
+    assert all(len(re.findall(r"(?<!\\)\|", line)) == 9 for line in lines)
+
+
+def test_entry_with_sign_keeps_its_difference_unsimplified():
+    """A difference with sign() is expanded, not simplified (simplify would turn sign into
+    Piecewise), and zero only when it is."""
+    x = sp.Symbol("x", real=True)
+    same = paper._entry("t", sp.sign(x) * x, x * sp.sign(x), "ok", "bad")
+    assert same.status == "consistent" and same.note == "ok"
+    other = paper._entry("t", sp.sign(x) * x, -x * sp.sign(x), "ok", "bad")
+    assert other.status == "inconsistent" and other.note == "bad"
+    assert not other.difference.has(sp.Piecewise)
+
+
+def test_readme_groups_every_finding_by_root():
+    """The README's table of findings is the audit's, grouped by root (regenerate it with
+    ``rbf.audit().findings_markdown()`` when a note changes), and its first line about the
+    audit gives the counts by kind."""
+    readme = README.read_text(encoding="utf-8")
+    assert AUDIT.headline() in " ".join(readme.split())  # the README wraps its lines
+    assert AUDIT.findings_markdown() in readme
+    rows = re.findall(r"^\| \((\d+)\) \| \((\d+)\) \| (\w+) \|", readme, flags=re.M)
+    assert sorted(eq for _, eq, _ in rows) == sorted(AUDIT.inconsistent)
+    for root, eq, kind in rows:
+        assert (AUDIT[eq].root, AUDIT[eq].kind) == (root, kind), eq
