@@ -1,7 +1,22 @@
-"""Shared fixtures: seeded random robots, states and gains for symbolic-vs-numeric checks."""
+"""Shared fixtures: seeded random robots, states and gains for symbolic-vs-numeric checks, and the
+hypothesis profiles of the property tests.
+
+The profile ``ci`` (the default) is derandomized and keeps no example database, so every run of
+the suite draws the same examples and writes nothing outside ``tmp_path``; ``HYPOTHESIS_PROFILE=dev``
+draws more, fresh examples on each run, for a local search.
+"""
+
+import os
 
 import numpy as np
 import pytest
+from hypothesis import settings
+
+settings.register_profile("ci", max_examples=25, derandomize=True, database=None, deadline=None,
+                          print_blob=True)
+settings.register_profile("dev", max_examples=300, database=None, deadline=None,
+                          print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
 def random_theta(rng: np.random.Generator) -> np.ndarray:
