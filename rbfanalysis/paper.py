@@ -521,7 +521,8 @@ _PREMISES: dict[str, str] = {
     "41": "the printed 'Omega_1^-2' read as Omega_1^(-2)",
     "42": "Q as (44)-(48) use it: Delta V = -q e^2 + ... with q > 0",
     "43": ("against the update the simulator runs, w(k+1) = w(k) + eta e(k+1) xi(S(k)): the "
-           "gradient (23)-(25) applied at step (e) with the e(k+1) of step (d), sign(dv/dv_N) = +1"),
+           "gradient (23)-(25) applied at step (e) with the e(k+1) of step (d), "
+           "sign(dv/dv_N) = +1"),
     "44": _VELOCITY_PREMISE, "45": _VELOCITY_PREMISE,
     "46": ("with the gradient update (23)-(25) as (43) writes it and the corrected (37); with the "
            "printed sign of (26) (w~(k+1) = w~(k) + eta e(k) xi) the printed eta = k/Omega does "

@@ -2,8 +2,8 @@
 hypothesis profiles of the property tests.
 
 The profile ``ci`` (the default) is derandomized and keeps no example database, so every run of
-the suite draws the same examples and writes nothing outside ``tmp_path``; ``HYPOTHESIS_PROFILE=dev``
-draws more, fresh examples on each run, for a local search.
+the suite draws the same examples and writes nothing outside ``tmp_path``;
+``HYPOTHESIS_PROFILE=dev`` draws more, fresh examples on each run, for a local search.
 """
 
 import os

@@ -86,7 +86,7 @@ def _vector_with(default, i, value):
 
 
 SPEC = rbf.DesignSpec
-# (label, constructor of the bad value, strategy of bad values, the name the message must start with)
+# (label, constructor from the bad value, strategy of bad values, the name the message starts with)
 VALIDATION_CASES = (
     [(f"Gains.{n}", lambda x, n=n: rbf.Gains(**{n: x}), outside_open_unit(), n)
      for n in ("k_x", "k_y", "k_v", "k_w")]
