@@ -313,11 +313,56 @@ def test_ultimate_bound_small_is_tight_for_alternating_errors():
 def test_velocity_ball_radius_without_learning_is_the_exact_bound():
     M = 3
     ch = lyap.channel_symbols(M)
-    r0 = sp.simplify(lyap.velocity_ball_radius(M).subs(eta, 0))
-    assert sp.simplify(r0 - lyap.velocity_ultimate_bound(M)) == 0
+    r0 = lyap.velocity_ball_radius(M).subs(eta, 0)
+    assert sp.simplify(r0 - lyap.u_bar / (ch.Omega * (1 - ch.k))) == 0  # written out, not derived
     # and with learning the radius only grows (eta^2 ||xi||^2 eats into 1 - k^2)
     f = to_numpy(lyap.velocity_ball_radius(M), [lyap.u_bar, ch.k, ch.Omega, eta, lyap.norm_xi_sq])
     assert f(0.1, 0.5, 3.0, 0.1, 3) > f(0.1, 0.5, 3.0, 0.0, 3)
+
+
+def _worst_velocity_dV(e, k, O, eta_, u_bar, s):
+    """The largest Delta V of one channel over |w~^T xi| <= u_bar at ||xi||^2 = s, stepped
+    numerically along e(k+1) = -k e + w~^T xi / O with the update (43), w~ - eta e xi."""
+    xi = np.full(3, np.sqrt(s / 3))
+    worst = -np.inf
+    for u in np.linspace(-u_bar, u_bar, 41):
+        wt = u * xi / (xi @ xi)  # a weight error with w~^T xi = u
+        e1 = -k * e + u / O
+        wt1 = wt - eta_ * e * xi
+        worst = max(worst, e1**2 + wt1 @ wt1 - e**2 - wt @ wt)
+    return worst
+
+
+@pytest.mark.parametrize("k, O, eta_, s", [(0.5, 3.0, 0.1, 3.0), (0.3, 2.7, 0.05, 1.5),
+                                           (0.8, 3.0, 0.02, 0.5)])
+def test_velocity_ball_radius_is_the_threshold_of_the_worst_case(k, O, eta_, s):
+    """Just outside the derived radius every admissible NN error gives Delta V < 0; just inside
+    the worst one (u = -u_bar sign e) gives Delta V > 0: the condition (47) is tight."""
+    ch = lyap.channel_symbols(3)
+    radius = float(to_numpy(lyap.velocity_ball_radius(3),
+                            [lyap.u_bar, ch.k, ch.Omega, eta, lyap.norm_xi_sq])(0.2, k, O, eta_, s))
+    for sign in (1, -1):
+        assert _worst_velocity_dV(sign * radius * (1 + 1e-6), k, O, eta_, 0.2, s) < 0
+        assert _worst_velocity_dV(sign * radius * (1 - 1e-6), k, O, eta_, 0.2, s) > 0
+
+
+@pytest.mark.parametrize("kx, ky", [(0.6, 0.6), (0.7, 0.3), (0.2, 0.5)])
+def test_position_bound_is_the_threshold_of_the_worst_case(kx, ky):
+    """The derived (54), ||H|| ||e|| / (1 - max(k_x, k_y)), is where Delta V of (51) along the
+    linear loop h~(k+1) = -K h~ + T0 J(psi) e changes sign for the worst error: e along the
+    largest singular direction of H (a < 1: e = (E, 0)), the heading that puts H e on the slow
+    axis, and h~ on that axis with -K h~ pointing the same way as H e."""
+    a_, T0_, E = 0.2, 0.1, 0.03
+    bound = float(kin.ultimate_bound_small().subs(kin.norm_facts()).subs(
+        {k_x: kx, k_y: ky, T0: T0_, a: a_, kin.norm_e: E}))
+    psi_ = 0.0 if kx >= ky else np.pi / 2
+    J = np.array([[np.cos(psi_), -a_ * np.sin(psi_)], [np.sin(psi_), a_ * np.cos(psi_)]])
+    He = T0_ * J @ np.array([E, 0.0])
+    K = np.diag([kx, ky])
+    for scale, sign in ((1 + 1e-6, -1), (1 - 1e-6, 1)):
+        h = -scale * bound * He / np.linalg.norm(He)
+        h1 = -K @ h + He
+        assert np.sign((h1 @ h1 - h @ h) / 2) == sign, scale
 
 
 def test_weight_gradient_update_matches_finite_differences(rng):
