@@ -3,7 +3,7 @@
 Each test writes the closed form out by hand, as a textbook would (never by calling the function
 under test again), and requires ``sympy.simplify(derived - closed_form) == 0`` (or a zero matrix).
 Each takes well under a second once the derivation is cached. Changing one sign in a closed form
-below makes its test fail: checked once with 35 one-sign mutations, at least one per test, all
+below makes its test fail: checked once with 36 one-sign mutations, at least one per test, all
 caught (the commit that added this file lists them).
 """
 
@@ -139,6 +139,24 @@ def test_position_error_loop_eq8_and_its_opposite_eq9():
     opposite tanh sign."""
     assert_zero(kin.position_error_loop(1, perfect_tracking=True) + L())
     assert_zero(kin.position_error_loop(-1, perfect_tracking=True) - L())
+
+
+def test_one_sample_of_command_delay_eq7_vs_eq9():
+    """The consequence of (9) the audit states: with the command of (7) applied one sample late
+    (set-point r_ref = 0, heading 0, small errors), h~(k+1) = h~(k) - (1 + s k) h~(k-1), i.e.
+    z^2 - z + 1 + k for the printed (7) (s = +1: roots of modulus sqrt(1 + k) > 1) and
+    z^2 - z + 1 - k for the loop that (9) describes (s = -1: stable for 0 < k < 1)."""
+    z, h_prev, h_now = sp.symbols("z h_prev h_now", real=True)
+    for s, book in ((1, z**2 - z + 1 + k_x), (-1, z**2 - z + 1 - k_x)):
+        v_late = kin.kinematic_control_law(s).subs(
+            {psi: 0, r_x: -h_prev, r_y: 0, rt_x: h_prev, rt_y: 0, r_xref_next: 0,
+             r_yref_next: 0})  # computed at k-1 (r = -h~), applied at k
+        step = (T0 * J(0) * v_late)[0]
+        h_next = h_now - sp.series(step, h_prev, 0, 2).removeO()  # h~ = -r, linear in h~
+        a1, a0 = sp.diff(h_next, h_now), sp.diff(h_next, h_prev)
+        assert_zero(z**2 - a1 * z - a0 - book)
+        roots = sp.Poly(book.subs(k_x, sp.Rational(1, 2)), z).nroots()
+        assert (max(abs(r) for r in roots) > 1) == (s == 1)
 
 
 def test_position_error_loop_eq49():
