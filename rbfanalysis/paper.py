@@ -53,8 +53,11 @@ __all__ = ["AuditEntry", "AuditResult", "audit", "audit_table_text", "audit_tabl
 
 CONSISTENT = "consistent"
 INCONSISTENT = "inconsistent"
-MISTAKE, FOLLOWS, REPEATS, NOTATION, COSMETIC = "mistake", "follows", "repeats", "notation", \
-    "cosmetic"
+MISTAKE = "mistake"
+FOLLOWS = "follows"
+REPEATS = "repeats"
+NOTATION = "notation"
+COSMETIC = "cosmetic"
 #: The kinds of finding, in the order the summary counts them.
 KINDS = (MISTAKE, FOLLOWS, REPEATS, NOTATION, COSMETIC)
 
@@ -271,8 +274,7 @@ def printed_equations() -> dict[str, sp.Basic]:
         "42": sp.diag(k_v**2 - 1, k_w**2 - 1),
         "43": w_tilde_next,
         "44": -q * e**2 + 2 * e * k * u / Om + rho - 2 * eta * e * u + eta**2 * e**2 * xi_sq,
-        "45": q * e**2 - (2 * e * k * u / Om + rho - 2 * eta * e * u
-                                    + eta**2 * e**2 * xi_sq),
+        "45": q * e**2 - (2 * e * k * u / Om + rho - 2 * eta * e * u + eta**2 * e**2 * xi_sq),
         "46": k / Om,
         "47": q * lyap._abs_e**2 - lyap.u_bar**2 / Om**2
         - eta**2 * lyap.norm_xi_sq * lyap._abs_e**2,
@@ -308,7 +310,6 @@ def _q_as_used() -> sp.Matrix:
     dV = lyap.lyapunov_difference_velocity(3).subs({w: 0 for w in ch.w_tilde}).subs(eta, 0)
     q = -sp.expand(dV).coeff(ch.e, 2)
     return sp.diag(q.subs(ch.k, k_v), q.subs(ch.k, k_w))
-
 
 
 def _derived_equations() -> dict[str, sp.Basic]:
