@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["finite", "in_range", "positive", "nonnegative", "integer"]
+import numpy as np
+
+__all__ = ["finite", "in_range", "positive", "nonnegative", "integer", "numbers"]
 
 
 def finite(name: str, value) -> float:
@@ -58,3 +60,15 @@ def integer(name: str, value, minimum: int) -> int:
     if not ok:
         raise ValueError(f"{name} must be an integer >= {minimum}; got {value!r}")
     return int(value)
+
+
+def numbers(name: str, value, n: int, check=finite) -> tuple:
+    """``value`` as a tuple of ``n`` numbers, each passed through ``check`` with the name
+    ``name[i]``; a wrong length or a non-number names the field."""
+    try:
+        items = [float(v) for v in np.ravel(np.asarray(value, dtype=object))]
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be {n} numbers; got {value!r}") from None
+    if len(items) != n:
+        raise ValueError(f"{name} must be {n} numbers; got {len(items)} ({value!r})")
+    return tuple(check(f"{name}[{i}]", v) for i, v in enumerate(items))

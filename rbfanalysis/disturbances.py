@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._checks import in_range, integer, nonnegative, positive
+from ._checks import finite, in_range, integer, nonnegative, numbers, positive
 from .plant import Friction
 
 __all__ = ["Payload", "Slip", "Noise", "Disturbances", "payload_theta"]
@@ -72,10 +72,7 @@ class Payload:
     def __post_init__(self):
         for name in ("mass", "gyration_radius"):
             object.__setattr__(self, name, nonnegative(name, getattr(self, name)))
-        offset = float(self.offset)
-        if not math.isfinite(offset):
-            raise ValueError(f"offset must be finite; got {offset!r}")
-        object.__setattr__(self, "offset", offset)
+        object.__setattr__(self, "offset", finite("offset", self.offset))
         for name in ("robot_mass", "robot_gyration_radius"):
             object.__setattr__(self, name, positive(name, getattr(self, name)))
         for name in ("theta1_mass_share", "theta2_inertia_share"):
@@ -217,8 +214,8 @@ class Disturbances:
     delay: int = 0
 
     def __post_init__(self):
-        err = tuple(float(e) for e in np.ravel(np.asarray(self.param_error, dtype=float)))
-        if len(err) != 6 or not all(math.isfinite(e) and e > -1 for e in err):
+        err = numbers("param_error", self.param_error, 6, lambda name, v: v)
+        if not all(math.isfinite(e) and e > -1 for e in err):
             raise ValueError(f"param_error must be 6 finite numbers > -1; got {self.param_error!r}")
         object.__setattr__(self, "param_error", err)
         if not isinstance(self.saturation, bool):

@@ -24,7 +24,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from ._checks import finite, in_range, integer, nonnegative, positive
+from ._checks import finite, in_range, integer, nonnegative, numbers, positive
 
 __all__ = [
     "RobotParams",
@@ -102,9 +102,7 @@ class RobotParams:
     name: str = ""
 
     def __post_init__(self):
-        theta = tuple(float(t) for t in np.ravel(np.asarray(self.theta, dtype=float)))
-        if len(theta) != 6:
-            raise ValueError(f"theta must have 6 entries (theta1..theta6); got {len(theta)}")
+        theta = numbers("theta", self.theta, 6, lambda name, v: v)
         for i, t in enumerate(theta, start=1):
             finite(f"theta{i}", t)
         positive("theta1", theta[0])

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._checks import integer, nonnegative, positive
+from ._checks import integer, nonnegative, numbers, positive
 from ._kernels import FIDELITIES, NUMPY
 from ._layout import INPUTS, PARAMS, Structure, carry_layout
 from ._loop import initial_accumulators, pack_controller
@@ -117,19 +117,16 @@ class Scenario:
             raise ValueError(f"fidelity must be one of {FIDELITIES}; got {self.fidelity!r}")
         object.__setattr__(self, "substeps", integer("substeps", self.substeps, 1))
         object.__setattr__(self, "t_on", nonnegative("t_on", self.t_on))
-        try:
-            x0 = tuple(float(v) for v in np.ravel(np.asarray(self.initial_state, dtype=float)))
-        except (TypeError, ValueError):
-            x0 = ()
-        if len(x0) != 5 or not all(math.isfinite(v) for v in x0):
+        x0 = numbers("initial_state", self.initial_state, 5, lambda name, v: v)
+        if not all(math.isfinite(v) for v in x0):
             raise ValueError(f"initial_state must be 5 finite numbers; got {self.initial_state!r}")
         object.__setattr__(self, "initial_state", x0)
         for name in ("sign_dv", "centre_bound", "centre_spread"):
-            try:
-                object.__setattr__(self, name, tuple(float(s) for s in getattr(self, name)))
-            except (TypeError, ValueError):
-                raise ValueError(f"{name} must be two numbers; got {getattr(self, name)!r}") \
-                    from None
+            object.__setattr__(self, name, numbers(name, getattr(self, name), 2,
+                                                   lambda nm, v: v))
+        if self.centre_rate is not None:
+            object.__setattr__(self, "centre_rate", nonnegative("centre_rate", self.centre_rate))
+        object.__setattr__(self, "weight_scale", nonnegative("weight_scale", self.weight_scale))
         if self.update_law not in UPDATE_LAWS:
             raise ValueError(f"update_law must be one of {UPDATE_LAWS}; got {self.update_law!r}")
         # the controller settings are validated where the controller's parameters are made

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._checks import finite, integer, positive
+from ._checks import finite, integer, numbers, positive
 
 __all__ = ["TRAJECTORY_KINDS", "Trajectory", "circle", "figure_eight", "line", "setpoint"]
 
@@ -73,8 +73,8 @@ class Trajectory:
         for name in ("rate", "speed", "heading"):
             object.__setattr__(self, name, finite(f"trajectory {name}", getattr(self, name)))
         object.__setattr__(self, "radius", positive("trajectory radius", self.radius))
-        center = tuple(float(c) for c in np.ravel(np.asarray(self.center, dtype=float)))
-        if len(center) != 2 or not all(math.isfinite(c) for c in center):
+        center = numbers("trajectory center", self.center, 2, lambda name, v: v)
+        if not all(math.isfinite(c) for c in center):
             raise ValueError(f"trajectory center must be 2 finite numbers; got {self.center!r}")
         object.__setattr__(self, "center", center)
 

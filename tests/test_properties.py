@@ -138,7 +138,7 @@ VALIDATION_CASES = (
         st.tuples(st.integers(0, 4), not_finite()), "initial_state")]
     + [(f"Scenario.{n}", lambda x, n=n: rbf.Scenario(**{n: x}), bad_choice(valid), n)
        for n, valid in (("fidelity", rbf.FIDELITIES), ("controller", rbf.CONTROLLER_KINDS),
-                        ("update_sign", rbf.UPDATE_SIGNS))]
+                        ("update_law", rbf.UPDATE_LAWS))]
     + [("Scenario.tanh_sign", lambda x: rbf.Scenario(tanh_sign=x),
         st.one_of(st.integers().filter(lambda i: i not in (1, -1)), st.sampled_from([0.5, NAN])),
         "tanh_sign")]
@@ -160,7 +160,13 @@ VALIDATION_CASES = (
         "theta_rel_error")]
     + [(f"DesignSpec.{n}", lambda x, n=n: SPEC(**{n: x}), not_positive(), n)
        for n in ("radius", "rate", "max_initial_error", "position_bound_target", "margin",
-                 "approx_error_bound")]
+                 "noise_bound")]
+    + [("DesignSpec.position_noise", lambda x: SPEC(position_noise=x), negative(),
+        "position_noise")]
+    + [("DesignSpec.delay_steps", lambda x: SPEC(delay_steps=x), bad_integer(0), "delay_steps")]
+    + [(f"DesignSpec.{n}[1]", lambda x, n=n: SPEC(**{n: (1.0, x)}), not_positive(), f"{n}[1]")
+       for n in ("command_noise_limit", "velocity_margin", "acceleration_limits",
+                 "weight_bound")]
     + [("DesignSpec.decay_target", lambda x: SPEC(decay_target=x), outside_open_unit(),
         "decay_target")]
     + [("DesignSpec.M", lambda x: SPEC(M=x), bad_integer(1), "M")]
@@ -187,9 +193,7 @@ def test_validators_reject_bad_values_naming_the_field(label, build, bad, name, 
         build(value)
 
 
-# Values that are not numbers at all: these validators convert with float() before naming the
-# field (or, for weight_scale, call math.isfinite on a str), so the message does not say which
-# field is wrong. Known bugs of params/disturbances/trajectories/simulate/synthesis, left there.
+# Values that are not numbers at all: the message still names the field.
 NON_NUMBERS = [
     ("Payload.offset", lambda: rbf.Payload(offset="x"), "offset"),
     ("RobotParams.theta", lambda: rbf.RobotParams(theta=("x", 1, 1, 1, 1, 1)), "theta"),
@@ -211,8 +215,6 @@ NON_NUMBERS = [
 ]
 
 
-@pytest.mark.xfail(strict=True, reason="the validator converts with float() (or math.isfinite) "
-                   "before it names the field; a known bug outside the audit's files")
 @pytest.mark.parametrize("label, build, name", NON_NUMBERS, ids=[c[0] for c in NON_NUMBERS])
 def test_non_numbers_are_rejected_naming_the_field(label, build, name):
     with pytest.raises(ValueError, match=rf"^{re.escape(name)}"):
@@ -447,18 +449,19 @@ def _run(scenario, backend):
 @given(controller=st.sampled_from(rbf.CONTROLLER_KINDS), kinematic=vec(4, 0.1, 0.9),
        dynamic=vec(2, 0.1, 0.9), eta_=floats(0.01, 0.3), mass=floats(0, 8),
        rel=vec(6, -0.1, 0.1), start=vec(2, -0.5, 0.5), heading=floats(-math.pi, math.pi),
-       seed=st.integers(0, 2**16), noisy=st.booleans(), update=st.sampled_from(rbf.UPDATE_SIGNS))
+       seed=st.integers(0, 2**16), noisy=st.booleans(), update=st.sampled_from(rbf.UPDATE_LAWS))
 def test_numpy_and_casadi_simulators_agree(controller, kinematic, dynamic, eta_, mass, rel,
                                            start, heading, seed, noisy, update):
     gains = rbf.Gains(k_x=kinematic[0], k_y=kinematic[1], l_x=kinematic[2], l_y=kinematic[3],
-                      k_v=dynamic[0], k_w=dynamic[1], eta=eta_, M=4, t_a=2, t_b=2)
+                      k_v=dynamic[0], k_w=dynamic[1], eta=eta_, M=4, t_a=2, t_b=2,
+                      weight_bound=(0.01, 0.02))
     disturbances = rbf.Disturbances(
         payload=rbf.Payload(mass=mass), param_error=tuple(rel),
         friction=Friction(coulomb_v=0.01, viscous_v=0.1),
         slip=rbf.Slip(ratio=0.02, std_lateral=0.005 * noisy),
         noise=rbf.Noise(position=0.001 * noisy, linear=0.002 * noisy))
     sc = rbf.Scenario(controller=controller, gains=gains, disturbances=disturbances,
-                      duration=2.0, seed=seed, update_sign=update,
+                      duration=2.0, seed=seed, update_law=update,
                       initial_state=(start[0], 0.75 + start[1], heading, 0.0, 0.0))
     a_, b_ = _run(sc, "numpy"), _run(sc, "casadi")
     if isinstance(a_, Exception) or isinstance(b_, Exception):
