@@ -1,0 +1,97 @@
+"""``rbfanalysis export DESIGN --out DIR``: the design's controller as C99 (CasADi codegen).
+
+DESIGN is one of: the JSON that ``rbfanalysis design --json`` writes (its
+``"controller_scenario"`` is the scenario's plain-dict form, its ``"predictor"`` the predictor
+setting); a scenario TOML (the file of ``simulate``); a design spec TOML (``[robot]`` and
+``[design]`` tables), synthesized first, whose design must provide ``scenario()``.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import tomllib
+from pathlib import Path
+
+from ._common import EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_common, emit_json, out_dir
+
+__all__ = ["add_parser", "run", "load_design"]
+
+
+def load_design(path):
+    """What a DESIGN file holds, ready for :func:`rbfanalysis.export_c`: a ``Scenario``, or a
+    synthesized design, and the predictor setting (None: the design's own). Raises
+    :class:`BadInput` naming the file and what is wrong."""
+    from ..scenario import scenario_from_dict
+
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise BadInput(f"cannot read DESIGN file {path}: {exc}") from None
+    if path.suffix.lower() == ".json":
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise BadInput(f"DESIGN file {path} is not valid JSON: {exc}") from None
+        if not isinstance(data, dict) or "controller_scenario" not in data:
+            raise BadInput(f"DESIGN file {path} has no 'controller_scenario' (the scenario of "
+                           "the design, as `rbfanalysis design --json` writes it)")
+        try:
+            scenario = scenario_from_dict(data["controller_scenario"])
+        except ValueError as exc:
+            raise BadInput(f"DESIGN file {path}: controller_scenario: {exc}") from None
+        return scenario, data.get("predictor")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise BadInput(f"DESIGN file {path} is neither JSON nor valid TOML: {exc}") from None
+    if "design" in data and set(data) <= {"robot", "design"}:
+        from ..synthesis import GainDesign, spec_from_dict, synthesize
+        design = synthesize(spec_from_dict(data))
+        if not isinstance(design, GainDesign):
+            return design, None
+        if not callable(getattr(design, "scenario", None)):
+            raise BadInput(f"DESIGN file {path} is a design spec, but its GainDesign has no "
+                           "scenario() in this version; export a scenario TOML, or the JSON of "
+                           "`rbfanalysis design --json` with 'controller_scenario'")
+        return design, None
+    try:
+        return scenario_from_dict(data), None
+    except ValueError as exc:
+        raise BadInput(f"DESIGN file {path} is not a scenario: {exc}") from None
+
+
+def run(args) -> int:
+    from ..export import export_c
+    from ..synthesis import InfeasibleDesign
+
+    if args.out is None:
+        raise BadInput("--out DIR is required: the folder the C files are written to")
+    design, predictor = load_design(args.design)
+    if isinstance(design, InfeasibleDesign):
+        sys.stderr.write("rbfanalysis export: the spec is infeasible: no design to export\n")
+        return EXIT_CHECK_FAILED
+    out = out_dir(args)
+    result = export_c(design, out, predictor=predictor)
+    payload = result.to_dict()
+    if args.json:
+        emit_json(payload)
+    else:
+        s = result.settings
+        sys.stdout.write(f"exported the {s['controller']} controller ({s['update_law']} law, "
+                         f"tanh sign {s['tanh_sign']:+d}) to {result.directory}:\n")
+        for path in result.paths:
+            sys.stdout.write(f"  {path}\n")
+        sys.stdout.write(f"build: {payload['build']}\n")
+    return EXIT_OK
+
+
+def add_parser(sub) -> None:
+    """Register the subcommand with the parser's subparsers."""
+    p = sub.add_parser("export", help="the design's controller as C99 source, header, example "
+                                      "and Makefile")
+    p.add_argument("design", metavar="DESIGN",
+                   help="design JSON (design --json), scenario TOML or design spec TOML")
+    add_common(p)
+    p.set_defaults(func=run)

@@ -1,0 +1,235 @@
+"""The exported C controller against the Python controller it was generated from.
+
+The reference is the simulation (``rbf.simulate``, the controller stack traced into CasADi's
+virtual machine with the design's numbers as parameters); the C program is CasADi's generated
+code with the numbers as constants, compiled by gcc and driven through stdin by the measurements
+the simulated controller saw (true state plus the run's noise, re-drawn from the scenario's
+seed). Tolerance 1e-12 on the commands (m/s, rad/s of order 0.1-1): only rounding may differ.
+"""
+
+import json
+import shutil
+import subprocess
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import rbfanalysis as rbf
+from rbfanalysis._layout import INPUTS
+from rbfanalysis.cli import main
+
+GCC = shutil.which("gcc")
+MAKE = shutil.which("make")
+needs_gcc = pytest.mark.skipif(GCC is None, reason="no C compiler: gcc is not on the PATH")
+needs_make = pytest.mark.skipif(GCC is None or MAKE is None,
+                                reason="gcc or make is not on the PATH")
+
+ISSUE_FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror"]
+"""The flags the export must compile under (the hand-written files and the generated one)."""
+
+
+def _paper(**changes):
+    gains = changes.pop("gains", rbf.PAPER_GAINS)
+    law = changes.pop("update_law", "gradient")
+    return rbf.paper_scenario(update_law=law, gains=gains).replace(**changes)
+
+
+SETTINGS = {
+    # the paper's experiment: gradient law, tanh sign +1, compensator on at 83 s
+    "paper": _paper(),
+    # the bounded law with bounds below the weights the gradient law reaches (0.012, 0.016), so
+    # the projection acts, and the other tanh sign
+    "projection": _paper(update_law="projection", tanh_sign=-1,
+                         gains=replace(rbf.PAPER_GAINS, weight_bound=(0.005, 0.008))),
+    # another structure (no v_N history: t_a = 1), a dead zone, the printed (drifting) law
+    "printed_M4": _paper(update_law="printed",
+                         gains=replace(rbf.PAPER_GAINS, M=4, t_a=1, t_b=3, epsilon=1e-3)),
+}
+
+
+def _build(folder, out):
+    """gcc with the issue's flags on every .c of the export."""
+    sources = sorted(str(p) for p in folder.glob("*.c"))
+    proc = subprocess.run([GCC, *ISSUE_FLAGS, "-O2", "-o", str(out), *sources, "-lm"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+def _records(sc, res):
+    """The 11 numbers per sample the example reads: measured state, r_ref(k..k+2)."""
+    U, sl = sc.inputs(), INPUTS.slices
+    y = res.state + U[:, sl["noise"]]
+    refs = np.hstack([U[:, sl["ref0"]], U[:, sl["ref1"]], U[:, sl["ref2"]]])
+    return np.hstack([y, refs])
+
+
+def _run(exe, rows):
+    text = "\n".join(" ".join(repr(float(v)) for v in row) for row in rows) + "\n"
+    proc = subprocess.run([str(exe)], input=text, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    return np.array([[float(v) for v in line.split()] for line in proc.stdout.splitlines()])
+
+
+@needs_gcc
+@pytest.mark.parametrize("name", sorted(SETTINGS))
+def test_compiled_export_matches_the_python_controller(name, tmp_path):
+    sc = SETTINGS[name]
+    res = rbf.simulate(sc)
+    # the comparison must exercise the compensator: on, adapting, and (projection) bounded
+    on = res.t >= sc.t_on
+    assert np.abs(res.v_N[on]).max() > 1e-4 and res.adapted.sum() > 100
+    assert np.all(res.v_N[~on] == 0.0)
+    if sc.update_law == "projection":
+        w = np.linalg.norm(res.weights, axis=0)
+        np.testing.assert_allclose(w, sc.gains.weight_bound, rtol=1e-9)  # on the ball's surface
+    exported = rbf.export_c(sc, tmp_path / "c")
+    exe = _build(tmp_path / "c", tmp_path / "rbf_example")
+    cmd = _run(exe, _records(sc, res))
+    assert cmd.shape == (sc.n_steps, 2) == (2500, 2)
+    np.testing.assert_allclose(cmd, res.v_ref, rtol=0, atol=1e-12)
+    assert exported.settings["update_law"] == sc.update_law
+    assert exported.settings["tanh_sign"] == sc.tanh_sign
+
+
+@needs_make
+def test_plain_make_builds_the_example_with_the_strict_flags(tmp_path):
+    rbf.export_c(SETTINGS["paper"], tmp_path)
+    proc = subprocess.run([MAKE, "CC=gcc"], cwd=tmp_path, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert all(flag in proc.stdout for flag in ISSUE_FLAGS)  # make echoes its commands
+    # a malformed record is refused (exit 2), not turned into a command
+    bad = subprocess.run([str(tmp_path / "rbf_example")], input="1 2 3\n", capture_output=True,
+                         text=True, timeout=10)
+    assert bad.returncode == 2 and "expected 11 numbers" in bad.stderr
+
+
+@needs_gcc
+def test_logged_signals_match_the_simulation(tmp_path):
+    """rbf_signals: v_N and the inverse-dynamics command as the simulation records them."""
+    sc = SETTINGS["paper"].replace(duration=100.0)
+    res = rbf.simulate(sc)
+    rbf.export_c(sc, tmp_path)
+    harness = tmp_path / "log.c"
+    harness.write_text(
+        '#include <stdio.h>\n#include "rbf_controller.h"\n'
+        "int main(void) {\n  rbf_state s; rbf_signals g; double in[11], v[2]; int n;\n"
+        "  rbf_init(&s);\n  for (;;) {\n"
+        '    for (n = 0; n < 11; n++) if (scanf("%lf", &in[n]) != 1) return 0;\n'
+        "    if (rbf_step(&s, in, in + 5, v, &g) != RBF_OK) return 1;\n"
+        '    printf("%.17g %.17g %.17g %.17g %.17g\\n", g.v_N[0], g.v_N[1], g.v_d[0], '
+        "g.v_d[1], g.adapted);\n  }\n}\n", encoding="utf-8")
+    sources = [str(harness)] + [str(tmp_path / f) for f in ("rbf_controller.c",
+                                                           "rbf_controller_step.c")]
+    proc = subprocess.run([GCC, *ISSUE_FLAGS, "-O2", "-o", str(tmp_path / "log"), *sources,
+                           "-lm"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    out = _run(tmp_path / "log", _records(sc, res))
+    np.testing.assert_allclose(out[:, 0:2], res.v_N, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(out[:, 2:4], res.v_d, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(out[:, 4], res.adapted)
+
+
+def test_controller_function_is_the_stack_of_the_numpy_controller():
+    """The traced Function against ControllerStack (the per-step numpy object) on one step,
+    from the design's initial network."""
+    sc = SETTINGS["projection"]
+    F = rbf.controller_function(sc)
+    ctrl = rbf.ControllerStack(sc.robot, sc.gains, sc.controller, sc.tanh_sign, sc.update_law,
+                               sc.centre_rate, sc.sign_dv, sc.centre_bound, t_on=0.0,
+                               seed=[sc.seed, 1], weight_scale=sc.weight_scale,
+                               centre_spread=sc.centre_spread)
+    x = rbf.controller_initial_state(sc)
+    rng = np.random.default_rng(3)
+    for k in range(5):
+        y = [0.7, 0.1, 1.6, 0.05, 0.1] + 0.01 * rng.standard_normal(5)
+        refs = np.array([[0.75, 0.0], [0.75, 0.007], [0.749, 0.014]]) + 0.01 * k
+        out = ctrl.step(k, y, refs)
+        res = F(x.tolist(), list(y), refs.ravel().tolist(), 1.0)
+        x = res[0].full().ravel()
+        np.testing.assert_allclose(res[1].full().ravel(), out["command"], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(x[:2 * sc.gains.M].reshape(-1, 2), ctrl.weights, atol=1e-15)
+
+
+def test_export_refuses_what_it_cannot_export(tmp_path):
+    with pytest.raises(ValueError, match="predictor"):
+        rbf.export_c(SETTINGS["paper"], tmp_path / "a", predictor="smith")
+    with pytest.raises(ValueError, match="scenario()"):
+        rbf.export_c(object(), tmp_path / "b")
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(ValueError, match="directory"):
+        rbf.export_c(SETTINGS["paper"], tmp_path / "file")
+
+    class Design:  # duck-typed: what GainDesign.scenario() will return
+        predictor = "delay_line"
+
+        def scenario(self):
+            return SETTINGS["paper"]
+
+    with pytest.raises(ValueError, match="predictor must be one of"):
+        rbf.export_c(Design(), tmp_path / "c")
+    assert not (tmp_path / "c").exists()  # refused before any work
+
+
+def _cli(argv, capsys):
+    code = main(argv)
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def test_cli_export_of_a_scenario_toml_and_a_design_json(tmp_path, capsys):
+    toml = tmp_path / "scenario.toml"
+    toml.write_text('duration = 10.0\ncontroller = "rbf"\nupdate_law = "projection"\n'
+                    "tanh_sign = -1\nt_on = 2.0\n[trajectory]\nkind = \"circle\"\n"
+                    "[gains]\nweight_bound = [0.1, 0.2]\n", encoding="utf-8")
+    code, out, _ = _cli(["export", str(toml), "--out", str(tmp_path / "c1"), "--json"], capsys)
+    assert code == 0
+    payload = json.loads(out)
+    s = payload["settings"]
+    assert (s["update_law"], s["tanh_sign"], s["weight_bound"], s["predictor"], s["t_on"]) \
+        == ("projection", -1, [0.1, 0.2], "none", 2.0)
+    assert s["delay_steps"] == 0
+    for path in payload["files"]:
+        assert (tmp_path / "c1").joinpath(path.rsplit("/", 1)[-1]).is_file()
+    header = (tmp_path / "c1" / "rbf_controller.h").read_text()
+    assert "update_law = projection" in header and "#define RBF_T_ON 2.0" in header
+
+    # the same scenario as design --json carries it
+    sc = rbf.load_scenario(toml)
+    design = tmp_path / "design.json"
+    design.write_text(json.dumps({"controller_scenario": rbf.scenario_to_dict(sc),
+                                  "predictor": "none"}), encoding="utf-8")
+    code, out, _ = _cli(["export", str(design), "--out", str(tmp_path / "c2"), "--json"], capsys)
+    assert code == 0 and json.loads(out)["settings"] == payload["settings"]
+    assert (tmp_path / "c2" / "rbf_controller_step.c").read_text() == \
+        (tmp_path / "c1" / "rbf_controller_step.c").read_text()
+
+
+def test_cli_export_bad_input(tmp_path, capsys):
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"gains": {}}), encoding="utf-8")
+    code, out, err = _cli(["export", str(bad), "--out", str(tmp_path / "o")], capsys)
+    assert code == 2 and "controller_scenario" in err and out == ""
+    delayed = tmp_path / "delayed.json"
+    delayed.write_text(json.dumps({"controller_scenario": rbf.scenario_to_dict(rbf.Scenario()),
+                                   "predictor": "smith"}), encoding="utf-8")
+    code, _, err = _cli(["export", str(delayed), "--out", str(tmp_path / "o")], capsys)
+    assert code == 2 and "predictor" in err
+    code, _, err = _cli(["export", str(tmp_path / "missing.toml"), "--out", str(tmp_path)],
+                        capsys)
+    assert code == 2 and "missing.toml" in err
+    code, _, err = _cli(["export", str(delayed)], capsys)
+    assert code == 2 and "--out" in err
+
+
+def test_cli_export_of_a_spec(tmp_path, capsys):
+    """A spec goes through synthesize; its GainDesign exports once it has scenario()."""
+    spec = tmp_path / "spec.toml"
+    spec.write_text('[robot]\npreset = "pioneer_2dx"\n[design]\ntheta_rel_error = 0.1\n',
+                    encoding="utf-8")
+    code, out, err = _cli(["export", str(spec), "--out", str(tmp_path / "c"), "--json"], capsys)
+    if hasattr(rbf.GainDesign, "scenario"):
+        assert code == 0 and json.loads(out)["files"]
+    else:
+        assert code == 2 and "scenario()" in err
