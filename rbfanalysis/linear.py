@@ -22,6 +22,10 @@ Independent checks (tests): :func:`closed_loop_nlsys` builds the same loop from 
 
 Sweeps over many loops (uncertainty sets, stability maps) and the Floquet multipliers of
 periodic references are in :mod:`rbfanalysis.robustness`.
+
+Results carry python-control's own objects where it has them (``StateSpace``,
+``FrequencyResponseData``, ``TimeResponseData``, with the signals' names). ``control`` is
+imported inside the functions that use it: ``import rbfanalysis`` stays fast without it.
 """
 
 from __future__ import annotations
@@ -30,7 +34,6 @@ import math
 import warnings
 from dataclasses import dataclass, field, replace
 
-import control as ct
 import numpy as np
 
 from .compensator import rbf_activation, rbf_output
@@ -224,6 +227,7 @@ def linearize_loop(op: OperatingPoint) -> LinearLoop:
     >>> lin.sys.input_labels[:4]
     ['d_rx', 'd_ry', 'd_v', 'd_w']
     """
+    import control as ct
     params = loop_params(op)
     z, ok = fixed_points(op, params, 1)
     if not ok[0]:
@@ -256,6 +260,7 @@ def closed_loop_nlsys(op: OperatingPoint) -> ct.NonlinearIOSystem:
     >>> lin.state_labels == rbf.linearize_loop(op).sys.state_labels
     True
     """
+    import control as ct
     robot, g, true = op.robot, op.gains, op.true_robot
     kin = KinematicController(robot, g, tanh_sign=op.tanh_sign)
     dyn = InverseDynamicsController(robot, g)
@@ -325,6 +330,7 @@ def promised_poles(gains: Gains, tanh_sign: int = 1) -> np.ndarray:
 
 def _norms(sys: ct.StateSpace, stable: bool) -> tuple[float, float]:
     """H2 and H-infinity norms from the disturbances to the position error."""
+    import control as ct
     if not stable:
         return math.inf, math.inf
     sub = ct.ss(sys.A, sys.B[:, DIST], sys.C[POS, :], sys.D[POS, DIST], dt=sys.dt)
@@ -398,6 +404,7 @@ def analyze(op: OperatingPoint) -> PoleAnalysis:
     >>> res.promised.round(4).tolist()
     [-0.5, -0.5, -0.5, -0.4557]
     """
+    import control as ct
     loop = linearize_loop(op)
     with np.errstate(divide="ignore", invalid="ignore"):  # a pole at z = 1 has wn = 0
         wn, zeta, poles = ct.damp(loop.sys, doprint=False)
@@ -484,6 +491,15 @@ def pole_sweep(op: OperatingPoint, parameter: str, values) -> PoleSweep:
                      spectral_radius=radius)
 
 
+def _disturbance_system(loop: LinearLoop, outputs=slice(None)) -> ct.StateSpace:
+    """The loop from the disturbances ``d_rx d_ry d_v d_w`` to ``outputs``, named."""
+    import control as ct
+    sys = loop.sys
+    return ct.ss(sys.A, sys.B[:, DIST], sys.C[outputs, :], sys.D[outputs, DIST], dt=sys.dt,
+                 states=sys.state_labels, inputs=sys.input_labels[DIST],
+                 outputs=sys.output_labels[outputs], name=f"{sys.name}_disturbances")
+
+
 @dataclass(frozen=True, eq=False)
 class FrequencyResponse:
     """Disturbances -> position error over frequency.
@@ -499,6 +515,11 @@ class FrequencyResponse:
     singular_values : ndarray (2, nf)
         Of the 2 x 4 matrix at each frequency, decreasing.
     h2_norm, hinf_norm : float
+    system : control.StateSpace
+        The 2 x 4 subsystem (inputs ``d_rx d_ry d_v d_w``, outputs ``rt_x rt_y``, dt = T0).
+    response : control.FrequencyResponseData
+        python-control's response of ``system`` at ``omega``, with the signals' names (for
+        ``control.bode_plot``; ``response.magnitude`` is ``magnitude``).
     """
 
     loop: LinearLoop
@@ -507,6 +528,14 @@ class FrequencyResponse:
     singular_values: np.ndarray
     h2_norm: float
     hinf_norm: float
+    system: ct.StateSpace
+    response: ct.FrequencyResponseData
+
+    def singular_values_response(self) -> ct.FrequencyResponseData:
+        """The singular values as python-control's response (``control.singular_values_plot``
+        draws it)."""
+        import control as ct
+        return ct.singular_values_response(self.system, self.omega)
 
 
 def frequency_response(op: OperatingPoint, omega=None) -> FrequencyResponse:
@@ -519,6 +548,7 @@ def frequency_response(op: OperatingPoint, omega=None) -> FrequencyResponse:
     >>> fr.singular_values.shape[0], bool(fr.singular_values.max() <= fr.hinf_norm * 1.0001)
     (2, True)
     """
+    import control as ct
     loop = linearize_loop(op)
     T0 = op.robot.T0
     if omega is None:
@@ -526,15 +556,14 @@ def frequency_response(op: OperatingPoint, omega=None) -> FrequencyResponse:
     omega = np.asarray(omega, dtype=float)
     if np.any(omega <= 0) or np.any(omega >= math.pi / T0):
         raise ValueError(f"omega must be in (0, pi/T0) = (0, {math.pi / T0:g}) rad/s")
-    sys = loop.sys
-    sub = ct.ss(sys.A, sys.B[:, DIST], sys.C[POS, :], sys.D[POS, DIST], dt=T0)
+    sub = _disturbance_system(loop, POS)
     resp = ct.frequency_response(sub, omega)
     G = np.asarray(resp.complex).reshape(2, 4, omega.size)
     sv = np.linalg.svd(np.moveaxis(G, -1, 0), compute_uv=False).T
     stable = is_stable(float(np.max(np.abs(np.linalg.eigvals(loop.A)))))
-    h2, hinf = _norms(sys, stable)
+    h2, hinf = _norms(loop.sys, stable)
     return FrequencyResponse(loop=loop, omega=omega, magnitude=np.abs(G), singular_values=sv,
-                             h2_norm=h2, hinf_norm=hinf)
+                             h2_norm=h2, hinf_norm=hinf, system=sub, response=resp)
 
 
 @dataclass(frozen=True, eq=False)
@@ -552,6 +581,9 @@ class TimeResponses:
         The initial deviation from the fixed point.
     initial : ndarray (6, nt)
         Outputs from ``initial_state`` with no input.
+    step_response, initial_response : control.TimeResponseData
+        python-control's responses behind ``step`` and ``initial``, with the signals' names
+        (``.plot()``, ``.to_pandas()``).
     """
 
     loop: LinearLoop
@@ -559,6 +591,8 @@ class TimeResponses:
     step: np.ndarray
     initial_state: np.ndarray
     initial: np.ndarray
+    step_response: ct.TimeResponseData
+    initial_response: ct.TimeResponseData
 
 
 def time_responses(op: OperatingPoint, duration: float = 20.0,
@@ -573,6 +607,7 @@ def time_responses(op: OperatingPoint, duration: float = 20.0,
     >>> tr.step.shape, tr.initial.shape
     ((6, 4, 21), (6, 21))
     """
+    import control as ct
     loop = linearize_loop(op)
     T0 = op.robot.T0
     t = np.arange(int(round(duration / T0)) + 1) * T0
@@ -584,9 +619,9 @@ def time_responses(op: OperatingPoint, duration: float = 20.0,
     if x0.shape != (nz,):
         raise ValueError(f"initial_state must have {nz} entries; got shape {x0.shape}")
     sys = loop.sys
-    dist = ct.ss(sys.A, sys.B[:, DIST], sys.C, sys.D[:, DIST], dt=T0)
-    st = ct.step_response(dist, t)
+    st = ct.step_response(_disturbance_system(loop), t)
     step = np.asarray(st.outputs).reshape(sys.noutputs, 4, t.size)
     ini = ct.initial_response(sys, t, x0)
     return TimeResponses(loop=loop, t=t, step=step, initial_state=x0,
-                         initial=np.asarray(ini.outputs).reshape(sys.noutputs, t.size))
+                         initial=np.asarray(ini.outputs).reshape(sys.noutputs, t.size),
+                         step_response=st, initial_response=ini)

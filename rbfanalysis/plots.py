@@ -15,13 +15,26 @@ from .simulate import SimulationResult
 
 __all__ = ["plot_speeds", "plot_positions", "plot_trajectory", "plot_distance_error",
            "save_figure", "paper_figures", "pareto_figure",
-           "plot_poles", "plot_stability_map", "plot_singular_values", "plot_time_responses"]
+           "plot_poles", "plot_stability_map", "plot_singular_values", "plot_bode",
+           "plot_time_responses", "plot_run"]
 
 
 def _switch_on(ax, res: SimulationResult):
     t_on = res.scenario.t_on
     if res.scenario.controller == "rbf" and t_on > 0:
         ax.axvline(t_on, color="0.5", ls=":", lw=1)
+
+
+def _draw_speeds(axs, res: SimulationResult):
+    for i, (ax, unit, sym) in enumerate(zip(axs, ("m/s", "rad/s"), ("v", "\\omega"))):
+        ax.plot(res.t, res.command[:, i], lw=0.8, label=f"${sym}_{{ref}}$ (command)")
+        ax.plot(res.t, res.v_c[:, i], lw=0.8, ls="--", label=f"${sym}^c_{{ref}}$ (kinematic)")
+        ax.plot(res.t, res.state[:, 3 + i], lw=1.2, label=f"${sym}$ (robot)")
+        ax.set_ylabel(f"[{unit}]")
+        ax.legend(loc="upper right", fontsize=8)
+        _switch_on(ax, res)
+    axs[-1].set_xlabel("t [s]")
+    axs[0].set_title("Speeds of the robot and control actions")
 
 
 def plot_speeds(res: SimulationResult) -> Figure:
@@ -35,23 +48,11 @@ def plot_speeds(res: SimulationResult) -> Figure:
     2
     """
     fig = Figure(figsize=(8, 5.5), constrained_layout=True)
-    axs = fig.subplots(2, 1, sharex=True)
-    for i, (ax, unit, sym) in enumerate(zip(axs, ("m/s", "rad/s"), ("v", "\\omega"))):
-        ax.plot(res.t, res.command[:, i], lw=0.8, label=f"${sym}_{{ref}}$ (command)")
-        ax.plot(res.t, res.v_c[:, i], lw=0.8, ls="--", label=f"${sym}^c_{{ref}}$ (kinematic)")
-        ax.plot(res.t, res.state[:, 3 + i], lw=1.2, label=f"${sym}$ (robot)")
-        ax.set_ylabel(f"[{unit}]")
-        ax.legend(loc="upper right", fontsize=8)
-        _switch_on(ax, res)
-    axs[-1].set_xlabel("t [s]")
-    axs[0].set_title("Speeds of the robot and control actions")
+    _draw_speeds(fig.subplots(2, 1, sharex=True), res)
     return fig
 
 
-def plot_positions(res: SimulationResult) -> Figure:
-    """Fig. 6: references and positions r_x, r_y against time."""
-    fig = Figure(figsize=(8, 5.5), constrained_layout=True)
-    axs = fig.subplots(2, 1, sharex=True)
+def _draw_positions(axs, res: SimulationResult):
     for i, (ax, name) in enumerate(zip(axs, ("r_x", "r_y"))):
         ax.plot(res.t, res.r_ref[:, i], lw=1.0, ls="--", label=f"${name}$ reference")
         ax.plot(res.t, res.state[:, i], lw=1.0, label=f"${name}$ robot")
@@ -60,13 +61,16 @@ def plot_positions(res: SimulationResult) -> Figure:
         _switch_on(ax, res)
     axs[-1].set_xlabel("t [s]")
     axs[0].set_title("References and positions of the robot")
+
+
+def plot_positions(res: SimulationResult) -> Figure:
+    """Fig. 6: references and positions r_x, r_y against time."""
+    fig = Figure(figsize=(8, 5.5), constrained_layout=True)
+    _draw_positions(fig.subplots(2, 1, sharex=True), res)
     return fig
 
 
-def plot_trajectory(res: SimulationResult, without: SimulationResult | None = None) -> Figure:
-    """Fig. 7: the reference and actual xy paths, with the compensator switch-on marked."""
-    fig = Figure(figsize=(6, 6), constrained_layout=True)
-    ax = fig.subplots()
+def _draw_trajectory(ax, res: SimulationResult, without: SimulationResult | None):
     ax.plot(res.r_ref[:, 0], res.r_ref[:, 1], "k--", lw=1.0, label="reference")
     t_on = res.scenario.t_on
     before = res.t < t_on
@@ -83,23 +87,63 @@ def plot_trajectory(res: SimulationResult, without: SimulationResult | None = No
     ax.set_ylabel("$r_y$ [m]")
     ax.legend(loc="upper right", fontsize=8)
     ax.set_title("Reference and actual trajectory")
+
+
+def plot_trajectory(res: SimulationResult, without: SimulationResult | None = None) -> Figure:
+    """Fig. 7: the reference and actual xy paths, with the compensator switch-on marked."""
+    fig = Figure(figsize=(6, 6), constrained_layout=True)
+    _draw_trajectory(fig.subplots(), res, without)
     return fig
 
 
-def plot_distance_error(with_nn: SimulationResult, without_nn: SimulationResult,
-                        log: bool = True) -> Figure:
-    """Fig. 8: the distance error ``||r_ref - r||`` with and without the compensator."""
-    fig = Figure(figsize=(8, 4), constrained_layout=True)
-    ax = fig.subplots()
-    ax.plot(without_nn.t, without_nn.distance, lw=0.8, label="without compensation")
-    ax.plot(with_nn.t, with_nn.distance, lw=0.8, label="with compensation")
+def _draw_distance(ax, with_nn: SimulationResult, without_nn: SimulationResult | None,
+                   log: bool):
+    if without_nn is not None:
+        ax.plot(without_nn.t, without_nn.distance, lw=0.8, label="without compensation")
+    ax.plot(with_nn.t, with_nn.distance, lw=0.8,
+            label="with compensation" if without_nn is not None else "this run")
     _switch_on(ax, with_nn)
     if log:
         ax.set_yscale("log")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("distance error [m]")
     ax.legend(loc="upper right", fontsize=8)
-    ax.set_title("Distance error without and with the compensation controller")
+    ax.set_title("Distance error without and with the compensation controller"
+                 if without_nn is not None else "Distance error")
+
+
+def plot_distance_error(with_nn: SimulationResult, without_nn: SimulationResult,
+                        log: bool = True) -> Figure:
+    """Fig. 8: the distance error ``||r_ref - r||`` with and without the compensator."""
+    fig = Figure(figsize=(8, 4), constrained_layout=True)
+    _draw_distance(fig.subplots(), with_nn, without_nn, log)
+    return fig
+
+
+def plot_run(res: SimulationResult, without: SimulationResult | None = None) -> Figure:
+    """The paper's figures for one run on one page: speeds and commands (Fig. 5), positions
+    (Fig. 6), the path (Fig. 7) and the distance error (Fig. 8, beside the run ``without``
+    the compensator when given). :meth:`rbfanalysis.SimulationResult.plot` draws it.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> fig = rbf.plot_run(rbf.simulate(rbf.Scenario(duration=2.0)))
+    >>> len(fig.axes)
+    6
+    """
+    fig = Figure(figsize=(13, 9), constrained_layout=True)
+    grid = fig.add_gridspec(4, 2, width_ratios=(1.4, 1))
+    speeds = [fig.add_subplot(grid[0, 0])]
+    speeds.append(fig.add_subplot(grid[1, 0], sharex=speeds[0]))
+    positions = [fig.add_subplot(grid[2, 0], sharex=speeds[0])]
+    positions.append(fig.add_subplot(grid[3, 0], sharex=speeds[0]))
+    _draw_speeds(speeds, res)
+    _draw_positions(positions, res)
+    _draw_trajectory(fig.add_subplot(grid[0:2, 1]), res, None)
+    ax = fig.add_subplot(grid[2:4, 1])
+    _draw_distance(ax, res, without, log=True)
+    ax.set_title("Distance error (Fig. 8)")
     return fig
 
 
@@ -168,9 +212,10 @@ def _unit_circle(ax):
 
 
 def plot_poles(analysis, sweep=None) -> Figure:
-    """The cascade poles of a :class:`rbfanalysis.PoleAnalysis` beside the ones the separate
-    design promises (-k_x, -k_y, -k_v, -k_w); with a :class:`rbfanalysis.PoleSweep`, a second
-    panel shows the spectral radius against the swept quantity, forward and backward.
+    """The cascade poles of a :class:`rbfanalysis.PoleAnalysis` (``control.pole_zero_plot``,
+    with the unit circle) beside the ones the separate design promises (-k_x, -k_y, -k_v,
+    -k_w); with a :class:`rbfanalysis.PoleSweep`, a second panel shows the spectral radius
+    against the swept quantity, forward and backward.
 
     Examples
     --------
@@ -179,18 +224,23 @@ def plot_poles(analysis, sweep=None) -> Figure:
     >>> len(fig.axes)
     1
     """
+    import control as ct
     fig = Figure(figsize=(10, 4.8) if sweep is not None else (5.5, 5), constrained_layout=True)
     axs = fig.subplots(1, 2 if sweep is not None else 1, squeeze=False)[0]
     ax = axs[0]
-    _unit_circle(ax)
-    p = np.asarray(analysis.poles)
+    op = analysis.loop.op
+    # the poles alone: the transmission zeros of the 6 x 9 loop are not what this figure shows
+    poles = np.asarray(analysis.poles)
+    data = ct.PoleZeroData(poles, np.array([]), dt=op.robot.T0, sysname="cascade")
+    lim = max(1.15, 1.05 * float(np.max(np.abs(poles))))
+    ct.pole_zero_plot(data, ax=ax, color="tab:red", xlim=(-lim, lim), ylim=(-lim, lim),
+                      title="")
+    _unit_circle(ax)  # python-control draws its z-plane grid only on axes it creates
     ax.plot(analysis.promised.real, np.zeros(analysis.promised.size), "s", mfc="none",
             ms=10, color="tab:green", label="promised (separate design)")
-    ax.plot(p.real, p.imag, "x", ms=9, mew=2, color="tab:red", label="cascade")
     h = analysis.heading_pole
     ax.plot([h.real], [h.imag], "o", mfc="none", ms=14, color="tab:blue",
             label="heading (internal dynamics)")
-    op = analysis.loop.op
     ax.set_title(f"{op.trajectory.kind}, {op.direction}: spectral radius "
                  f"{analysis.spectral_radius:.4f}")
     ax.legend(loc="lower left", fontsize=8)
@@ -247,7 +297,7 @@ def plot_stability_map(smap) -> Figure:
 
 def plot_singular_values(freq) -> Figure:
     """A :class:`rbfanalysis.FrequencyResponse`: singular values from the disturbances to the
-    position error, with the H-infinity norm.
+    position error (``control.singular_values_plot``), with the H-infinity norm.
 
     Examples
     --------
@@ -256,10 +306,12 @@ def plot_singular_values(freq) -> Figure:
     >>> len(fig.axes)
     1
     """
+    import control as ct
     fig = Figure(figsize=(7, 4), constrained_layout=True)
     ax = fig.subplots()
-    for i, sv in enumerate(freq.singular_values):
-        ax.loglog(freq.omega, sv, label=f"$\\sigma_{i + 1}$")
+    cplt = ct.singular_values_plot(freq.singular_values_response(), ax=ax, title="")
+    for i, line in enumerate(cplt.lines.flat[0]):  # one line per singular value
+        line.set_label(f"$\\sigma_{i + 1}$")
     if np.isfinite(freq.hinf_norm):
         ax.axhline(freq.hinf_norm, color="k", ls=":", lw=0.8,
                    label=f"$H_\\infty$ = {freq.hinf_norm:.3g}")
@@ -267,7 +319,28 @@ def plot_singular_values(freq) -> Figure:
     ax.set_ylabel("gain [m per unit disturbance]")
     ax.set_title(f"Disturbances -> position error ($H_2$ = {freq.h2_norm:.3g})")
     ax.legend(fontsize=8)
-    ax.grid(alpha=0.3, which="both")
+    return fig
+
+
+def plot_bode(freq) -> Figure:
+    """A :class:`rbfanalysis.FrequencyResponse` as python-control's Bode plot
+    (``control.bode_plot``): magnitude and phase from each disturbance ``d_rx d_ry d_v d_w``
+    to each position error ``rt_x rt_y``.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> fig = rbf.plot_bode(rbf.frequency_response(rbf.OperatingPoint()))
+    >>> len(fig.axes)
+    16
+    """
+    import control as ct
+    ny, nu = freq.magnitude.shape[:2]
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    fig = Figure(figsize=(12, 8), constrained_layout=True)
+    FigureCanvasAgg(fig)  # bode_plot measures its labels: it needs a canvas with a renderer
+    axs = fig.subplots(2 * ny, nu, sharex=True, squeeze=False)
+    ct.bode_plot(freq.response, ax=axs, title="Disturbances -> position error")
     return fig
 
 

@@ -167,6 +167,43 @@ class SimulationResult:
         lines += [",".join(f"{v:.10g}" for v in row) for row in data]
         return "\n".join(lines) + "\n"
 
+    def to_response(self):
+        """The run as python-control's ``TimeResponseData`` (``.plot()``, ``.to_pandas()``):
+        states ``r_x r_y psi v w`` (true), inputs the reference ``r_xref r_yref``, outputs
+        ``v_c w_c`` (7), ``v_d w_d`` (17), ``v_N w_N`` (21), ``v_ref w_ref`` (the controller's
+        command) and ``v_cmd w_cmd`` (after the robot's limits), ``rt_x rt_y``, ``distance``.
+
+        Examples
+        --------
+        >>> import rbfanalysis as rbf
+        >>> resp = rbf.simulate(rbf.Scenario(duration=2.0)).to_response()
+        >>> resp.outputs.shape, resp.output_labels[-3:], resp.state_labels[0]
+        ((13, 20), ['rt_x', 'rt_y', 'distance'], 'r_x')
+        """
+        import control as ct
+        pairs = (("v_c", "c"), ("v_d", "d"), ("v_N", "N"), ("v_ref", "ref"),
+                 ("command", "cmd"))
+        outputs = np.vstack([getattr(self, name).T for name, _ in pairs]
+                            + [self.r_tilde.T, self.distance[None, :]])
+        labels = [f"{ch}_{sfx}" for _, sfx in pairs for ch in ("v", "w")]
+        return ct.TimeResponseData(
+            self.t, outputs, states=self.state.T, inputs=self.r_ref.T,
+            output_labels=labels + ["rt_x", "rt_y", "distance"],
+            state_labels=["r_x", "r_y", "psi", "v", "w"], input_labels=["r_xref", "r_yref"],
+            title=f"{self.scenario.controller} controller, {self.scenario.trajectory.kind}",
+            sysname="rbfanalysis.simulate")
+
+    def plot(self, without: SimulationResult | None = None):
+        """The paper's figures for this run (Figs. 5-8 on one page, with the run ``without``
+        the compensator in Fig. 8 when given): :func:`rbfanalysis.plot_run`.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        from .plots import plot_run
+        return plot_run(self, without)
+
 
 def _check_divergence(scenario, Y):
     """Raise DivergenceError at the first bad sample of a full result."""
