@@ -38,7 +38,7 @@ from ._layout import controller_state_layout
 from ._loop import pack_controller, unpack_controller
 from .controllers import SWITCH_TOL, controller_step
 from .disturbances import Disturbances
-from .export import controller_initial_state, design_scenario
+from .export import design_scenario
 from .params import RobotParams
 from .trajectories import Trajectory
 

@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -47,6 +48,9 @@ from ._cascade import (
 )
 from .symbolic.loop import INPUT_NAMES, OUTPUT_NAMES
 from .trajectories import Trajectory, circle
+
+if TYPE_CHECKING:  # annotations only: control is imported where it is used
+    import control as ct
 
 __all__ = [
     "DIRECTIONS",
