@@ -17,6 +17,7 @@ from .scenario import *  # noqa: F401,F403
 from .simulate import *  # noqa: F401,F403
 from .experiment import *  # noqa: F401,F403
 from .linear import *  # noqa: F401,F403
+from .responses import *  # noqa: F401,F403
 from .robustness import *  # noqa: F401,F403
 from .synthesis import *  # noqa: F401,F403
 from .falsification import *  # noqa: F401,F403
@@ -29,8 +30,8 @@ from .iosys import *  # noqa: F401,F403
 __version__ = "0.2.0"
 
 PUBLIC_MODULES = ("params", "disturbances", "plant", "trajectories", "compensator", "controllers",
-                  "scenario", "simulate", "experiment", "linear", "robustness", "synthesis",
-                  "falsification", "validate", "paper", "plots", "export", "iosys")
+                  "scenario", "simulate", "experiment", "linear", "responses", "robustness",
+                  "synthesis", "falsification", "validate", "paper", "plots", "export", "iosys")
 """The modules whose ``__all__`` make up the package's API (the names above, star-imported)."""
 
 __all__ = ["symbolic", "PUBLIC_MODULES", "__version__"] + [

@@ -23,8 +23,8 @@ Independent checks (tests): :func:`closed_loop_nlsys` builds the same loop from 
 Sweeps over many loops (uncertainty sets, stability maps) and the Floquet multipliers of
 periodic references are in :mod:`rbfanalysis.robustness`.
 
-Results carry python-control's own objects where it has them (``StateSpace``,
-``FrequencyResponseData``, ``TimeResponseData``, with the signals' names). ``control`` is
+Frequency and time responses of the same loop are in :mod:`rbfanalysis.responses`. Results
+carry python-control's own objects (``StateSpace`` with the signals' names). ``control`` is
 imported inside the functions that use it: ``import rbfanalysis`` stays fast without it.
 """
 
@@ -59,15 +59,13 @@ __all__ = [
     "LinearLoop",
     "PoleAnalysis",
     "PoleSweep",
-    "FrequencyResponse",
-    "TimeResponses",
     "promised_poles",
     "linearize_loop",
     "closed_loop_nlsys",
     "analyze",
     "pole_sweep",
-    "frequency_response",
-    "time_responses",
+    "disturbance_system",
+    "disturbance_norms",
 ]
 
 DIRECTIONS = ("forward", "backward")
@@ -332,12 +330,40 @@ def promised_poles(gains: Gains, tanh_sign: int = 1) -> np.ndarray:
     return np.array([-tanh_sign * gains.k_x, -tanh_sign * gains.k_y, -gains.k_v, -gains.k_w])
 
 
-def _norms(sys: ct.StateSpace, stable: bool) -> tuple[float, float]:
-    """H2 and H-infinity norms from the disturbances to the position error."""
+def disturbance_system(loop: LinearLoop, position: bool = False) -> ct.StateSpace:
+    """The linearized loop from the disturbances ``d_rx d_ry d_v d_w`` of (1)-(2) to all its
+    outputs, or (``position``) to the position error ``rt_x rt_y`` only; named, dt = T0.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> sub = rbf.disturbance_system(rbf.linearize_loop(rbf.OperatingPoint()), position=True)
+    >>> sub.input_labels, sub.output_labels
+    (['d_rx', 'd_ry', 'd_v', 'd_w'], ['rt_x', 'rt_y'])
+    """
     import control as ct
-    if not stable:
+    sys = loop.sys
+    out = POS if position else slice(None)
+    return ct.ss(sys.A, sys.B[:, DIST], sys.C[out, :], sys.D[out, DIST], dt=sys.dt,
+                 states=sys.state_labels, inputs=sys.input_labels[DIST],
+                 outputs=sys.output_labels[out], name=f"{sys.name}_disturbances")
+
+
+def disturbance_norms(loop: LinearLoop) -> tuple[float, float]:
+    """H2 and H-infinity norms from the disturbances to the position error (both infinite when
+    the loop is unstable).
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> h2, hinf = rbf.disturbance_norms(rbf.linearize_loop(rbf.OperatingPoint()))
+    >>> bool(0 < h2 < hinf)
+    True
+    """
+    import control as ct
+    if not is_stable(float(np.max(np.abs(np.linalg.eigvals(loop.A))))):
         return math.inf, math.inf
-    sub = ct.ss(sys.A, sys.B[:, DIST], sys.C[POS, :], sys.D[POS, DIST], dt=sys.dt)
+    sub = disturbance_system(loop, position=True)
     with warnings.catch_warnings():
         # near the stability boundary python-control warns that the value "may be uncertain"
         warnings.filterwarnings("ignore", message="Poles close to, or on, the complex unit circle")
@@ -416,7 +442,7 @@ def analyze(op: OperatingPoint) -> PoleAnalysis:
     poles = np.asarray(poles)[order]
     radius = float(np.max(np.abs(poles)))
     stable = is_stable(radius)
-    h2, hinf = _norms(loop.sys, stable)
+    h2, hinf = disturbance_norms(loop)
     return PoleAnalysis(loop=loop, poles=poles, natural_frequency=np.asarray(wn)[order],
                         damping=np.asarray(zeta)[order], spectral_radius=radius, stable=stable,
                         promised=promised_poles(op.gains, op.tanh_sign), h2_norm=h2,
@@ -493,139 +519,3 @@ def pole_sweep(op: OperatingPoint, parameter: str, values) -> PoleSweep:
         radius[direction] = np.max(np.abs(p), axis=1)
     return PoleSweep(op=op, parameter=parameter, values=values, poles=poles,
                      spectral_radius=radius)
-
-
-def _disturbance_system(loop: LinearLoop, outputs=slice(None)) -> ct.StateSpace:
-    """The loop from the disturbances ``d_rx d_ry d_v d_w`` to ``outputs``, named."""
-    import control as ct
-    sys = loop.sys
-    return ct.ss(sys.A, sys.B[:, DIST], sys.C[outputs, :], sys.D[outputs, DIST], dt=sys.dt,
-                 states=sys.state_labels, inputs=sys.input_labels[DIST],
-                 outputs=sys.output_labels[outputs], name=f"{sys.name}_disturbances")
-
-
-@dataclass(frozen=True, eq=False)
-class FrequencyResponse:
-    """Disturbances -> position error over frequency.
-
-    Attributes
-    ----------
-    loop : LinearLoop
-    omega : ndarray (nf,)
-        Frequencies, rad/s (below the Nyquist frequency pi / T0).
-    magnitude : ndarray (2, 4, nf)
-        ``|G_ij(e^{j omega T0})|`` from ``d_rx, d_ry, d_v, d_w`` to ``rt_x, rt_y``, m per (m/s)
-        or per (m/s^2).
-    singular_values : ndarray (2, nf)
-        Of the 2 x 4 matrix at each frequency, decreasing.
-    h2_norm, hinf_norm : float
-    system : control.StateSpace
-        The 2 x 4 subsystem (inputs ``d_rx d_ry d_v d_w``, outputs ``rt_x rt_y``, dt = T0).
-    response : control.FrequencyResponseData
-        python-control's response of ``system`` at ``omega``, with the signals' names (for
-        ``control.bode_plot``; ``response.magnitude`` is ``magnitude``).
-    """
-
-    loop: LinearLoop
-    omega: np.ndarray
-    magnitude: np.ndarray
-    singular_values: np.ndarray
-    h2_norm: float
-    hinf_norm: float
-    system: ct.StateSpace
-    response: ct.FrequencyResponseData
-
-    def singular_values_response(self) -> ct.FrequencyResponseData:
-        """The singular values as python-control's response (``control.singular_values_plot``
-        draws it)."""
-        import control as ct
-        return ct.singular_values_response(self.system, self.omega)
-
-
-def frequency_response(op: OperatingPoint, omega=None) -> FrequencyResponse:
-    """Frequency response and singular values from the disturbances to the position error.
-
-    Examples
-    --------
-    >>> import rbfanalysis as rbf
-    >>> fr = rbf.frequency_response(rbf.OperatingPoint())
-    >>> fr.singular_values.shape[0], bool(fr.singular_values.max() <= fr.hinf_norm * 1.0001)
-    (2, True)
-    """
-    import control as ct
-    loop = linearize_loop(op)
-    T0 = op.robot.T0
-    if omega is None:
-        omega = np.logspace(-3, math.log10(math.pi / T0), 300)[:-1]
-    omega = np.asarray(omega, dtype=float)
-    if np.any(omega <= 0) or np.any(omega >= math.pi / T0):
-        raise ValueError(f"omega must be in (0, pi/T0) = (0, {math.pi / T0:g}) rad/s")
-    sub = _disturbance_system(loop, POS)
-    resp = ct.frequency_response(sub, omega)
-    G = np.asarray(resp.complex).reshape(2, 4, omega.size)
-    sv = np.linalg.svd(np.moveaxis(G, -1, 0), compute_uv=False).T
-    stable = is_stable(float(np.max(np.abs(np.linalg.eigvals(loop.A)))))
-    h2, hinf = _norms(loop.sys, stable)
-    return FrequencyResponse(loop=loop, omega=omega, magnitude=np.abs(G), singular_values=sv,
-                             h2_norm=h2, hinf_norm=hinf, system=sub, response=resp)
-
-
-@dataclass(frozen=True, eq=False)
-class TimeResponses:
-    """Step responses (disturbances -> outputs) and the response to an initial error.
-
-    Attributes
-    ----------
-    loop : LinearLoop
-    t : ndarray (nt,)
-        s.
-    step : ndarray (6, 4, nt)
-        Outputs for a unit step of each disturbance ``d_rx, d_ry, d_v, d_w``.
-    initial_state : ndarray (nz,)
-        The initial deviation from the fixed point.
-    initial : ndarray (6, nt)
-        Outputs from ``initial_state`` with no input.
-    step_response, initial_response : control.TimeResponseData
-        python-control's responses behind ``step`` and ``initial``, with the signals' names
-        (``.plot()``, ``.to_pandas()``).
-    """
-
-    loop: LinearLoop
-    t: np.ndarray
-    step: np.ndarray
-    initial_state: np.ndarray
-    initial: np.ndarray
-    step_response: ct.TimeResponseData
-    initial_response: ct.TimeResponseData
-
-
-def time_responses(op: OperatingPoint, duration: float = 20.0,
-                   initial_state=None) -> TimeResponses:
-    """Step and initial-condition responses of the linearized loop (``control.step_response``,
-    ``control.initial_response``). Default initial deviation: 5 cm in r_x and 0.1 rad in psi.
-
-    Examples
-    --------
-    >>> import rbfanalysis as rbf
-    >>> tr = rbf.time_responses(rbf.OperatingPoint(), duration=2.0)
-    >>> tr.step.shape, tr.initial.shape
-    ((6, 4, 21), (6, 21))
-    """
-    import control as ct
-    loop = linearize_loop(op)
-    T0 = op.robot.T0
-    t = np.arange(int(round(duration / T0)) + 1) * T0
-    nz = loop.sys.nstates
-    if initial_state is None:
-        initial_state = np.zeros(nz)
-        initial_state[0], initial_state[2] = 0.05, 0.1
-    x0 = np.asarray(initial_state, dtype=float)
-    if x0.shape != (nz,):
-        raise ValueError(f"initial_state must have {nz} entries; got shape {x0.shape}")
-    sys = loop.sys
-    st = ct.step_response(_disturbance_system(loop), t)
-    step = np.asarray(st.outputs).reshape(sys.noutputs, 4, t.size)
-    ini = ct.initial_response(sys, t, x0)
-    return TimeResponses(loop=loop, t=t, step=step, initial_state=x0,
-                         initial=np.asarray(ini.outputs).reshape(sys.noutputs, t.size),
-                         step_response=st, initial_response=ini)

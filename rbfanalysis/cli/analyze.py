@@ -12,7 +12,8 @@ __all__ = ["add_parser", "run"]
 
 def run(args) -> int:
     from ..disturbances import Disturbances, Payload
-    from ..linear import OperatingPoint, analyze, frequency_response, pole_sweep, time_responses
+    from ..linear import OperatingPoint, analyze, pole_sweep
+    from ..responses import frequency_response, time_responses
     from ..robustness import floquet, stability_map, uncertainty_sweep
     from ..params import PIONEER_2DX
     from ..trajectories import circle, line, setpoint
