@@ -66,6 +66,16 @@ def design_scenario(design) -> Scenario:
     ValueError
         If ``design`` is neither (for example a ``GainDesign`` of a version without
         ``scenario()``).
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> rbf.design_scenario(rbf.paper_scenario()).t_on
+    83.0
+    >>> rbf.design_scenario(rbf.PAPER_GAINS)
+    Traceback (most recent call last):
+    ...
+    ValueError: design must be a Scenario or have a scenario() method returning one; got Gains without scenario()
     """
     if isinstance(design, Scenario):
         return design
@@ -196,7 +206,9 @@ class CExport:
         return [str(Path(self.directory) / f) for f in self.files]
 
     def to_dict(self) -> dict:
-        """The JSON payload of ``rbfanalysis export``."""
+        """The JSON payload of ``rbfanalysis export``: the folder, the files, the step
+        function's name, the build command, the compiler flags and the settings (an infinite
+        bound becomes null in the command's strict JSON)."""
         return {"directory": self.directory, "files": self.paths, "function": STEP_FUNCTION,
                 "build": f"make -C {self.directory}", "cflags": list(CFLAGS),
                 "settings": self.settings}

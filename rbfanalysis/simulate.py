@@ -200,6 +200,13 @@ class SimulationResult:
         Returns
         -------
         matplotlib.figure.Figure
+
+        Examples
+        --------
+        >>> import rbfanalysis as rbf
+        >>> fig = rbf.simulate(rbf.Scenario(duration=2.0)).plot()
+        >>> len(fig.axes)
+        6
         """
         from .plots import plot_run
         return plot_run(self, without)

@@ -45,6 +45,8 @@ SETTINGS = {
     # another structure (no v_N history: t_a = 1), a dead zone, the printed (drifting) law
     "printed_M4": _paper(update_law="printed",
                          gains=replace(rbf.PAPER_GAINS, M=4, t_a=1, t_b=3, epsilon=1e-3)),
+    # the nominal inverse dynamics alone: the network is compiled in but never acts
+    "inverse_dynamics": _paper(controller="inverse_dynamics"),
 }
 
 
@@ -79,7 +81,10 @@ def test_compiled_export_matches_the_python_controller(name, tmp_path):
     res = rbf.simulate(sc)
     # the comparison must exercise the compensator: on, adapting, and (projection) bounded
     on = res.t >= sc.t_on
-    assert np.abs(res.v_N[on]).max() > 1e-4 and res.adapted.sum() > 100
+    if sc.controller == "rbf":
+        assert np.abs(res.v_N[on]).max() > 1e-4 and res.adapted.sum() > 100
+    else:
+        assert not res.v_N.any() and not res.adapted.any()
     assert np.all(res.v_N[~on] == 0.0)
     if sc.update_law == "projection":
         w = np.linalg.norm(res.weights, axis=0)
