@@ -1,4 +1,5 @@
-"""The C text of :func:`rbfanalysis.export_c`: the interface around CasADi's generated step.
+"""The C text of :func:`rbfanalysis.export_c`: the interface around the generated step of (7),
+(14)-(17), (19)-(26).
 
 The header ``rbf_controller.h`` (the design's settings as comments and macros, the state struct
 in the order of :func:`rbfanalysis._layout.controller_state_layout`, ``rbf_init`` and
@@ -154,7 +155,7 @@ typedef struct {{
 void rbf_init(rbf_state *s);
 
 /* One sample: v_ref from y and r_ref; advances s. Returns RBF_OK, or an RBF_ERR_ code with s
- * unchanged and v_ref = [0, 0]. */
+ * unchanged and v_ref = [0, 0] (signals, when given, then hold the failed step's values). */
 int rbf_step(rbf_state *s, const double y[5], const double r_ref[6], double v_ref[2],
              rbf_signals *signals);
 

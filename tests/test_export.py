@@ -108,6 +108,10 @@ def test_plain_make_builds_the_example_with_the_strict_flags(tmp_path):
     bad = subprocess.run([str(tmp_path / "rbf_example")], input="1 2 3\n", capture_output=True,
                          text=True, timeout=10)
     assert bad.returncode == 2 and "expected 11 numbers" in bad.stderr
+    # a non-finite measurement is a numerical failure, reported, with no command written
+    nan = subprocess.run([str(tmp_path / "rbf_example")], input="nan" + " 0" * 10 + "\n",
+                         capture_output=True, text=True, timeout=10)
+    assert nan.returncode == 1 and "failed (code 1)" in nan.stderr and nan.stdout == ""
 
 
 @needs_gcc
