@@ -8,7 +8,7 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "rbfanalysis"
 NUMERIC = ["plant", "controllers", "trajectories", "disturbances", "simulate", "experiment",
-           "export", "iosys"]
+           "export", "iosys", "_csource"]
 SYMBOLIC = sorted(p.stem for p in (PACKAGE / "symbolic").glob("*.py"))
 
 
