@@ -17,6 +17,7 @@ from .scenario import *  # noqa: F401,F403
 from .simulate import *  # noqa: F401,F403
 from .experiment import *  # noqa: F401,F403
 from .linear import *  # noqa: F401,F403
+from .responses import *  # noqa: F401,F403
 from .robustness import *  # noqa: F401,F403
 from .spec import *  # noqa: F401,F403
 from .certificate import *  # noqa: F401,F403
@@ -26,13 +27,15 @@ from .montecarlo import *  # noqa: F401,F403
 from .validate import *  # noqa: F401,F403
 from .paper import *  # noqa: F401,F403
 from .plots import *  # noqa: F401,F403
+from .export import *  # noqa: F401,F403
+from .iosys import *  # noqa: F401,F403
 
 __version__ = "0.2.0"
 
 PUBLIC_MODULES = ("params", "disturbances", "plant", "trajectories", "compensator", "controllers",
-                  "scenario", "simulate", "experiment", "linear", "robustness", "spec",
-                  "certificate", "synthesis",
-                  "falsification", "montecarlo", "validate", "paper", "plots")
+                  "scenario", "simulate", "experiment", "linear", "responses", "robustness",
+                  "spec", "certificate", "synthesis", "falsification", "montecarlo", "validate",
+                  "paper", "plots", "export", "iosys")
 """The modules whose ``__all__`` make up the package's API (the names above, star-imported)."""
 
 __all__ = ["symbolic", "PUBLIC_MODULES", "__version__"] + [

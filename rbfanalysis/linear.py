@@ -22,6 +22,10 @@ Independent checks (tests): :func:`closed_loop_nlsys` builds the same loop from 
 
 Sweeps over many loops (uncertainty sets, stability maps) and the Floquet multipliers of
 periodic references are in :mod:`rbfanalysis.robustness`.
+
+Frequency and time responses of the same loop are in :mod:`rbfanalysis.responses`. Results
+carry python-control's own objects (``StateSpace`` with the signals' names). ``control`` is
+imported inside the functions that use it: ``import rbfanalysis`` stays fast without it.
 """
 
 from __future__ import annotations
@@ -29,8 +33,8 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
-import control as ct
 import numpy as np
 
 from .compensator import rbf_activation, rbf_output
@@ -45,6 +49,9 @@ from ._cascade import (
 from .symbolic.loop import INPUT_NAMES, OUTPUT_NAMES
 from .trajectories import Trajectory, circle
 
+if TYPE_CHECKING:  # annotations only: control is imported where it is used
+    import control as ct
+
 __all__ = [
     "DIRECTIONS",
     "FrozenCompensator",
@@ -52,15 +59,13 @@ __all__ = [
     "LinearLoop",
     "PoleAnalysis",
     "PoleSweep",
-    "FrequencyResponse",
-    "TimeResponses",
     "promised_poles",
     "linearize_loop",
     "closed_loop_nlsys",
     "analyze",
     "pole_sweep",
-    "frequency_response",
-    "time_responses",
+    "disturbance_system",
+    "disturbance_norms",
 ]
 
 DIRECTIONS = ("forward", "backward")
@@ -233,6 +238,7 @@ def linearize_loop(op: OperatingPoint) -> LinearLoop:
     >>> lin.sys.input_labels[:4]
     ['d_rx', 'd_ry', 'd_v', 'd_w']
     """
+    import control as ct
     params = loop_params(op)
     z, ok = fixed_points(op, params, 1)
     if not ok[0]:
@@ -265,6 +271,7 @@ def closed_loop_nlsys(op: OperatingPoint) -> ct.NonlinearIOSystem:
     >>> lin.state_labels == rbf.linearize_loop(op).sys.state_labels
     True
     """
+    import control as ct
     robot, g, true = op.robot, op.gains, op.true_robot
     kin = KinematicController(robot, g, tanh_sign=op.tanh_sign)
     dyn = InverseDynamicsController(robot, g)
@@ -332,11 +339,40 @@ def promised_poles(gains: Gains, tanh_sign: int = 1) -> np.ndarray:
     return np.array([-tanh_sign * gains.k_x, -tanh_sign * gains.k_y, -gains.k_v, -gains.k_w])
 
 
-def _norms(sys: ct.StateSpace, stable: bool) -> tuple[float, float]:
-    """H2 and H-infinity norms from the disturbances to the position error."""
-    if not stable:
+def disturbance_system(loop: LinearLoop, position: bool = False) -> ct.StateSpace:
+    """The linearized loop from the disturbances ``d_rx d_ry d_v d_w`` of (1)-(2) to all its
+    outputs, or (``position``) to the position error ``rt_x rt_y`` only; named, dt = T0.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> sub = rbf.disturbance_system(rbf.linearize_loop(rbf.OperatingPoint()), position=True)
+    >>> sub.input_labels, sub.output_labels
+    (['d_rx', 'd_ry', 'd_v', 'd_w'], ['rt_x', 'rt_y'])
+    """
+    import control as ct
+    sys = loop.sys
+    out = POS if position else slice(None)
+    return ct.ss(sys.A, sys.B[:, DIST], sys.C[out, :], sys.D[out, DIST], dt=sys.dt,
+                 states=sys.state_labels, inputs=sys.input_labels[DIST],
+                 outputs=sys.output_labels[out], name=f"{sys.name}_disturbances")
+
+
+def disturbance_norms(loop: LinearLoop) -> tuple[float, float]:
+    """H2 and H-infinity norms from the disturbances to the position error (both infinite when
+    the loop is unstable).
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> h2, hinf = rbf.disturbance_norms(rbf.linearize_loop(rbf.OperatingPoint()))
+    >>> bool(0 < h2 < hinf)
+    True
+    """
+    import control as ct
+    if not is_stable(float(np.max(np.abs(np.linalg.eigvals(loop.A))))):
         return math.inf, math.inf
-    sub = ct.ss(sys.A, sys.B[:, DIST], sys.C[POS, :], sys.D[POS, DIST], dt=sys.dt)
+    sub = disturbance_system(loop, position=True)
     with warnings.catch_warnings():
         # near the stability boundary python-control warns that the value "may be uncertain"
         warnings.filterwarnings("ignore", message="Poles close to, or on, the complex unit circle")
@@ -407,6 +443,7 @@ def analyze(op: OperatingPoint) -> PoleAnalysis:
     >>> res.promised.round(4).tolist()
     [-0.5, -0.5, -0.5, -0.4557]
     """
+    import control as ct
     loop = linearize_loop(op)
     with np.errstate(divide="ignore", invalid="ignore"):  # a pole at z = 1 has wn = 0
         wn, zeta, poles = ct.damp(loop.sys, doprint=False)
@@ -414,7 +451,7 @@ def analyze(op: OperatingPoint) -> PoleAnalysis:
     poles = np.asarray(poles)[order]
     radius = float(np.max(np.abs(poles)))
     stable = is_stable(radius)
-    h2, hinf = _norms(loop.sys, stable)
+    h2, hinf = disturbance_norms(loop)
     return PoleAnalysis(loop=loop, poles=poles, natural_frequency=np.asarray(wn)[order],
                         damping=np.asarray(zeta)[order], spectral_radius=radius, stable=stable,
                         promised=promised_poles(op.gains, op.tanh_sign), h2_norm=h2,
@@ -491,111 +528,3 @@ def pole_sweep(op: OperatingPoint, parameter: str, values) -> PoleSweep:
         radius[direction] = np.max(np.abs(p), axis=1)
     return PoleSweep(op=op, parameter=parameter, values=values, poles=poles,
                      spectral_radius=radius)
-
-
-@dataclass(frozen=True, eq=False)
-class FrequencyResponse:
-    """Disturbances -> position error over frequency.
-
-    Attributes
-    ----------
-    loop : LinearLoop
-    omega : ndarray (nf,)
-        Frequencies, rad/s (below the Nyquist frequency pi / T0).
-    magnitude : ndarray (2, 4, nf)
-        ``|G_ij(e^{j omega T0})|`` from ``d_rx, d_ry, d_v, d_w`` to ``rt_x, rt_y``, m per (m/s)
-        or per (m/s^2).
-    singular_values : ndarray (2, nf)
-        Of the 2 x 4 matrix at each frequency, decreasing.
-    h2_norm, hinf_norm : float
-    """
-
-    loop: LinearLoop
-    omega: np.ndarray
-    magnitude: np.ndarray
-    singular_values: np.ndarray
-    h2_norm: float
-    hinf_norm: float
-
-
-def frequency_response(op: OperatingPoint, omega=None) -> FrequencyResponse:
-    """Frequency response and singular values from the disturbances to the position error.
-
-    Examples
-    --------
-    >>> import rbfanalysis as rbf
-    >>> fr = rbf.frequency_response(rbf.OperatingPoint())
-    >>> fr.singular_values.shape[0], bool(fr.singular_values.max() <= fr.hinf_norm * 1.0001)
-    (2, True)
-    """
-    loop = linearize_loop(op)
-    T0 = op.robot.T0
-    if omega is None:
-        omega = np.logspace(-3, math.log10(math.pi / T0), 300)[:-1]
-    omega = np.asarray(omega, dtype=float)
-    if np.any(omega <= 0) or np.any(omega >= math.pi / T0):
-        raise ValueError(f"omega must be in (0, pi/T0) = (0, {math.pi / T0:g}) rad/s")
-    sys = loop.sys
-    sub = ct.ss(sys.A, sys.B[:, DIST], sys.C[POS, :], sys.D[POS, DIST], dt=T0)
-    resp = ct.frequency_response(sub, omega)
-    G = np.asarray(resp.complex).reshape(2, 4, omega.size)
-    sv = np.linalg.svd(np.moveaxis(G, -1, 0), compute_uv=False).T
-    stable = is_stable(float(np.max(np.abs(np.linalg.eigvals(loop.A)))))
-    h2, hinf = _norms(sys, stable)
-    return FrequencyResponse(loop=loop, omega=omega, magnitude=np.abs(G), singular_values=sv,
-                             h2_norm=h2, hinf_norm=hinf)
-
-
-@dataclass(frozen=True, eq=False)
-class TimeResponses:
-    """Step responses (disturbances -> outputs) and the response to an initial error.
-
-    Attributes
-    ----------
-    loop : LinearLoop
-    t : ndarray (nt,)
-        s.
-    step : ndarray (6, 4, nt)
-        Outputs for a unit step of each disturbance ``d_rx, d_ry, d_v, d_w``.
-    initial_state : ndarray (nz,)
-        The initial deviation from the fixed point.
-    initial : ndarray (6, nt)
-        Outputs from ``initial_state`` with no input.
-    """
-
-    loop: LinearLoop
-    t: np.ndarray
-    step: np.ndarray
-    initial_state: np.ndarray
-    initial: np.ndarray
-
-
-def time_responses(op: OperatingPoint, duration: float = 20.0,
-                   initial_state=None) -> TimeResponses:
-    """Step and initial-condition responses of the linearized loop (``control.step_response``,
-    ``control.initial_response``). Default initial deviation: 5 cm in r_x and 0.1 rad in psi.
-
-    Examples
-    --------
-    >>> import rbfanalysis as rbf
-    >>> tr = rbf.time_responses(rbf.OperatingPoint(), duration=2.0)
-    >>> tr.step.shape, tr.initial.shape
-    ((6, 4, 21), (6, 21))
-    """
-    loop = linearize_loop(op)
-    T0 = op.robot.T0
-    t = np.arange(int(round(duration / T0)) + 1) * T0
-    nz = loop.sys.nstates
-    if initial_state is None:
-        initial_state = np.zeros(nz)
-        initial_state[0], initial_state[2] = 0.05, 0.1
-    x0 = np.asarray(initial_state, dtype=float)
-    if x0.shape != (nz,):
-        raise ValueError(f"initial_state must have {nz} entries; got shape {x0.shape}")
-    sys = loop.sys
-    dist = ct.ss(sys.A, sys.B[:, DIST], sys.C, sys.D[:, DIST], dt=T0)
-    st = ct.step_response(dist, t)
-    step = np.asarray(st.outputs).reshape(sys.noutputs, 4, t.size)
-    ini = ct.initial_response(sys, t, x0)
-    return TimeResponses(loop=loop, t=t, step=step, initial_state=x0,
-                         initial=np.asarray(ini.outputs).reshape(sys.noutputs, t.size))
