@@ -12,6 +12,7 @@ from .disturbances import *  # noqa: F401,F403
 from .plant import *  # noqa: F401,F403
 from .trajectories import *  # noqa: F401,F403
 from .compensator import *  # noqa: F401,F403
+from .adaptive import *  # noqa: F401,F403
 from .controllers import *  # noqa: F401,F403
 from .scenario import *  # noqa: F401,F403
 from .simulate import *  # noqa: F401,F403
@@ -28,7 +29,7 @@ __version__ = "0.2.0"
 
 PUBLIC_MODULES = ("params", "disturbances", "plant", "trajectories", "compensator", "controllers",
                   "scenario", "simulate", "experiment", "linear", "robustness", "synthesis",
-                  "falsification", "validate", "paper", "plots")
+                  "falsification", "validate", "paper", "plots", "adaptive")
 """The modules whose ``__all__`` make up the package's API (the names above, star-imported)."""
 
 __all__ = ["symbolic", "PUBLIC_MODULES", "__version__"] + [

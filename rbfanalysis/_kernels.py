@@ -7,8 +7,10 @@ export of :mod:`rbfanalysis.export` execute one implementation. Arguments are li
 
 Implements the plant (1)-(2) and its Euler step (4)-(5) (with the slip and friction of
 :mod:`rbfanalysis.disturbances`), the kinematic law (7), the causal pose prediction behind
-``v^c(k+1)`` of (15) and (19), and the inverse dynamics (14)-(17) on the nominal Omega; the RBF
-compensator's arithmetic is in :mod:`rbfanalysis.compensator`.
+``v^c(k+1)`` of (15) and (19), the velocity target sigma (16), the discrete parameters Omega (6)
+of a theta, and the inverse dynamics (14)-(17) on a model Omega; the RBF compensator's arithmetic
+is in :mod:`rbfanalysis.compensator`, the adaptive estimate of theta in
+:mod:`rbfanalysis.adaptive`.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import numpy as np
 __all__ = [
     "NumpyOps", "CasadiOps", "NUMPY", "casadi_ops", "FIDELITIES",
     "plant_rhs", "plant_step", "kinematic_law", "predict_pose", "inverse_dynamics",
-    "saturate", "world_slip", "nominal_velocity_step",
+    "saturate", "world_slip", "nominal_velocity_step", "velocity_target", "omega_of_theta",
 ]
 
 FIDELITIES = ("euler", "continuous", "kinematic")
@@ -184,14 +186,26 @@ def predict_pose(xp, r, psi, v, w, a, T0):
     return [r[0] + T0 * (v * c - a * w * sn), r[1] + T0 * (v * sn + a * w * c)], psi + T0 * w
 
 
+def velocity_target(vc_next, e, k_v, k_w):
+    """Eq. (16): ``sigma = v_c(k+1) + K e(k)``, the velocity the inverse dynamics aims at for
+    k+1."""
+    return [vc_next[0] + k_v * e[0], vc_next[1] + k_w * e[1]]
+
+
 def inverse_dynamics(vc_next, e, v, w, Omega, k_v, k_w):
-    """Eqs. (14)-(17) on the nominal Omega: ``sigma = v_c(k+1) + K e`` and
+    """Eqs. (14)-(17) on the model Omega: ``sigma = v_c(k+1) + K e`` and
     ``v_d = Omega1 sigma1 - Omega3 w^2 - Omega4 v``, ``w_d = Omega2 sigma2 + Omega5 v w -
     Omega6 w`` (the consistent signs; the printed (10) has the Omega4, Omega6 terms wrong)."""
-    s1 = vc_next[0] + k_v * e[0]
-    s2 = vc_next[1] + k_w * e[1]
+    s1, s2 = velocity_target(vc_next, e, k_v, k_w)
     return [Omega[0] * s1 - Omega[2] * w * w - Omega[3] * v,
             Omega[1] * s2 + Omega[4] * v * w - Omega[5] * w]
+
+
+def omega_of_theta(theta, T0):
+    """Eq. (6) with the sign of Omega_5 corrected, on a list of scalars (floats or SX):
+    ``(th1/T0, th2/T0, th3, th1/T0 - th4, th5, th2/T0 - th6)``."""
+    t1, t2, t3, t4, t5, t6 = theta
+    return [t1 / T0, t2 / T0, t3, t1 / T0 - t4, t5, t2 / T0 - t6]
 
 
 def nominal_velocity_step(v, w, u, Omega):

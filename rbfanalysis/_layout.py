@@ -116,6 +116,10 @@ PARAMS = Layout((
     ("centre_bound", 2),
     # the accumulated metrics: the first sample counted
     ("acc_start", 1),
+    # the adaptive dynamic compensation (rbfanalysis.adaptive): on/off, gains, leakage (1/s),
+    # the box of the estimate and the nominal theta (initial estimate, leakage prior)
+    ("use_adaptive", 1), ("gamma", 6), ("leakage", 1), ("theta_min", 6), ("theta_max", 6),
+    ("theta_0", 6),
 ))
 """Numeric parameters of one run (what may differ between the scenarios of a batch)."""
 
@@ -126,7 +130,7 @@ INPUTS = Layout((("ref0", 2), ("ref1", 2), ("ref2", 2), ("noise", 5), ("slip_bod
 
 OUTPUTS = Layout((("state", 5), ("v_c", 2), ("v_c_next", 2), ("e", 2), ("v_d", 2), ("v_N", 2),
                   ("v_ref", 2), ("command", 2), ("adapted", 1), ("saturated", 1),
-                  ("weights_norm", 1), ("r_tilde", 2), ("distance", 1)))
+                  ("weights_norm", 1), ("r_tilde", 2), ("distance", 1), ("theta_hat", 6)))
 """The time series of a full result (:class:`rbfanalysis.SimulationResult`)."""
 
 LEAN_OUTPUTS = Layout((("distance", 1), ("weights_norm", 1), ("saturated", 1)))
@@ -144,10 +148,13 @@ ACCUMULATORS = Layout((
 
 def controller_state_layout(st: Structure) -> Layout:
     """The controller's state: weights (M x 2), centres (M x P), the last activation and
-    pattern, the switch-on flag of the last sample, the histories of v_N and v."""
+    pattern, the switch-on flag of the last sample, the histories of v_N and v; the adaptive
+    law's estimate theta_hat, the regressor entries and the velocity target sigma of the last
+    sample (present for every controller kind, so the layouts do not depend on it)."""
     M, P = st.M, st.pattern_size
     return Layout((("W", 2 * M), ("C", M * P), ("xi", M), ("S", P), ("prev_on", 1),
-                   ("vN_hist", 2 * (st.t_a - 1)), ("v_hist", 2 * (st.t_b - 1))))
+                   ("vN_hist", 2 * (st.t_a - 1)), ("v_hist", 2 * (st.t_b - 1)),
+                   ("theta_hat", 6), ("regressor", 6), ("sigma_prev", 2)))
 
 
 def carry_layout(st: Structure) -> Layout:

@@ -46,7 +46,9 @@ def unpack_controller(parts: dict, st: Structure) -> dict:
     return {"W": _pairs(parts["W"]), "C": [C[i * P:(i + 1) * P] for i in range(st.M)],
             "xi": parts["xi"] if isinstance(parts["xi"], list) else [parts["xi"]],  # M = 1
             "S": parts["S"], "prev_on": parts["prev_on"],
-            "vN_hist": _pairs(parts["vN_hist"]), "v_hist": _pairs(parts["v_hist"])}
+            "vN_hist": _pairs(parts["vN_hist"]), "v_hist": _pairs(parts["v_hist"]),
+            "theta_hat": parts["theta_hat"], "regressor": parts["regressor"],
+            "sigma_prev": parts["sigma_prev"]}
 
 
 def pack_controller(cs: dict) -> dict:
@@ -54,7 +56,9 @@ def pack_controller(cs: dict) -> dict:
     return {"W": [c for w in cs["W"] for c in w], "C": [c for ci in cs["C"] for c in ci],
             "xi": list(cs["xi"]), "S": list(cs["S"]), "prev_on": cs["prev_on"],
             "vN_hist": [c for h in cs["vN_hist"] for c in h],
-            "v_hist": [c for h in cs["v_hist"] for c in h]}
+            "v_hist": [c for h in cs["v_hist"] for c in h],
+            "theta_hat": list(cs["theta_hat"]), "regressor": list(cs["regressor"]),
+            "sigma_prev": list(cs["sigma_prev"])}
 
 
 def initial_accumulators() -> dict:
@@ -172,7 +176,8 @@ def loop_step(xp, carry, u, p, st: Structure, outputs: str = "full"):
     w_norm = xp.sqrt(wn2[0] + wn2[1])
     if outputs == "full":
         y = (list(x) + sig["vc"] + sig["vc_next"] + sig["e"] + sig["vd"] + sig["vN"]
-             + sig["cmd"] + cmd + [sig["gate"], saturated, w_norm] + rt + [distance])
+             + sig["cmd"] + cmd + [sig["gate"], saturated, w_norm] + rt + [distance]
+             + list(cs_new["theta_hat"]))
     elif outputs == "lean":
         y = [distance, w_norm, saturated]
     elif outputs == "metrics":

@@ -1,4 +1,5 @@
-"""The three controllers of the paper: kinematic (7), inverse dynamics (14)-(17), RBF (19)-(26).
+"""The controllers: the paper's kinematic (7), inverse dynamics (14)-(17) and RBF (19)-(26), and
+the adaptive dynamic compensation of theta (Martins et al. 2008) on the same blocks.
 
 Each controller is a small object whose ``step`` sees only what a real controller sees at step k:
 the measured state at k and the reference up to ``r_ref(k+2)``. The arithmetic lives in the
@@ -40,6 +41,14 @@ RBF compensator, eqs. (19)-(26)
     See :mod:`rbfanalysis.compensator` (pattern, activation, output and the learning laws
     ``"gradient"``, ``"printed"``, ``"projection"``). Before the switch-on time ``v_N = 0`` and
     nothing adapts.
+
+Adaptive dynamic compensation (``kind="adaptive"``)
+    The inverse dynamics (14)-(17) on ``Omega(theta_hat)`` of (6), theta_hat updated by the
+    normalised gradient law of :mod:`rbfanalysis.adaptive` (velocity error of the inner loop,
+    the regressor of (10) as the derivation corrects it, leakage, box projection). Before the
+    switch-on time theta_hat stays at the nominal theta (the nominal inverse dynamics). For the
+    other kinds ``use_adaptive = 0`` multiplies the update and the change of Omega away, so
+    their arithmetic is the one without the adaptive law.
 """
 
 from __future__ import annotations
@@ -49,8 +58,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._kernels import NUMPY, inverse_dynamics, kinematic_law, predict_pose
+from ._kernels import NUMPY, inverse_dynamics, kinematic_law, omega_of_theta, predict_pose, \
+    velocity_target
 from ._checks import nonnegative
+from .adaptive import Adaptation, adaptation_parameters, adaptive_regressor, adaptive_update
 from .compensator import init_rbf, law_sign, project_weights, rbf_activation, \
     rbf_output, rbf_update
 from .params import Gains, RobotParams
@@ -62,8 +73,9 @@ __all__ = [
     "ControllerStack",
 ]
 
-CONTROLLER_KINDS = ("kinematic", "inverse_dynamics", "rbf")
-"""Controller stacks: kinematic alone (v_ref = v_c), nominal inverse dynamics, full with RBF."""
+CONTROLLER_KINDS = ("kinematic", "inverse_dynamics", "rbf", "adaptive")
+"""Controller stacks: kinematic alone (v_ref = v_c), nominal inverse dynamics, full with RBF,
+inverse dynamics on the adaptive estimate of theta."""
 
 SWITCH_TOL = 1e-9
 """Tolerance, s, of the switch-on time against the sample times (k T0 is not exact in floats)."""
@@ -78,7 +90,8 @@ def controller_step(xp, cs, y, ref0, ref1, ref2, on, p):
         :data:`rbfanalysis._kernels.NUMPY` or :func:`rbfanalysis._kernels.casadi_ops`.
     cs : dict
         The controller state (:func:`rbfanalysis._layout.controller_state_layout`): ``W`` as M
-        pairs, ``C`` as M rows, ``xi``, ``S``, ``prev_on``, ``vN_hist`` and ``v_hist`` as pairs.
+        pairs, ``C`` as M rows, ``xi``, ``S``, ``prev_on``, ``vN_hist`` and ``v_hist`` as pairs,
+        ``theta_hat`` (6), ``regressor`` (6) and ``sigma_prev`` (2).
     y : list of 5
         The measured ``[r_x, r_y, psi, v, w]``.
     ref0, ref1, ref2 : list of 2
@@ -102,7 +115,18 @@ def controller_step(xp, cs, y, ref0, ref1, ref2, on, p):
     r_hat, psi_hat = predict_pose(xp, r, psi, v, w, a, T0)
     vc_next = kinematic_law(xp, r_hat, psi_hat, ref1, ref2, *kin)
     e = [vc[0] - v, vc[1] - w]
-    vd = inverse_dynamics(vc_next, e, v, w, p["Omega"], p["k_v"], p["k_w"])
+
+    # adaptive: update theta_hat with the velocity error of the inner loop, sigma(k-1) - v(k),
+    # and the regressor of k-1, then run the inverse dynamics on Omega(theta_hat); use_adaptive
+    # = 0 (the other kinds) leaves theta_hat and the nominal Omega as they are
+    ua = p["use_adaptive"]
+    gate_a = cs["prev_on"] * ua
+    eps = [cs["sigma_prev"][0] - v, cs["sigma_prev"][1] - w]
+    theta_hat = adaptive_update(xp, cs["theta_hat"], cs["regressor"], eps, gate_a, p["gamma"],
+                                p["leakage"], p["theta_min"], p["theta_max"], p["theta_0"], T0)
+    Omega = [o + ua * (oh - o) for o, oh in zip(p["Omega"], omega_of_theta(theta_hat, T0))]
+    vd = inverse_dynamics(vc_next, e, v, w, Omega, p["k_v"], p["k_w"])
+    sigma = velocity_target(vc_next, e, p["k_v"], p["k_w"])
 
     # RBF: adapt with e(k) and the stored xi(S(k-1)) (the e(k+1) of the previous step), then
     # evaluate at S(k)
@@ -121,11 +145,14 @@ def controller_step(xp, cs, y, ref0, ref1, ref2, on, p):
     dyn = p["use_dyn"]
     cmd = [dyn * (vd[i] + vN[i]) + (1 - dyn) * vc[i] for i in range(2)]
     new = {
-        "W": W, "C": C, "xi": xi, "S": S, "prev_on": nn_gain,
+        "W": W, "C": C, "xi": xi, "S": S, "prev_on": nn_gain + on * ua,
         "vN_hist": ([vN] + cs["vN_hist"])[:len(cs["vN_hist"])],
         "v_hist": ([[v, w]] + cs["v_hist"])[:len(cs["v_hist"])],
+        "theta_hat": theta_hat, "regressor": adaptive_regressor(sigma, v, w, T0),
+        "sigma_prev": sigma,
     }
-    sig = {"vc": vc, "vc_next": vc_next, "e": e, "vd": vd, "vN": vN, "cmd": cmd, "gate": gate}
+    sig = {"vc": vc, "vc_next": vc_next, "e": e, "vd": vd, "vN": vN, "cmd": cmd,
+           "gate": gate + gate_a}
     return new, sig
 
 
@@ -137,7 +164,8 @@ def _check_sign(name, value):
 
 def controller_params(robot: RobotParams, gains: Gains, kind: str = "rbf", tanh_sign: int = 1,
                       update_law: str = "gradient", centre_rate: float | None = None,
-                      sign_dv=(1.0, 1.0), centre_bound=(math.inf, math.inf)) -> dict:
+                      sign_dv=(1.0, 1.0), centre_bound=(math.inf, math.inf),
+                      adaptation: Adaptation | None = None) -> dict:
     """The scalar parameters of :func:`controller_step`, validated.
 
     Parameters
@@ -159,6 +187,8 @@ def controller_params(robot: RobotParams, gains: Gains, kind: str = "rbf", tanh_
         ``sign(dv/dv_N)`` per channel (+1 or -1; +1 from the model).
     centre_bound : tuple of 2 float
         The box of the centres of ``"projection"`` (> 0, m/s and rad/s).
+    adaptation : Adaptation, optional
+        Settings of the adaptive law (default ``Adaptation()``; used by ``kind="adaptive"``).
 
     Returns
     -------
@@ -178,6 +208,8 @@ def controller_params(robot: RobotParams, gains: Gains, kind: str = "rbf", tanh_
     box = tuple(float(c) for c in centre_bound)
     if len(box) != 2 or not all(c > 0 for c in box):
         raise ValueError(f"centre_bound must be two numbers > 0; got {centre_bound!r}")
+    adaptive = adaptation_parameters(Adaptation() if adaptation is None else adaptation, robot,
+                                     kind == "adaptive")
     return {
         "a": robot.a, "T0": robot.T0, "Omega": tuple(float(o) for o in robot.Omega),
         "k_x": gains.k_x, "k_y": gains.k_y, "l_x": gains.l_x, "l_y": gains.l_y,
@@ -189,6 +221,7 @@ def controller_params(robot: RobotParams, gains: Gains, kind: str = "rbf", tanh_
         "use_nn": 1.0 if kind == "rbf" else 0.0,
         "weight_bound": gains.weight_bound if projected else (math.inf, math.inf),
         "centre_bound": box if projected else (math.inf, math.inf),
+        **adaptive,
     }
 
 # --- numpy objects -------------------------------------------------------------------------------
@@ -266,8 +299,8 @@ class ControllerStack:
     gains : Gains
         Controller gains.
     kind : str
-        ``"kinematic"`` (v_ref = v_c), ``"inverse_dynamics"`` (v_ref = v_d) or ``"rbf"``
-        (v_ref = v_d + v_N).
+        ``"kinematic"`` (v_ref = v_c), ``"inverse_dynamics"`` (v_ref = v_d), ``"rbf"``
+        (v_ref = v_d + v_N) or ``"adaptive"`` (v_ref = v_d on Omega(theta_hat)).
     tanh_sign : int
         Sign s of the tanh term of (7); +1 the printed (7) and the default.
     update_law : str
@@ -279,9 +312,11 @@ class ControllerStack:
     centre_bound : tuple of 2 float
         The box of the centres of ``"projection"`` (m/s, rad/s).
     t_on : float
-        Switch-on time of the compensator, s (>= 0).
+        Switch-on time of the compensator or of the adaptive law, s (>= 0).
     seed, weight_scale, centre_spread
         Initialisation of the network, see :func:`rbfanalysis.init_rbf`.
+    adaptation : Adaptation, optional
+        Settings of the adaptive law (``kind="adaptive"``).
 
     Examples
     --------
@@ -295,10 +330,11 @@ class ControllerStack:
     def __init__(self, robot: RobotParams, gains: Gains, kind: str = "rbf", tanh_sign: int = 1,
                  update_law: str = "gradient", centre_rate: float | None = None,
                  sign_dv=(1.0, 1.0), centre_bound=(math.inf, math.inf), t_on: float = 0.0,
-                 seed=0, weight_scale: float = 1e-3, centre_spread=(0.2, 0.5)):
+                 seed=0, weight_scale: float = 1e-3, centre_spread=(0.2, 0.5),
+                 adaptation: Adaptation | None = None):
         self.robot, self.gains, self.kind = robot, gains, kind
         self.params = controller_params(robot, gains, kind, tanh_sign, update_law, centre_rate,
-                                        sign_dv, centre_bound)
+                                        sign_dv, centre_bound, adaptation)
         self.t_on = nonnegative("t_on", t_on)
         W0, self.C0 = init_rbf(gains, seed, weight_scale, centre_spread)
         self.W0 = np.array(project_weights(NUMPY, W0.tolist(), self.params["weight_bound"]))
@@ -312,7 +348,14 @@ class ControllerStack:
             "S": [0.0] * g.pattern_size, "prev_on": 0.0,
             "vN_hist": [[0.0, 0.0] for _ in range(g.t_a - 1)],
             "v_hist": [[0.0, 0.0] for _ in range(g.t_b - 1)],
+            "theta_hat": list(self.params["theta_0"]), "regressor": [0.0] * 6,
+            "sigma_prev": [0.0, 0.0],
         }
+
+    @property
+    def theta_hat(self) -> np.ndarray:
+        """Current estimate of theta (the nominal theta unless ``kind="adaptive"``), (6,)."""
+        return np.array(self.state["theta_hat"], dtype=float)
 
     @property
     def weights(self) -> np.ndarray:

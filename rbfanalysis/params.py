@@ -25,6 +25,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from ._checks import finite, in_range, integer, nonnegative, positive
+from ._kernels import omega_of_theta
 
 __all__ = [
     "RobotParams",
@@ -69,8 +70,7 @@ def omega_from_theta(theta, T0: float) -> np.ndarray:
     if th.shape != (6,):
         raise ValueError(f"theta must have 6 entries; got shape {th.shape}")
     T0 = positive("T0", T0)
-    t1, t2, t3, t4, t5, t6 = th
-    return np.array([t1 / T0, t2 / T0, t3, t1 / T0 - t4, t5, t2 / T0 - t6])
+    return np.array(omega_of_theta(list(th), T0))
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ from ._checks import integer, nonnegative, positive
 from ._kernels import FIDELITIES, NUMPY
 from ._layout import INPUTS, PARAMS, Structure, carry_layout
 from ._loop import initial_accumulators, pack_controller
+from .adaptive import Adaptation
 from .compensator import UPDATE_LAWS, init_rbf, project_weights
 from .controllers import CONTROLLER_KINDS, SWITCH_TOL, controller_params
 from .disturbances import Disturbances, Noise, Payload, Slip
@@ -44,7 +45,8 @@ class Scenario:
     trajectory : Trajectory
         The reference r_ref(k).
     controller : str
-        ``"kinematic"``, ``"inverse_dynamics"`` or ``"rbf"``.
+        ``"kinematic"``, ``"inverse_dynamics"``, ``"rbf"`` or ``"adaptive"``
+        (:data:`rbfanalysis.CONTROLLER_KINDS`).
     gains : Gains
         Controller gains.
     duration : float
@@ -56,7 +58,8 @@ class Scenario:
     substeps : int
         RK4 steps per sample for the continuous plant (>= 1).
     t_on : float
-        Switch-on time of the compensator, s (>= 0).
+        Switch-on time of the compensator (``"rbf"``) or of the adaptive law (``"adaptive"``),
+        s (>= 0).
     initial_state : tuple of 5 float
         ``[r_x, r_y, psi, v, w]`` at k = 0.
     tanh_sign : int
@@ -74,6 +77,8 @@ class Scenario:
         Standard deviation of the initial weights.
     centre_spread : tuple of 2 float
         Half-range of the initial centres for linear (m/s) and angular (rad/s) entries.
+    adaptation : Adaptation
+        Settings of the adaptive dynamic compensation (used by ``controller="adaptive"``).
 
     Examples
     --------
@@ -101,10 +106,12 @@ class Scenario:
     centre_bound: tuple[float, float] = (1.0, 3.0)
     weight_scale: float = 1e-3
     centre_spread: tuple[float, float] = (0.2, 0.5)
+    adaptation: Adaptation = field(default_factory=Adaptation)
 
     def __post_init__(self):
         for name, cls in (("robot", RobotParams), ("disturbances", Disturbances),
-                          ("trajectory", Trajectory), ("gains", Gains)):
+                          ("trajectory", Trajectory), ("gains", Gains),
+                          ("adaptation", Adaptation)):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"{name} must be a {cls.__name__}; got "
                                  f"{type(getattr(self, name)).__name__}")
@@ -133,8 +140,7 @@ class Scenario:
         if self.update_law not in UPDATE_LAWS:
             raise ValueError(f"update_law must be one of {UPDATE_LAWS}; got {self.update_law!r}")
         # the controller settings are validated where the controller's parameters are made
-        controller_params(self.robot, self.gains, self.controller, self.tanh_sign,
-                          self.update_law, self.centre_rate, self.sign_dv, self.centre_bound)
+        self.controller_parameters()
         init_rbf(self.gains, 0, self.weight_scale, self.centre_spread)
 
     @property
@@ -162,7 +168,7 @@ class Scenario:
         """The scalar parameters of the controller stack (the nominal model's)."""
         return controller_params(self.robot, self.gains, self.controller, self.tanh_sign,
                                  self.update_law, self.centre_rate, self.sign_dv,
-                                 self.centre_bound)
+                                 self.centre_bound, self.adaptation)
 
     def parameters(self, acc_start: int = 0) -> np.ndarray:
         """The numeric parameters of the run, laid out as :data:`rbfanalysis._layout.PARAMS`;
@@ -190,8 +196,8 @@ class Scenario:
             out[sl[name]] = ref[j:N + j].T
         noise, slip = self.disturbances.draw(np.random.default_rng([self.seed, 0]), N)
         out[sl["noise"]], out[sl["slip_body"]] = noise.T, slip.T
-        out[sl["on"]] = ((np.arange(N) * T0 >= self.t_on - SWITCH_TOL) if self.controller == "rbf"
-                         else 0.0)
+        learns = self.controller in ("rbf", "adaptive")
+        out[sl["on"]] = (np.arange(N) * T0 >= self.t_on - SWITCH_TOL) if learns else 0.0
         return out.T
 
     def initial_carry(self) -> np.ndarray:
@@ -201,7 +207,9 @@ class Scenario:
         W = project_weights(NUMPY, W.tolist(), self.controller_parameters()["weight_bound"])
         P = st.pattern_size
         cs = {"W": W, "C": C.tolist(), "xi": [0.0] * st.M, "S": [0.0] * P, "prev_on": 0.0,
-              "vN_hist": [[0.0, 0.0]] * (st.t_a - 1), "v_hist": [[0.0, 0.0]] * (st.t_b - 1)}
+              "vN_hist": [[0.0, 0.0]] * (st.t_a - 1), "v_hist": [[0.0, 0.0]] * (st.t_b - 1),
+              "theta_hat": list(self.robot.theta), "regressor": [0.0] * 6,
+              "sigma_prev": [0.0, 0.0]}
         acc = {f"acc_{name}": value for name, value in initial_accumulators().items()}
         return np.array(carry_layout(st).pack({
             "x": self.initial_state, "buf_cmd": [0.0] * (2 * st.delay),
@@ -231,7 +239,7 @@ def scenario_from_dict(data: dict) -> Scenario:
     (``"pioneer_2dx"``, ...) or a table (``preset`` plus overrides of RobotParams fields);
     ``[gains]`` overrides :data:`rbfanalysis.PAPER_GAINS`; ``[disturbances]`` may hold
     ``payload``, ``friction``, ``slip``, ``noise`` tables and ``param_error``, ``saturation``,
-    ``delay``.
+    ``delay``; ``[adaptation]`` overrides :class:`rbfanalysis.Adaptation` fields.
 
     Parameters
     ----------
@@ -292,6 +300,8 @@ def scenario_from_dict(data: dict) -> Scenario:
         if name in dist:
             dist[name] = _from_table(cls, dist[name], f"disturbances.{name}")
     kw["disturbances"] = _from_table(Disturbances, dist, "disturbances")
+    if "adaptation" in data:
+        kw["adaptation"] = _from_table(Adaptation, data.pop("adaptation"), "adaptation")
     for key, accepted in (("controller", CONTROLLER_KINDS), ("update_law", UPDATE_LAWS),
                           ("fidelity", FIDELITIES)):
         if key in data and data[key] not in accepted:
@@ -345,7 +355,7 @@ def scenario_to_dict(scenario: Scenario) -> dict:
     if d.payload is not None:
         dist["payload"] = _table(d.payload)
     out = {"robot": _table(scenario.robot), "disturbances": dist, "trajectory": _table(scenario.trajectory),
-           "gains": _table(scenario.gains)}
+           "gains": _table(scenario.gains), "adaptation": _table(scenario.adaptation)}
     for f in fields(Scenario):
         if f.name in out:
             continue

@@ -84,6 +84,9 @@ class SimulationResult:
         State at k = N.
     weights, centres : ndarray
         The network at the end.
+    theta_hat : ndarray (N, 6)
+        The adaptive law's estimate of theta after the update at k (the nominal theta for the
+        controllers that do not adapt it).
     """
 
     scenario: Scenario
@@ -105,6 +108,7 @@ class SimulationResult:
     final_state: np.ndarray
     weights: np.ndarray
     centres: np.ndarray
+    theta_hat: np.ndarray
 
     def _mask(self, window):
         if window is None:
@@ -157,6 +161,9 @@ class SimulationResult:
                 cols[f"{name}_{sfx[i]}"] = arr[:, i]
         for name in ("distance", "weights_norm", "adapted", "saturated"):
             cols[name] = getattr(self, name)
+        if self.scenario.controller == "adaptive":
+            for i in range(6):
+                cols[f"theta_hat_{i + 1}"] = self.theta_hat[:, i]
         return cols
 
     def to_csv(self) -> str:
@@ -479,6 +486,8 @@ class BatchMetrics:
     first_bad : ndarray (B,) of int
         First sample at which the run left the sane range (:data:`STATE_BOUND`), -1 if none.
     final_state : ndarray (B, 5)
+    theta_hat : ndarray (B, 6)
+        The adaptive law's final estimate of theta (the nominal theta where it does not adapt).
     """
 
     n_runs: int
@@ -502,6 +511,7 @@ class BatchMetrics:
     v_ref_std: np.ndarray
     first_bad: np.ndarray
     final_state: np.ndarray
+    theta_hat: np.ndarray | None = None
 
     @property
     def diverged(self) -> np.ndarray:
@@ -529,7 +539,8 @@ class BatchMetrics:
             weights_max=acc["weights_max"].T, saturated_fraction=acc["saturated_count"][0] / n,
             energy=acc["energy"][0] * T0, command_peak=acc["command_peak"].T,
             v_ref_std=np.column_stack([std(0), std(1)]),
-            first_bad=acc["first_bad"][0].astype(int), final_state=C[sl["x"]].T.copy())
+            first_bad=acc["first_bad"][0].astype(int), final_state=C[sl["x"]].T.copy(),
+            theta_hat=C[sl["theta_hat"]].T.copy())
 
 
 def simulate_metrics(scenarios, metrics_from: float = 0.0, n_threads: int = 2,
