@@ -24,12 +24,13 @@ from .falsification import *  # noqa: F401,F403
 from .validate import *  # noqa: F401,F403
 from .paper import *  # noqa: F401,F403
 from .plots import *  # noqa: F401,F403
+from .compare import *  # noqa: F401,F403
 
 __version__ = "0.2.0"
 
 PUBLIC_MODULES = ("params", "disturbances", "plant", "trajectories", "compensator", "controllers",
                   "scenario", "simulate", "experiment", "linear", "robustness", "synthesis",
-                  "falsification", "validate", "paper", "plots", "adaptive")
+                  "falsification", "validate", "paper", "plots", "adaptive", "compare")
 """The modules whose ``__all__`` make up the package's API (the names above, star-imported)."""
 
 __all__ = ["symbolic", "PUBLIC_MODULES", "__version__"] + [

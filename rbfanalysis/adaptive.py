@@ -67,6 +67,7 @@ Where it differs from Martins et al. (2008)
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from ._checks import finite, nonnegative
@@ -97,16 +98,20 @@ class Adaptation:
     ----------
     gamma : tuple of 6 float
         Adaptation gain of theta_1..theta_6 per sample (>= 0; 0 freezes that parameter), in units
-        of ``theta_i / (phi_i * velocity error)``: s^4/m^2, s^4/rad^2, s^3/rad^2... The
-        normalisation caps the step, so large gains give the fastest (not an unstable) law;
-        the defaults balance the regressor's entries on the package's references (their
-        typical ``phi_i^2`` differ by decades).
+        of ``theta_i / (phi_i * velocity error)`` (``gamma_i phi_i^2`` is dimensionless). The
+        normalisation caps the step, so large gains give the fastest (not an unstable) law.
+        The defaults are ``0.3 / rms(phi_i)^2`` with the rms of each regressor entry on the
+        figure-eight of half-width 0.75 m at 0.03 pi rad/s (the entries differ by decades), the
+        scale 0.3 the best of 0.03, 0.1, 0.3, 1 on the comparison's cells without noise and delay
+        (:mod:`rbfanalysis.compare`).
     leakage : float
         Leakage rate towards the nominal theta, 1/s (>= 0, ``leakage T0 < 1``).
     theta_min, theta_max : tuple of 6 float
         The box of the estimate (units of theta: s, s, s m/rad^2, 1, s/m, 1); ``theta_min`` of
         theta1 and theta2 must be > 0 (they are masses and inertias) and sets the normalisation.
-        The nominal theta must lie inside.
+        The nominal theta of an adaptive controller must lie inside. The default box holds the
+        four identified Pioneer sets of :data:`rbfanalysis.ROBOT_PRESETS` and the payloads of
+        :mod:`rbfanalysis.compare` (6 kg up to 0.1 m off the axle).
 
     Examples
     --------
@@ -120,12 +125,12 @@ class Adaptation:
     ValueError: theta_min of theta1 and theta2 must be > 0 (masses, inertias); got (0.0, 0.05)
     """
 
-    gamma: tuple[float, float, float, float, float, float] = (20.0, 20.0, 200.0, 5.0, 200.0,
-                                                                 5.0)
+    gamma: tuple[float, float, float, float, float, float] = (4000.0, 500.0, 300.0, 75.0,
+                                                                 4000.0, 12.0)
     leakage: float = 0.002
-    theta_min: tuple[float, float, float, float, float, float] = (0.05, 0.05, -0.5, 0.5, -0.5,
+    theta_min: tuple[float, float, float, float, float, float] = (0.1, 0.1, -0.1, 0.5, -0.5,
                                                                      0.5)
-    theta_max: tuple[float, float, float, float, float, float] = (2.0, 2.0, 0.5, 2.0, 0.5, 2.0)
+    theta_max: tuple[float, float, float, float, float, float] = (1.0, 1.0, 0.1, 1.5, 0.5, 1.5)
 
     def __post_init__(self):
         gamma = _six("gamma", self.gamma)
@@ -161,10 +166,14 @@ def adaptation_parameters(adaptation: Adaptation, robot: RobotParams, adaptive: 
     dict
         ``use_adaptive``, ``gamma``, ``leakage``, ``theta_min``, ``theta_max``, ``theta_0``.
 
+        For a controller that does not adapt, the gains are 0 and the box infinite, so the
+        estimate stays at the nominal theta whatever the settings.
+
     Raises
     ------
     ValueError
-        If the nominal theta lies outside the box or ``leakage T0 >= 1``.
+        If the controller adapts and the nominal theta lies outside the box or
+        ``leakage T0 >= 1``.
 
     Examples
     --------
@@ -176,6 +185,9 @@ def adaptation_parameters(adaptation: Adaptation, robot: RobotParams, adaptive: 
     if not isinstance(adaptation, Adaptation):
         raise ValueError(f"adaptation must be an Adaptation; got {type(adaptation).__name__}")
     theta = tuple(float(t) for t in robot.theta)
+    if not adaptive:
+        return {"use_adaptive": 0.0, "gamma": (0.0,) * 6, "leakage": 0.0,
+                "theta_min": (-math.inf,) * 6, "theta_max": (math.inf,) * 6, "theta_0": theta}
     for i, t in enumerate(theta):
         if not adaptation.theta_min[i] <= t <= adaptation.theta_max[i]:
             raise ValueError(f"the nominal theta{i + 1} = {t:g} must lie in the adaptation box "

@@ -1,0 +1,562 @@
+"""Baselines and a fair comparison: every controller on the same scenarios (``rbfanalysis compare``).
+
+Controllers (:data:`COMPARE_CONTROLLERS`), all on the same kinematic law (7), gains
+(:data:`rbfanalysis.PAPER_GAINS`) and nominal Pioneer 2-DX model:
+
+``"kinematic"``
+    The kinematic law (7) alone, ``v_ref = v_c``.
+``"inverse_dynamics"``
+    (7) and the inverse dynamics (14)-(17) on the nominal Omega.
+``"rbf"``
+    The paper's RBF compensator (19)-(26) with the gradient law (``update_law="gradient"``).
+``"rbf_projection"``
+    The bounded law: the same gradient step projected onto ``||w_ch|| <= 0.1`` per channel
+    (:data:`RBF_WEIGHT_BOUND`) and the centres onto the default box. The bound caps the output
+    at ``|v_N| <= 0.1 sqrt(M) = 0.32`` m/s (rad/s), about 10 times the command that the
+    friction of the paper's experiment asks for (``theta1 c_v`` = 0.02 m/s, ``theta2 c_w`` =
+    0.03 rad/s), and about 3 times the largest weight norm the gradient law reaches in the
+    comparison's cells (``weights_max``): it binds only on drift.
+``"adaptive"``
+    The adaptive dynamic compensation of theta (Martins et al. 2008) of
+    :mod:`rbfanalysis.adaptive`, default :class:`rbfanalysis.Adaptation`.
+
+The learning controllers (``"rbf"``, ``"rbf_projection"``, ``"adaptive"``) switch on at
+``t_on`` (default 10 s, after the start from rest); the indices accumulate from ``metrics_from``
+(default ``t_on``) to the end, t in ITAE and ITSE counted from there.
+
+References (:data:`COMPARE_REFERENCES`; the robot starts at rest on the reference's first point,
+heading along it): ``"circle"`` (59) (0.75 m, 0.03 pi rad/s, the paper's), ``"figure_eight"``
+(half-width 0.75 m, same rate), ``"line"`` (0.1 m/s along r_x).
+
+Disturbance sets (:data:`DISTURBANCE_SETS`), each over a seeded Monte Carlo of its uncertain
+parameters (one draw per run, the same for every controller; saturation at the robot's limits
+always on; every run also has its own seed for noise, slip and the network's initialisation):
+
+``"payload"``
+    6 kg (the paper's load) at a drawn position ``offset ~ U(-0.1, 0.1)`` m ahead of the axle.
+``"theta_error"``
+    Each theta_i wrong by a drawn relative error ``U(-0.1, 0.1)`` (identification error).
+``"friction"``
+    Coulomb and viscous friction of the paper experiment's (:data:`PAPER_DISTURBANCES`: 0.05
+    m/s^2, 0.1 rad/s^2, 0.1 1/s, 0.1 1/s), each coefficient scaled by a drawn ``U(0.5, 1.5)``.
+``"full"``
+    The payload and the friction draws together, with the experiment's slip (2 %, 0.2 mm/s) and
+    measurement noise, and one sample of command delay; every controller runs with
+    ``tanh_sign = -1`` (with the printed +1 one sample of delay makes (7) unstable, see
+    :mod:`rbfanalysis.experiment`).
+
+Indices per run (:class:`rbfanalysis.BatchMetrics`): IAE, ITAE, ISE, ITSE of the distance error
+``||r_ref - r||``, the control energy ``sum ||command||^2 T0``, the peak command per channel, the
+share of saturated samples; their mean, standard deviation (``ddof = 1``), minimum and maximum
+over the runs that did not diverge (a diverged run is counted, never averaged).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .disturbances import Disturbances, Payload
+from .experiment import LAP, PAPER_DISTURBANCES, PAPER_DURATION, PAPER_T_ON, paper_scenario
+from .params import PAPER_GAINS, PIONEER_2DX
+from .plant import Friction
+from .scenario import Scenario
+from .simulate import BatchMetrics, DivergenceError, simulate_batch, simulate_metrics
+from .trajectories import Trajectory, circle, figure_eight, line
+
+__all__ = ["COMPARE_CONTROLLERS", "COMPARE_REFERENCES", "DISTURBANCE_SETS", "INDICES",
+           "RBF_WEIGHT_BOUND", "DELAY_GAINS", "Comparison", "compare", "compare_scenarios", "compare_traces",
+           "LastLapIAE", "last_lap_iae"]
+
+RBF_WEIGHT_BOUND = (0.3, 0.3)
+"""Weight bound of ``"rbf_projection"`` per channel (m/s, rad/s); see the module docstring."""
+
+
+def _delay_gains():
+    # eq. (46) kept: eta = k_v / Omega1, k_w = eta Omega2
+    Omega = PIONEER_2DX.Omega
+    k_v = 0.05
+    return replace(PAPER_GAINS, k_x=0.9, k_y=0.9, k_v=k_v, k_w=k_v * Omega[1] / Omega[0],
+                   eta=k_v / Omega[0])
+
+
+DELAY_GAINS = _delay_gains()
+"""Gains of the ``"full"`` set (one sample of command delay, ``tanh_sign = -1``); see the module
+docstring."""
+
+COMPARE_CONTROLLERS = {
+    "kinematic": {"controller": "kinematic"},
+    "inverse_dynamics": {"controller": "inverse_dynamics"},
+    "rbf": {"controller": "rbf", "update_law": "gradient"},
+    "rbf_projection": {"controller": "rbf", "update_law": "projection",
+                       "gains": replace(PAPER_GAINS, weight_bound=RBF_WEIGHT_BOUND)},
+    "adaptive": {"controller": "adaptive"},
+}
+"""The compared controllers: the Scenario fields each sets (see the module docstring)."""
+
+COMPARE_REFERENCES = {"circle": circle(), "figure_eight": figure_eight(), "line": line()}
+"""The compared references (see the module docstring)."""
+
+DISTURBANCE_SETS = {
+    "payload": "6 kg payload at offset ~ U(-0.1, 0.1) m ahead of the axle",
+    "theta_error": "theta_i (1 + U(-0.1, 0.1)) each",
+    "friction": "Coulomb 0.05 m/s^2, 0.1 rad/s^2 and viscous 0.1 1/s, 0.1 1/s, each x U(0.5, 1.5)",
+    "full": "payload and friction draws + slip 2 % and 0.2 mm/s + measurement noise + 1 sample "
+            "of command delay; tanh_sign = -1",
+}
+"""The disturbance sets and their Monte Carlo (see the module docstring)."""
+
+INDICES = {"iae": "m s", "itae": "m s^2", "ise": "m^2 s", "itse": "m^2 s^2", "energy": "(m/s)^2 s",
+           "command_peak": "m/s", "command_peak_w": "rad/s", "saturated_fraction": "1",
+           "distance_max": "m"}
+"""The indices reported per cell and their units (``energy`` mixes the channels' units as
+``sum (v_ref^2 + w_ref^2) T0``, as Martins' package does)."""
+
+
+def _choice(name: str, value, accepted) -> tuple[str, ...]:
+    if isinstance(value, str):
+        value = (value,)
+    value = tuple(value)
+    bad = [v for v in value if v not in accepted]
+    if bad or not value:
+        raise ValueError(f"{name} must be a non-empty selection of {tuple(accepted)}; got "
+                         f"{value!r}")
+    return value
+
+
+def _start(traj: Trajectory, T0: float) -> tuple[float, float, float, float, float]:
+    """At rest on the reference's first point, heading along the reference."""
+    p0, p1 = traj.at(0.0), traj.at(T0)
+    return (float(p0[0]), float(p0[1]), math.atan2(p1[1] - p0[1], p1[0] - p0[0]), 0.0, 0.0)
+
+
+def _draw(disturbance: str, rng: np.random.Generator) -> tuple[Disturbances, int]:
+    """One draw of a disturbance set: the disturbances and the tanh sign of (7)."""
+    pd = PAPER_DISTURBANCES
+    if disturbance == "theta_error":
+        return Disturbances(param_error=tuple(rng.uniform(-0.1, 0.1, 6))), 1
+    payload = Payload(mass=6.0, offset=float(rng.uniform(-0.1, 0.1)))
+    if disturbance == "payload":
+        return Disturbances(payload=payload), 1
+    f = pd.friction
+    scale = rng.uniform(0.5, 1.5, 4)
+    friction = Friction(coulomb_v=f.coulomb_v * scale[0], viscous_v=f.viscous_v * scale[1],
+                        coulomb_w=f.coulomb_w * scale[2], viscous_w=f.viscous_w * scale[3])
+    if disturbance == "friction":
+        return Disturbances(friction=friction), 1
+    return Disturbances(payload=payload, friction=friction, slip=pd.slip, noise=pd.noise,
+                        delay=1), -1
+
+
+def compare_scenarios(controller: str, reference: str, disturbance: str, runs: int = 100,
+                      seed: int = 0, duration: float = PAPER_DURATION,
+                      t_on: float = 10.0) -> list[Scenario]:
+    """The Monte Carlo runs of one cell of the comparison (one scenario per run).
+
+    The draws depend on ``seed``, the reference and the disturbance set, not on the controller,
+    so every controller of a cell runs on the same robots, disturbances and random sequences.
+
+    Parameters
+    ----------
+    controller : str
+        One of :data:`COMPARE_CONTROLLERS`.
+    reference : str
+        One of :data:`COMPARE_REFERENCES`.
+    disturbance : str
+        One of :data:`DISTURBANCE_SETS`.
+    runs : int
+        Number of runs (>= 1).
+    seed : int
+        Seed of the Monte Carlo (>= 0).
+    duration : float
+        Length of each run, s.
+    t_on : float
+        Switch-on time of the learning controllers, s.
+
+    Returns
+    -------
+    list of Scenario
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> a = rbf.compare_scenarios("rbf", "circle", "payload", runs=2)
+    >>> b = rbf.compare_scenarios("adaptive", "circle", "payload", runs=2)
+    >>> [s.true_robot.theta == t.true_robot.theta for s, t in zip(a, b)]
+    [True, True]
+    """
+    _choice("controller", controller, COMPARE_CONTROLLERS)
+    _choice("reference", reference, COMPARE_REFERENCES)
+    _choice("disturbance", disturbance, DISTURBANCE_SETS)
+    runs = _count("runs", runs)
+    seed = _count("seed", seed, 0)
+    rng = np.random.default_rng([seed, list(COMPARE_REFERENCES).index(reference),
+                                 list(DISTURBANCE_SETS).index(disturbance)])
+    traj = COMPARE_REFERENCES[reference]
+    settings = COMPARE_CONTROLLERS[controller]
+    x0 = _start(traj, PIONEER_2DX.T0)
+    out = []
+    for _ in range(runs):
+        dist, sign = _draw(disturbance, rng)
+        kw = dict(settings)
+        if dist.delay:
+            kw["gains"] = replace(DELAY_GAINS, weight_bound=kw.get("gains", PAPER_GAINS)
+                                  .weight_bound)
+        out.append(Scenario(robot=PIONEER_2DX, disturbances=dist, trajectory=traj,
+                            duration=duration, seed=int(rng.integers(0, 2 ** 31 - 1)),
+                            t_on=t_on, initial_state=x0, tanh_sign=sign, **kw))
+    return out
+
+
+def _count(name: str, value, minimum: int = 1) -> int:
+    try:
+        ok = not isinstance(value, bool) and float(value).is_integer() and value >= minimum
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise ValueError(f"{name} must be an integer >= {minimum}; got {value!r}")
+    return int(value)
+
+
+def _index_values(m: BatchMetrics) -> dict:
+    return {"iae": m.iae, "itae": m.itae, "ise": m.ise, "itse": m.itse, "energy": m.energy,
+            "command_peak": m.command_peak[:, 0], "command_peak_w": m.command_peak[:, 1],
+            "saturated_fraction": m.saturated_fraction, "distance_max": m.distance_max}
+
+
+def _stats(x: np.ndarray) -> dict | None:
+    """Mean, standard deviation (ddof 1), min, max; None without values."""
+    x = np.asarray(x, dtype=float)
+    if x.size == 0:
+        return None
+    return {"mean": float(x.mean()), "std": float(x.std(ddof=1)) if x.size > 1 else 0.0,
+            "min": float(x.min()), "max": float(x.max())}
+
+
+@dataclass(frozen=True, eq=False)
+class Comparison:
+    """Every controller on the same scenarios: the indices of each run, per cell.
+
+    Attributes
+    ----------
+    controllers, references, disturbances : tuple of str
+        What was compared.
+    runs : int
+        Monte Carlo runs per cell.
+    seed : int
+    duration, t_on, metrics_from : float
+        Length of the runs, switch-on of the learning laws, start of the indices, s.
+    values : dict
+        ``values[(controller, reference, disturbance)][index]``: an array of the runs
+        (NaN for a run that diverged); ``"diverged"``: a boolean array; for ``"adaptive"``,
+        ``"theta_hat_error"``: the final ``||theta_hat - theta|| / ||theta||``.
+    """
+
+    controllers: tuple
+    references: tuple
+    disturbances: tuple
+    runs: int
+    seed: int
+    duration: float
+    t_on: float
+    metrics_from: float
+    values: dict
+
+    def stats(self, controller: str, reference: str, disturbance: str, index: str) -> dict | None:
+        """Mean, std, min and max of an index over the runs that did not diverge."""
+        v = self.values[(controller, reference, disturbance)]
+        return _stats(v[index][~v["diverged"]])
+
+    def rows(self) -> list[dict]:
+        """The ``results`` of the JSON: one row per cell and controller."""
+        out = []
+        for ref in self.references:
+            for dist in self.disturbances:
+                base = (self.stats("inverse_dynamics", ref, dist, "iae")
+                        if "inverse_dynamics" in self.controllers else None)
+                for ctrl in self.controllers:
+                    v = self.values[(ctrl, ref, dist)]
+                    row = {"controller": ctrl, "reference": ref, "disturbance": dist}
+                    for index in INDICES:
+                        row[index] = self.stats(ctrl, ref, dist, index)
+                    row["runs"] = self.runs
+                    row["diverged"] = int(v["diverged"].sum())
+                    iae = row["iae"]
+                    row["iae_ratio_to_inverse_dynamics"] = (
+                        iae["mean"] / base["mean"] if iae and base and base["mean"] > 0
+                        else None)
+                    if "theta_hat_error" in v:
+                        row["theta_hat_error"] = _stats(v["theta_hat_error"][~v["diverged"]])
+                    out.append(row)
+        return out
+
+    def verdicts(self, a: str = "adaptive", b: str = "rbf", index: str = "iae") -> list[dict]:
+        """Controller ``a`` against ``b`` in every cell: mean index of each, their ratio, the
+        share of the (paired) runs in which ``a`` does better, and the winner by the mean."""
+        out = []
+        if a not in self.controllers or b not in self.controllers:
+            return out
+        for ref in self.references:
+            for dist in self.disturbances:
+                va, vb = self.values[(a, ref, dist)], self.values[(b, ref, dist)]
+                ok = ~(va["diverged"] | vb["diverged"])
+                sa, sb = _stats(va[index][ok]), _stats(vb[index][ok])
+                row = {"reference": ref, "disturbance": dist, "index": index, a: sa, b: sb,
+                       "paired_runs": int(ok.sum())}
+                if sa and sb:
+                    row["ratio"] = sa["mean"] / sb["mean"] if sb["mean"] > 0 else None
+                    row[f"{a}_better_fraction"] = float(np.mean(va[index][ok] < vb[index][ok]))
+                    row["winner"] = a if sa["mean"] < sb["mean"] else b
+                else:
+                    row["ratio"], row[f"{a}_better_fraction"], row["winner"] = None, None, None
+                out.append(row)
+        return out
+
+    def to_dict(self) -> dict:
+        """The JSON payload of ``rbfanalysis compare``."""
+        return {
+            "results": self.rows(),
+            "adaptive_vs_rbf": self.verdicts(),
+            "controllers": {c: _describe_controller(c) for c in self.controllers},
+            "references": {r: _describe_reference(r) for r in self.references},
+            "disturbances": {d: DISTURBANCE_SETS[d] for d in self.disturbances},
+            "indices": dict(INDICES),
+            "settings": {"runs": self.runs, "seed": self.seed, "duration": self.duration,
+                         "t_on": self.t_on, "metrics_from": self.metrics_from,
+                         "gains": {n: getattr(PAPER_GAINS, n) for n in
+                                   ("k_x", "k_y", "l_x", "l_y", "k_v", "k_w", "eta", "M")}},
+        }
+
+
+def _describe_controller(name: str) -> dict:
+    sc = COMPARE_CONTROLLERS[name]
+    out = {"controller": sc["controller"]}
+    if "update_law" in sc:
+        out["update_law"] = sc["update_law"]
+    if name == "rbf_projection":
+        out["weight_bound"] = list(RBF_WEIGHT_BOUND)
+    if name == "adaptive":
+        ad = Scenario().adaptation
+        out.update(gamma=list(ad.gamma), leakage=ad.leakage, theta_min=list(ad.theta_min),
+                   theta_max=list(ad.theta_max))
+    return out
+
+
+def _describe_reference(name: str) -> dict:
+    t = COMPARE_REFERENCES[name]
+    if t.kind == "line":
+        return {"kind": t.kind, "speed": t.speed, "heading": t.heading}
+    return {"kind": t.kind, "radius": t.radius, "rate": t.rate}
+
+
+def compare(controllers=tuple(COMPARE_CONTROLLERS), references=tuple(COMPARE_REFERENCES),
+            disturbances=tuple(DISTURBANCE_SETS), runs: int = 100, seed: int = 0,
+            duration: float = PAPER_DURATION, t_on: float = 10.0,
+            metrics_from: float | None = None, n_threads: int = 2, compile: bool = True,
+            cache_dir=None) -> Comparison:
+    """Every controller on the same scenarios, batched through :func:`rbfanalysis.simulate_metrics`.
+
+    Parameters
+    ----------
+    controllers, references, disturbances : sequence of str
+        Selections of :data:`COMPARE_CONTROLLERS`, :data:`COMPARE_REFERENCES`,
+        :data:`DISTURBANCE_SETS` (default: all).
+    runs : int
+        Monte Carlo runs per cell (>= 1).
+    seed : int
+        Seed of the Monte Carlo (>= 0).
+    duration : float
+        Length of each run, s (default 250 s, the paper's).
+    t_on : float
+        Switch-on time of the learning controllers, s (>= 0).
+    metrics_from : float, optional
+        Start of the indices, s (default ``t_on``).
+    n_threads : int
+        Threads of the batch.
+    compile : bool
+        Run compiled C (default; see :func:`rbfanalysis.simulate_batch`).
+    cache_dir : path, optional
+        Where the compiled libraries are kept.
+
+    Returns
+    -------
+    Comparison
+
+    Raises
+    ------
+    ValueError
+        For an unknown controller, reference or disturbance set, or runs, seed, times out of
+        range.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> cmp = rbf.compare(["inverse_dynamics", "rbf"], ["circle"], ["friction"], runs=2,
+    ...                   duration=30.0, compile=False)
+    >>> [row["controller"] for row in cmp.to_dict()["results"]]
+    ['inverse_dynamics', 'rbf']
+    """
+    controllers = _choice("controllers", controllers, COMPARE_CONTROLLERS)
+    references = _choice("references", references, COMPARE_REFERENCES)
+    disturbances = _choice("disturbances", disturbances, DISTURBANCE_SETS)
+    runs, seed = _count("runs", runs), _count("seed", seed, 0)
+    start = t_on if metrics_from is None else metrics_from
+    if not 0 <= start < duration:
+        raise ValueError(f"metrics_from must be in [0, duration = {duration:g}) s; got {start!r}")
+    cells = [(c, r, d) for r in references for d in disturbances for c in controllers]
+    scenarios = {cell: compare_scenarios(*cell, runs=runs, seed=seed, duration=duration,
+                                         t_on=t_on) for cell in cells}
+    # one batch per structure (the command delay of "full" changes the carried state)
+    groups: dict = {}
+    for cell in cells:
+        groups.setdefault(scenarios[cell][0].structure, []).append(cell)
+    values = {}
+    for group in groups.values():
+        batch = [s for cell in group for s in scenarios[cell]]
+        m = simulate_metrics(batch, metrics_from=start, n_threads=n_threads, compile=compile,
+                             cache_dir=cache_dir)
+        idx = _index_values(m)
+        for j, cell in enumerate(group):
+            sl = slice(j * runs, (j + 1) * runs)
+            bad = m.diverged[sl].copy()
+            v = {name: np.where(bad, np.nan, arr[sl]) for name, arr in idx.items()}
+            v["diverged"] = bad
+            if cell[0] == "adaptive":
+                true = np.array([s.true_robot.theta for s in scenarios[cell]])
+                err = np.linalg.norm(m.theta_hat[sl] - true, axis=1) / np.linalg.norm(true, axis=1)
+                v["theta_hat_error"] = np.where(bad, np.nan, err)
+            values[cell] = v
+    return Comparison(controllers=controllers, references=references, disturbances=disturbances,
+                      runs=runs, seed=seed, duration=float(duration), t_on=float(t_on),
+                      metrics_from=float(start), values=values)
+
+
+def compare_traces(comparison: Comparison, run: int = 0) -> dict:
+    """Full time series of one run of every cell of a comparison (for the error traces).
+
+    Parameters
+    ----------
+    comparison : Comparison
+    run : int
+        Which Monte Carlo run (0 .. runs - 1).
+
+    Returns
+    -------
+    dict
+        ``traces[(reference, disturbance)][controller]``: a
+        :class:`rbfanalysis.SimulationResult`.
+
+    Raises
+    ------
+    DivergenceError
+        If the run diverges.
+    """
+    run = _count("run", run, 0)
+    if run >= comparison.runs:
+        raise ValueError(f"run must be in [0, {comparison.runs}); got {run}")
+    out: dict = {}
+    for ref in comparison.references:
+        for dist in comparison.disturbances:
+            scs = [compare_scenarios(c, ref, dist, runs=run + 1, seed=comparison.seed,
+                                     duration=comparison.duration, t_on=comparison.t_on)[run]
+                   for c in comparison.controllers]
+            out[(ref, dist)] = dict(zip(comparison.controllers, simulate_batch(scs)))
+    return out
+
+
+# --- the paper's scenario: the RBF compensator against the nominal inverse dynamics ------------
+
+@dataclass(frozen=True, eq=False)
+class LastLapIAE:
+    """IAE of the distance error over the last lap of the paper's scenario, per controller.
+
+    Attributes
+    ----------
+    window : tuple of 2 float
+        The last lap, s.
+    iae : dict
+        ``iae[controller]``: array of the runs' IAE (m s), one per seed.
+    seeds : tuple of int
+    disturbances : Disturbances
+    """
+
+    window: tuple
+    iae: dict
+    seeds: tuple
+    disturbances: Disturbances
+
+    @property
+    def reduction(self) -> float:
+        """``1 - mean IAE(rbf) / mean IAE(inverse_dynamics)``: the share the compensator
+        removes (0.5 is the 50 % that Martins and Brandao report for dynamic compensation)."""
+        return 1.0 - float(np.mean(self.iae["rbf"])) / float(np.mean(self.iae["inverse_dynamics"]))
+
+    def to_dict(self) -> dict:
+        out = {"window": list(self.window), "runs": len(self.seeds),
+               "iae": {c: _stats(v) for c, v in self.iae.items()},
+               "reduction_rbf_vs_inverse_dynamics": self.reduction,
+               "reaches_50_percent": bool(self.reduction >= 0.5),
+               "disturbances": _friction_text(self.disturbances)}
+        if "adaptive" in self.iae:
+            out["reduction_adaptive_vs_inverse_dynamics"] = 1.0 - float(
+                np.mean(self.iae["adaptive"])) / float(np.mean(self.iae["inverse_dynamics"]))
+        return out
+
+
+def _friction_text(d: Disturbances) -> dict:
+    f = d.friction
+    return {"payload_kg": d.payload.mass if d.payload else 0.0,
+            "coulomb_v": f.coulomb_v, "viscous_v": f.viscous_v, "coulomb_w": f.coulomb_w,
+            "viscous_w": f.viscous_w, "slip_ratio": d.slip.ratio, "noise": d.noise.linear > 0,
+            "delay": d.delay}
+
+
+def last_lap_iae(runs: int = 10, seed: int = 0, disturbances: Disturbances = PAPER_DISTURBANCES,
+                 controllers=("inverse_dynamics", "rbf", "adaptive"), n_threads: int = 2,
+                 compile: bool = True, cache_dir=None) -> LastLapIAE:
+    """The paper's scenario (:func:`rbfanalysis.paper_scenario`: 6 kg, Coulomb and viscous
+    friction, slip, noise, compensator on at 83 s) with each controller, IAE over the last lap.
+
+    Parameters
+    ----------
+    runs : int
+        Seeds ``seed .. seed + runs - 1`` (noise, slip, the network's initialisation).
+    seed : int
+        The first seed (seed 0 is the run of ``rbfanalysis reproduce``).
+    disturbances : Disturbances
+        The disturbances (default the experiment's).
+    controllers : sequence of str
+        ``"inverse_dynamics"`` and ``"rbf"`` are needed for the reduction; ``"adaptive"``
+        (switched on at 83 s too) is optional.
+    n_threads, compile, cache_dir
+        As in :func:`compare`.
+
+    Returns
+    -------
+    LastLapIAE
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> res = rbf.last_lap_iae(runs=1, compile=False)
+    >>> 0 < res.reduction < 1
+    True
+    """
+    runs, seed = _count("runs", runs), _count("seed", seed, 0)
+    controllers = _choice("controllers", controllers, ("inverse_dynamics", "rbf", "adaptive"))
+    if not {"inverse_dynamics", "rbf"} <= set(controllers):
+        raise ValueError("controllers must include 'inverse_dynamics' and 'rbf'")
+    window = (max(PAPER_T_ON, PAPER_DURATION - LAP), PAPER_DURATION)
+    base = paper_scenario(disturbances=disturbances)
+    batch = [base.replace(controller=c, seed=s) for c in controllers
+             for s in range(seed, seed + runs)]
+    m = simulate_metrics(batch, metrics_from=window[0], n_threads=n_threads, compile=compile,
+                         cache_dir=cache_dir)
+    if m.diverged.any():
+        raise DivergenceError(f"{int(m.diverged.sum())} of {len(batch)} runs of the paper's "
+                              "scenario diverged")
+    iae = {c: m.iae[i * runs:(i + 1) * runs] for i, c in enumerate(controllers)}
+    return LastLapIAE(window=window, iae=iae, seeds=tuple(range(seed, seed + runs)),
+                      disturbances=disturbances)
