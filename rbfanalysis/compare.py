@@ -10,12 +10,13 @@ Controllers (:data:`COMPARE_CONTROLLERS`), all on the same kinematic law (7), ga
 ``"rbf"``
     The paper's RBF compensator (19)-(26) with the gradient law (``update_law="gradient"``).
 ``"rbf_projection"``
-    The bounded law: the same gradient step projected onto ``||w_ch|| <= 0.1`` per channel
-    (:data:`RBF_WEIGHT_BOUND`) and the centres onto the default box. The bound caps the output
-    at ``|v_N| <= 0.1 sqrt(M) = 0.32`` m/s (rad/s), about 10 times the command that the
-    friction of the paper's experiment asks for (``theta1 c_v`` = 0.02 m/s, ``theta2 c_w`` =
-    0.03 rad/s), and about 3 times the largest weight norm the gradient law reaches in the
-    comparison's cells (``weights_max``): it binds only on drift.
+    The bounded law: the same gradient step projected onto ``||w_ch|| <= 0.3`` per channel
+    (:data:`RBF_WEIGHT_BOUND`) and the centres onto the default box. The bound sits just above
+    the largest weight norm the gradient law reaches in the circle and figure-eight friction
+    cells, where it helps (0.29 and 0.25, 100 runs each), so there it does not bind; it binds
+    where the weights drift: on the line with friction (76 % of the runs go past it, up to 0.60)
+    and in the theta_error runs that end in a saturated oscillation (14-25 %, up to 0.63). It
+    caps the output at ``|v_N| <= 0.3 sqrt(M) = 0.95`` m/s (rad/s).
 ``"adaptive"``
     The adaptive dynamic compensation of theta (Martins et al. 2008) of
     :mod:`rbfanalysis.adaptive`, default :class:`rbfanalysis.Adaptation`.
@@ -43,7 +44,12 @@ always on; every run also has its own seed for noise, slip and the network's ini
     The payload and the friction draws together, with the experiment's slip (2 %, 0.2 mm/s) and
     measurement noise, and one sample of command delay; every controller runs with
     ``tanh_sign = -1`` (with the printed +1 one sample of delay makes (7) unstable, see
-    :mod:`rbfanalysis.experiment`).
+    :mod:`rbfanalysis.experiment`) and the gains :data:`DELAY_GAINS`: ``k_x = k_y = 0.9``,
+    ``k_v = 0.05`` with eq. (46) (``k_w = k_v Omega2/Omega1``, ``eta = k_v/Omega1``). The
+    inverse dynamics (14)-(17) is a deadbeat law; acting one sample late it overshoots, and the
+    linearised cascade (:func:`rbfanalysis.analyze` with the delay line) has a spectral radius of
+    1.32 with :data:`rbfanalysis.PAPER_GAINS` (1.23 with the payload) but 0.95-0.97 with these
+    gains (a slow position loop, a small velocity gain).
 
 Indices per run (:class:`rbfanalysis.BatchMetrics`): IAE, ITAE, ISE, ITSE of the distance error
 ``||r_ref - r||``, the control energy ``sum ||command||^2 T0``, the peak command per channel, the

@@ -297,3 +297,100 @@ def plot_time_responses(resp) -> Figure:
     axs[1].set_title("Initial deviation " + np.array2string(resp.initial_state, precision=3))
     axs[1].legend(fontsize=8)
     return fig
+
+
+# --- the comparison of controllers (rbfanalysis.compare) ---------------------------------------
+
+__all__ += ["plot_compare_traces", "plot_compare_bars", "compare_figures"]
+
+
+def plot_compare_traces(traces, log: bool = True) -> Figure:
+    """Distance error of one run of every controller, one panel per reference and disturbance
+    set (the result of :func:`rbfanalysis.compare_traces`); on the log scale errors below 1 nm
+    are drawn at 1 nm.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> cmp = rbf.compare(["inverse_dynamics", "rbf"], ["circle"], ["friction"], runs=1,
+    ...                   duration=20.0, compile=False)
+    >>> fig = rbf.plot_compare_traces(rbf.compare_traces(cmp))
+    >>> len(fig.axes)
+    1
+    """
+    refs = list(dict.fromkeys(r for r, _ in traces))
+    dists = list(dict.fromkeys(d for _, d in traces))
+    fig = Figure(figsize=(3.6 * len(dists) + 1, 2.6 * len(refs) + 0.6), constrained_layout=True)
+    axs = fig.subplots(len(refs), len(dists), squeeze=False, sharex=True)
+    for i, ref in enumerate(refs):
+        for j, dist in enumerate(dists):
+            ax = axs[i, j]
+            for name, res in traces[(ref, dist)].items():
+                ax.plot(res.t, np.maximum(res.distance, 1e-9) if log else res.distance, lw=0.7,
+                        label=name)
+                t_on = res.scenario.t_on
+            ax.axvline(t_on, color="0.5", ls=":", lw=1)
+            if log:
+                ax.set_yscale("log")
+            ax.set_title(f"{ref}, {dist}", fontsize=9)
+            if j == 0:
+                ax.set_ylabel("distance error [m]")
+            if i == len(refs) - 1:
+                ax.set_xlabel("t [s]")
+    handles, labels = axs[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside upper center", ncol=len(labels), fontsize=8)
+    return fig
+
+
+def plot_compare_bars(comparison, indices=("iae", "ise", "energy", "saturated_fraction"),
+                      log: bool = True) -> Figure:
+    """Grouped bars of the indices of a :class:`rbfanalysis.Comparison`: one row per index, one
+    column per reference, one group per disturbance set, one bar per controller (the mean over
+    the runs; whiskers from the smallest to the largest run).
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> cmp = rbf.compare(["inverse_dynamics", "rbf"], ["circle"], ["friction"], runs=2,
+    ...                   duration=20.0, compile=False)
+    >>> len(rbf.plot_compare_bars(cmp, indices=("iae",)).axes)
+    1
+    """
+    ctrls, refs, dists = comparison.controllers, comparison.references, comparison.disturbances
+    fig = Figure(figsize=(4.2 * len(refs) + 1, 2.8 * len(indices) + 0.6),
+                 constrained_layout=True)
+    axs = fig.subplots(len(indices), len(refs), squeeze=False)
+    width = 0.8 / len(ctrls)
+    x = np.arange(len(dists))
+    for i, index in enumerate(indices):
+        for j, ref in enumerate(refs):
+            ax = axs[i, j]
+            for c, ctrl in enumerate(ctrls):
+                st = [comparison.stats(ctrl, ref, d, index) for d in dists]
+                mean = np.array([s["mean"] if s else np.nan for s in st])
+                lo = np.array([s["min"] if s else np.nan for s in st])
+                hi = np.array([s["max"] if s else np.nan for s in st])
+                pos = x - 0.4 + (c + 0.5) * width
+                ax.bar(pos, mean, width, label=ctrl)
+                # whiskers from the smallest to the largest run (rounding can put the mean a hair
+                # outside them when all runs agree)
+                yerr = [np.maximum(mean - lo, 0.0), np.maximum(hi - mean, 0.0)]
+                ax.errorbar(pos, mean, yerr=yerr, fmt="none", ecolor="k",
+                            elinewidth=0.6, capsize=1.5)
+            if log:
+                ax.set_yscale("log")
+            ax.set_xticks(x, dists, fontsize=8)
+            ax.set_title(f"{index}, {ref}", fontsize=9)
+    handles, labels = axs[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside upper center", ncol=len(ctrls), fontsize=8)
+    return fig
+
+
+def compare_figures(comparison, traces, out_dir) -> list:
+    """The comparison's figures written into ``out_dir`` (the error traces and the grouped bars
+    of the indices); returns the paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    figs = {"compare_traces.png": plot_compare_traces(traces),
+            "compare_indices.png": plot_compare_bars(comparison)}
+    return [str(save_figure(fig, out / name)) for name, fig in figs.items()]
