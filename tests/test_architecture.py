@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "rbfanalysis"
-NUMERIC = ["plant", "controllers", "trajectories", "disturbances", "simulate", "experiment"]
+NUMERIC = ["plant", "controllers", "trajectories", "disturbances", "simulate", "experiment",
+           "adaptive", "compare"]
 SYMBOLIC = sorted(p.stem for p in (PACKAGE / "symbolic").glob("*.py"))
 
 
