@@ -53,8 +53,8 @@ always on; every run also has its own seed for noise, slip and the network's ini
 
 Indices per run (:class:`rbfanalysis.BatchMetrics`): IAE, ITAE, ISE, ITSE of the distance error
 ``||r_ref - r||``, the control energy ``sum ||command||^2 T0``, the peak command per channel, the
-share of saturated samples; their mean, standard deviation (``ddof = 1``), minimum and maximum
-over the runs that did not diverge (a diverged run is counted, never averaged).
+share of saturated samples; their mean, standard deviation (``ddof = 1``), minimum, maximum and
+median over the runs that did not diverge (a diverged run is counted, never averaged).
 """
 
 from __future__ import annotations
@@ -233,12 +233,12 @@ def _index_values(m: BatchMetrics) -> dict:
 
 
 def _stats(x: np.ndarray) -> dict | None:
-    """Mean, standard deviation (ddof 1), min, max; None without values."""
+    """Mean, standard deviation (ddof 1), min, max and median; None without values."""
     x = np.asarray(x, dtype=float)
     if x.size == 0:
         return None
     return {"mean": float(x.mean()), "std": float(x.std(ddof=1)) if x.size > 1 else 0.0,
-            "min": float(x.min()), "max": float(x.max())}
+            "min": float(x.min()), "max": float(x.max()), "median": float(np.median(x))}
 
 
 @dataclass(frozen=True, eq=False)
@@ -299,8 +299,10 @@ class Comparison:
         return out
 
     def verdicts(self, a: str = "adaptive", b: str = "rbf", index: str = "iae") -> list[dict]:
-        """Controller ``a`` against ``b`` in every cell: mean index of each, their ratio, the
-        share of the (paired) runs in which ``a`` does better, and the winner by the mean."""
+        """Controller ``a`` against ``b`` in every cell: the index's statistics for each, the
+        ratio of the means, the share of the (paired) runs in which ``a`` does better, and the
+        winner by the mean and by the median (they differ where a few runs dominate the
+        mean)."""
         out = []
         if a not in self.controllers or b not in self.controllers:
             return out
@@ -315,8 +317,10 @@ class Comparison:
                     row["ratio"] = sa["mean"] / sb["mean"] if sb["mean"] > 0 else None
                     row[f"{a}_better_fraction"] = float(np.mean(va[index][ok] < vb[index][ok]))
                     row["winner"] = a if sa["mean"] < sb["mean"] else b
+                    row["median_winner"] = a if sa["median"] < sb["median"] else b
                 else:
-                    row["ratio"], row[f"{a}_better_fraction"], row["winner"] = None, None, None
+                    for key in ("ratio", f"{a}_better_fraction", "winner", "median_winner"):
+                        row[key] = None
                 out.append(row)
         return out
 

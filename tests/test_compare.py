@@ -115,7 +115,8 @@ def test_diverged_runs_are_counted_never_averaged():
     cmp = _synthetic([[1.0, 2.0, 3.0], [0.5, 9.0, 1.0]],
                      [[False, False, False], [False, True, False]])
     rows = {r["controller"]: r for r in cmp.rows()}
-    assert rows["inverse_dynamics"]["iae"] == {"mean": 2.0, "std": 1.0, "min": 1.0, "max": 3.0}
+    assert rows["inverse_dynamics"]["iae"] == {"mean": 2.0, "std": 1.0, "min": 1.0, "max": 3.0,
+                                               "median": 2.0}
     assert rows["rbf"]["iae"]["mean"] == 0.75 and rows["rbf"]["diverged"] == 1
     assert rows["rbf"]["iae_ratio_to_inverse_dynamics"] == pytest.approx(0.375)
     none = _synthetic([[1.0, 2.0, 3.0], [1.0, 1.0, 1.0]], [[False] * 3, [True] * 3])
@@ -150,7 +151,7 @@ def test_cli_json_contract_and_files(tmp_path, capsys, monkeypatch):
         assert {"controller", "reference", "disturbance", "runs"} <= set(row)
         for index in ("iae", "itae", "ise", "itse", "energy", "command_peak",
                       "saturated_fraction"):
-            assert set(row[index]) == {"mean", "std", "min", "max"}
+            assert {"mean", "std", "min", "max"} <= set(row[index])
         assert row["runs"] == 2
     assert {v["disturbance"] for v in out["adaptive_vs_rbf"]} == {"friction", "full"}
     assert set(out["disturbances"]) == {"friction", "full"}

@@ -62,8 +62,9 @@ def format_table(payload: dict) -> str:
             if v["winner"] is None:
                 lines.append(f"  {v['reference']:13s} {v['disturbance']:12s} no paired runs")
                 continue
-            lines.append(f"  {v['reference']:13s} {v['disturbance']:12s} {v['winner']:9s} wins, "
-                         f"ratio adaptive/rbf {v['ratio']:.3g}, adaptive better in "
+            lines.append(f"  {v['reference']:13s} {v['disturbance']:12s} {v['winner']:9s} wins "
+                         f"(median: {v['median_winner']}), ratio of the means "
+                         f"{v['ratio']:.3g}, adaptive better in "
                          f"{100 * v['adaptive_better_fraction']:.0f} % of the runs")
     paper = payload.get("paper_scenario")
     if paper:
