@@ -10,13 +10,11 @@ Controllers (:data:`COMPARE_CONTROLLERS`), all on the same kinematic law (7), ga
 ``"rbf"``
     The paper's RBF compensator (19)-(26) with the gradient law (``update_law="gradient"``).
 ``"rbf_projection"``
-    The bounded law: the same gradient step projected onto ``||w_ch|| <= 0.3`` per channel
-    (:data:`RBF_WEIGHT_BOUND`) and the centres onto the default box. The bound sits just above
-    the largest weight norm the gradient law reaches in the circle and figure-eight friction
-    cells, where it helps (0.29 and 0.25, 100 runs each), so there it does not bind; it binds
-    where the weights drift: on the line with friction (76 % of the runs go past it, up to 0.60)
-    and in the theta_error runs that end in a saturated oscillation (14-25 %, up to 0.63). It
-    caps the output at ``|v_N| <= 0.3 sqrt(M) = 0.95`` m/s (rad/s).
+    The gradient step projected onto ``||w_ch|| <= 0.3`` per channel (:data:`RBF_WEIGHT_BOUND`),
+    the centres onto the default box: just above the largest weight norm the gradient law
+    reaches in the circle and figure-eight friction cells, where it helps (0.29, 0.25 over 100
+    runs); it binds where the weights drift (the line with friction: 76 % of the runs, up to
+    0.60; the theta_error runs that end saturated: 14-25 %, up to 0.63).
 ``"adaptive"``
     The adaptive dynamic compensation of theta (Martins et al. 2008) of
     :mod:`rbfanalysis.adaptive`, default :class:`rbfanalysis.Adaptation`.
@@ -43,13 +41,11 @@ always on; every run also has its own seed for noise, slip and the network's ini
 ``"full"``
     The payload and the friction draws together, with the experiment's slip (2 %, 0.2 mm/s) and
     measurement noise, and one sample of command delay; every controller runs with
-    ``tanh_sign = -1`` (with the printed +1 one sample of delay makes (7) unstable, see
-    :mod:`rbfanalysis.experiment`) and the gains :data:`DELAY_GAINS`: ``k_x = k_y = 0.9``,
-    ``k_v = 0.05`` with eq. (46) (``k_w = k_v Omega2/Omega1``, ``eta = k_v/Omega1``). The
-    inverse dynamics (14)-(17) is a deadbeat law; acting one sample late it overshoots, and the
-    linearised cascade (:func:`rbfanalysis.analyze` with the delay line) has a spectral radius of
-    1.32 with :data:`rbfanalysis.PAPER_GAINS` (1.23 with the payload) but 0.95-0.97 with these
-    gains (a slow position loop, a small velocity gain).
+    ``tanh_sign = -1`` (with +1 one sample of delay makes (7) unstable) and the gains
+    :data:`DELAY_GAINS`: ``k_x = k_y = 0.9``, ``k_v = 0.05`` and eq. (46). The inverse dynamics
+    (14)-(17) is deadbeat; a sample late it overshoots: the linearised cascade with the delay
+    (:func:`rbfanalysis.analyze`) has a spectral radius of 1.32 with the paper's gains, 0.95-0.97
+    with these.
 
 Indices per run (:class:`rbfanalysis.BatchMetrics`): IAE, ITAE, ISE, ITSE of the distance error
 ``||r_ref - r||``, the control energy ``sum ||command||^2 T0``, the peak command per channel, the
@@ -64,6 +60,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ._checks import integer
 from .disturbances import Disturbances, Payload
 from .experiment import LAP, PAPER_DISTURBANCES, PAPER_DURATION, PAPER_T_ON, paper_scenario
 from .params import PAPER_GAINS, PIONEER_2DX
@@ -73,8 +70,8 @@ from .simulate import BatchMetrics, DivergenceError, simulate_batch, simulate_me
 from .trajectories import Trajectory, circle, figure_eight, line
 
 __all__ = ["COMPARE_CONTROLLERS", "COMPARE_REFERENCES", "DISTURBANCE_SETS", "INDICES",
-           "RBF_WEIGHT_BOUND", "DELAY_GAINS", "Comparison", "compare", "compare_scenarios", "compare_traces",
-           "LastLapIAE", "last_lap_iae"]
+           "RBF_WEIGHT_BOUND", "DELAY_GAINS", "Comparison", "compare", "compare_scenarios",
+           "compare_traces", "LastLapIAE", "last_lap_iae"]
 
 RBF_WEIGHT_BOUND = (0.3, 0.3)
 """Weight bound of ``"rbf_projection"`` per channel (m/s, rad/s); see the module docstring."""
@@ -166,20 +163,10 @@ def compare_scenarios(controller: str, reference: str, disturbance: str, runs: i
 
     Parameters
     ----------
-    controller : str
-        One of :data:`COMPARE_CONTROLLERS`.
-    reference : str
-        One of :data:`COMPARE_REFERENCES`.
-    disturbance : str
-        One of :data:`DISTURBANCE_SETS`.
-    runs : int
-        Number of runs (>= 1).
-    seed : int
-        Seed of the Monte Carlo (>= 0).
-    duration : float
-        Length of each run, s.
-    t_on : float
-        Switch-on time of the learning controllers, s.
+    controller, reference, disturbance : str
+        One of :data:`COMPARE_CONTROLLERS`, :data:`COMPARE_REFERENCES`, :data:`DISTURBANCE_SETS`.
+    runs, seed, duration, t_on
+        As in :func:`compare`.
 
     Returns
     -------
@@ -196,8 +183,8 @@ def compare_scenarios(controller: str, reference: str, disturbance: str, runs: i
     _choice("controller", controller, COMPARE_CONTROLLERS)
     _choice("reference", reference, COMPARE_REFERENCES)
     _choice("disturbance", disturbance, DISTURBANCE_SETS)
-    runs = _count("runs", runs)
-    seed = _count("seed", seed, 0)
+    runs = integer("runs", runs, 1)
+    seed = integer("seed", seed, 0)
     rng = np.random.default_rng([seed, list(COMPARE_REFERENCES).index(reference),
                                  list(DISTURBANCE_SETS).index(disturbance)])
     traj = COMPARE_REFERENCES[reference]
@@ -214,16 +201,6 @@ def compare_scenarios(controller: str, reference: str, disturbance: str, runs: i
                             duration=duration, seed=int(rng.integers(0, 2 ** 31 - 1)),
                             t_on=t_on, initial_state=x0, tanh_sign=sign, **kw))
     return out
-
-
-def _count(name: str, value, minimum: int = 1) -> int:
-    try:
-        ok = not isinstance(value, bool) and float(value).is_integer() and value >= minimum
-    except (TypeError, ValueError):
-        ok = False
-    if not ok:
-        raise ValueError(f"{name} must be an integer >= {minimum}; got {value!r}")
-    return int(value)
 
 
 def _index_values(m: BatchMetrics) -> dict:
@@ -271,7 +248,7 @@ class Comparison:
     values: dict
 
     def stats(self, controller: str, reference: str, disturbance: str, index: str) -> dict | None:
-        """Mean, std, min and max of an index over the runs that did not diverge."""
+        """Mean, std, min, max and median of an index over the runs that did not diverge."""
         v = self.values[(controller, reference, disturbance)]
         return _stats(v[index][~v["diverged"]])
 
@@ -335,16 +312,18 @@ class Comparison:
             "indices": dict(INDICES),
             "settings": {"runs": self.runs, "seed": self.seed, "duration": self.duration,
                          "t_on": self.t_on, "metrics_from": self.metrics_from,
-                         "gains": {n: getattr(PAPER_GAINS, n) for n in
-                                   ("k_x", "k_y", "l_x", "l_y", "k_v", "k_w", "eta", "M")}},
+                         "gains": _gains(PAPER_GAINS),
+                         # the gains of the sets with a command delay ("full")
+                         "delay_gains": _gains(DELAY_GAINS)},
         }
 
 
+def _gains(g) -> dict:
+    return {n: getattr(g, n) for n in ("k_x", "k_y", "l_x", "l_y", "k_v", "k_w", "eta", "M")}
+
+
 def _describe_controller(name: str) -> dict:
-    sc = COMPARE_CONTROLLERS[name]
-    out = {"controller": sc["controller"]}
-    if "update_law" in sc:
-        out["update_law"] = sc["update_law"]
+    out = {k: v for k, v in COMPARE_CONTROLLERS[name].items() if k != "gains"}
     if name == "rbf_projection":
         out["weight_bound"] = list(RBF_WEIGHT_BOUND)
     if name == "adaptive":
@@ -356,9 +335,8 @@ def _describe_controller(name: str) -> dict:
 
 def _describe_reference(name: str) -> dict:
     t = COMPARE_REFERENCES[name]
-    if t.kind == "line":
-        return {"kind": t.kind, "speed": t.speed, "heading": t.heading}
-    return {"kind": t.kind, "radius": t.radius, "rate": t.rate}
+    keys = ("speed", "heading") if t.kind == "line" else ("radius", "rate")
+    return {"kind": t.kind, **{k: getattr(t, k) for k in keys}}
 
 
 def compare(controllers=tuple(COMPARE_CONTROLLERS), references=tuple(COMPARE_REFERENCES),
@@ -411,7 +389,7 @@ def compare(controllers=tuple(COMPARE_CONTROLLERS), references=tuple(COMPARE_REF
     controllers = _choice("controllers", controllers, COMPARE_CONTROLLERS)
     references = _choice("references", references, COMPARE_REFERENCES)
     disturbances = _choice("disturbances", disturbances, DISTURBANCE_SETS)
-    runs, seed = _count("runs", runs), _count("seed", seed, 0)
+    runs, seed = integer("runs", runs, 1), integer("seed", seed, 0)
     start = t_on if metrics_from is None else metrics_from
     if not 0 <= start < duration:
         raise ValueError(f"metrics_from must be in [0, duration = {duration:g}) s; got {start!r}")
@@ -463,7 +441,7 @@ def compare_traces(comparison: Comparison, run: int = 0) -> dict:
     DivergenceError
         If the run diverges.
     """
-    run = _count("run", run, 0)
+    run = integer("run", run, 0)
     if run >= comparison.runs:
         raise ValueError(f"run must be in [0, {comparison.runs}); got {run}")
     out: dict = {}
@@ -497,30 +475,32 @@ class LastLapIAE:
     seeds: tuple
     disturbances: Disturbances
 
+    def reduction_of(self, controller: str = "rbf") -> float:
+        """``1 - mean IAE(controller) / mean IAE(inverse_dynamics)``: the share it removes (0.5
+        is the 50 % that Martins and Brandao report for dynamic compensation)."""
+        return 1.0 - float(np.mean(self.iae[controller])) / float(
+            np.mean(self.iae["inverse_dynamics"]))
+
     @property
     def reduction(self) -> float:
-        """``1 - mean IAE(rbf) / mean IAE(inverse_dynamics)``: the share the compensator
-        removes (0.5 is the 50 % that Martins and Brandao report for dynamic compensation)."""
-        return 1.0 - float(np.mean(self.iae["rbf"])) / float(np.mean(self.iae["inverse_dynamics"]))
+        """The RBF compensator's :meth:`reduction_of`."""
+        return self.reduction_of("rbf")
 
     def to_dict(self) -> dict:
+        """The ``paper_scenario`` entry of ``rbfanalysis compare --json``."""
+        d, f = self.disturbances, self.disturbances.friction
         out = {"window": list(self.window), "runs": len(self.seeds),
                "iae": {c: _stats(v) for c, v in self.iae.items()},
                "reduction_rbf_vs_inverse_dynamics": self.reduction,
                "reaches_50_percent": bool(self.reduction >= 0.5),
-               "disturbances": _friction_text(self.disturbances)}
+               "disturbances": {"payload_kg": d.payload.mass if d.payload else 0.0,
+                                "coulomb_v": f.coulomb_v, "viscous_v": f.viscous_v,
+                                "coulomb_w": f.coulomb_w, "viscous_w": f.viscous_w,
+                                "slip_ratio": d.slip.ratio, "noise": d.noise.linear > 0,
+                                "delay": d.delay}}
         if "adaptive" in self.iae:
-            out["reduction_adaptive_vs_inverse_dynamics"] = 1.0 - float(
-                np.mean(self.iae["adaptive"])) / float(np.mean(self.iae["inverse_dynamics"]))
+            out["reduction_adaptive_vs_inverse_dynamics"] = self.reduction_of("adaptive")
         return out
-
-
-def _friction_text(d: Disturbances) -> dict:
-    f = d.friction
-    return {"payload_kg": d.payload.mass if d.payload else 0.0,
-            "coulomb_v": f.coulomb_v, "viscous_v": f.viscous_v, "coulomb_w": f.coulomb_w,
-            "viscous_w": f.viscous_w, "slip_ratio": d.slip.ratio, "noise": d.noise.linear > 0,
-            "delay": d.delay}
 
 
 def last_lap_iae(runs: int = 10, seed: int = 0, disturbances: Disturbances = PAPER_DISTURBANCES,
@@ -531,15 +511,13 @@ def last_lap_iae(runs: int = 10, seed: int = 0, disturbances: Disturbances = PAP
 
     Parameters
     ----------
-    runs : int
-        Seeds ``seed .. seed + runs - 1`` (noise, slip, the network's initialisation).
-    seed : int
-        The first seed (seed 0 is the run of ``rbfanalysis reproduce``).
+    runs, seed : int
+        The seeds ``seed .. seed + runs - 1`` (noise, slip, the network's initialisation; seed 0
+        is the run of ``rbfanalysis reproduce``).
     disturbances : Disturbances
         The disturbances (default the experiment's).
     controllers : sequence of str
-        ``"inverse_dynamics"`` and ``"rbf"`` are needed for the reduction; ``"adaptive"``
-        (switched on at 83 s too) is optional.
+        ``"inverse_dynamics"`` and ``"rbf"`` (needed), ``"adaptive"`` (on at 83 s too).
     n_threads, compile, cache_dir
         As in :func:`compare`.
 
@@ -554,7 +532,7 @@ def last_lap_iae(runs: int = 10, seed: int = 0, disturbances: Disturbances = PAP
     >>> 0 < res.reduction < 1
     True
     """
-    runs, seed = _count("runs", runs), _count("seed", seed, 0)
+    runs, seed = integer("runs", runs, 1), integer("seed", seed, 0)
     controllers = _choice("controllers", controllers, ("inverse_dynamics", "rbf", "adaptive"))
     if not {"inverse_dynamics", "rbf"} <= set(controllers):
         raise ValueError("controllers must include 'inverse_dynamics' and 'rbf'")
