@@ -1,4 +1,4 @@
-"""Baselines and a fair comparison: every controller on the same scenarios (``rbfanalysis compare``).
+"""Baselines and a fair comparison: every controller on the same scenarios (``compare``).
 
 Controllers (:data:`COMPARE_CONTROLLERS`), all on the same kinematic law (7), gains
 (:data:`rbfanalysis.PAPER_GAINS`) and nominal Pioneer 2-DX model:
@@ -344,7 +344,7 @@ def compare(controllers=tuple(COMPARE_CONTROLLERS), references=tuple(COMPARE_REF
             duration: float = PAPER_DURATION, t_on: float = 10.0,
             metrics_from: float | None = None, n_threads: int = 2, compile: bool = True,
             cache_dir=None) -> Comparison:
-    """Every controller on the same scenarios, batched through :func:`rbfanalysis.simulate_metrics`.
+    """Every controller on the same scenarios, batched (:func:`rbfanalysis.simulate_metrics`).
 
     Parameters
     ----------

@@ -63,7 +63,8 @@ def test_estimate_converges_to_the_true_theta_on_an_exciting_reference():
 
 
 def test_discrete_error_model_is_exact():
-    # on the Euler plant without disturbances: theta_ch eps(k+1) = T0 (Y(k) (theta - theta_hat))_ch,
+    # on the Euler plant without disturbances:
+    # theta_ch eps(k+1) = T0 (Y(k) (theta - theta_hat))_ch,
     # eps(k+1) = sigma(k) - v(k+1), theta_hat the estimate the command at k was made with (no
     # saturation: the model is about the command the controller computed)
     sc = _exciting(60.0, disturbances=UNSATURATED)
