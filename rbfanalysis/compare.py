@@ -18,6 +18,9 @@ Controllers (:data:`COMPARE_CONTROLLERS`), all on the same kinematic law (7), ga
 ``"adaptive"``
     The adaptive dynamic compensation of theta (Martins et al. 2008) of
     :mod:`rbfanalysis.adaptive`, default :class:`rbfanalysis.Adaptation`.
+``"design"``
+    With ``compare(design=...)``: a designed controller (a :class:`rbfanalysis.GainDesign`'s
+    ``scenario()``, or a Scenario) with its own gains, learning law and tanh sign.
 
 The learning controllers (``"rbf"``, ``"rbf_projection"``, ``"adaptive"``) switch on at
 ``t_on`` (default 10 s, after the start from rest); the indices accumulate from ``metrics_from``
@@ -55,61 +58,22 @@ median over the runs that did not diverge (a diverged run is counted, never aver
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ._cells import (COMPARE_CONTROLLERS, COMPARE_REFERENCES, DELAY_GAINS, DISTURBANCE_SETS,
+                     RBF_WEIGHT_BOUND, draw_disturbances, start_state)
 from ._checks import integer
-from .disturbances import Disturbances, Payload
+from .disturbances import Disturbances
 from .experiment import LAP, PAPER_DISTURBANCES, PAPER_DURATION, PAPER_T_ON, paper_scenario
 from .params import PAPER_GAINS, PIONEER_2DX
-from .plant import Friction
 from .scenario import Scenario
 from .simulate import BatchMetrics, DivergenceError, simulate_batch, simulate_metrics
-from .trajectories import Trajectory, circle, figure_eight, line
 
 __all__ = ["COMPARE_CONTROLLERS", "COMPARE_REFERENCES", "DISTURBANCE_SETS", "INDICES",
            "RBF_WEIGHT_BOUND", "DELAY_GAINS", "Comparison", "compare", "compare_scenarios",
            "compare_traces", "LastLapIAE", "last_lap_iae"]
-
-RBF_WEIGHT_BOUND = (0.3, 0.3)
-"""Weight bound of ``"rbf_projection"`` per channel (m/s, rad/s); see the module docstring."""
-
-
-def _delay_gains():
-    # eq. (46) kept: eta = k_v / Omega1, k_w = eta Omega2
-    Omega = PIONEER_2DX.Omega
-    k_v = 0.05
-    return replace(PAPER_GAINS, k_x=0.9, k_y=0.9, k_v=k_v, k_w=k_v * Omega[1] / Omega[0],
-                   eta=k_v / Omega[0])
-
-
-DELAY_GAINS = _delay_gains()
-"""Gains of the ``"full"`` set (one sample of command delay, ``tanh_sign = -1``); see the module
-docstring."""
-
-COMPARE_CONTROLLERS = {
-    "kinematic": {"controller": "kinematic"},
-    "inverse_dynamics": {"controller": "inverse_dynamics"},
-    "rbf": {"controller": "rbf", "update_law": "gradient"},
-    "rbf_projection": {"controller": "rbf", "update_law": "projection",
-                       "gains": replace(PAPER_GAINS, weight_bound=RBF_WEIGHT_BOUND)},
-    "adaptive": {"controller": "adaptive"},
-}
-"""The compared controllers: the Scenario fields each sets (see the module docstring)."""
-
-COMPARE_REFERENCES = {"circle": circle(), "figure_eight": figure_eight(), "line": line()}
-"""The compared references (see the module docstring)."""
-
-DISTURBANCE_SETS = {
-    "payload": "6 kg payload at offset ~ U(-0.1, 0.1) m ahead of the axle",
-    "theta_error": "theta_i (1 + U(-0.1, 0.1)) each",
-    "friction": "Coulomb 0.05 m/s^2, 0.1 rad/s^2 and viscous 0.1 1/s, 0.1 1/s, each x U(0.5, 1.5)",
-    "full": "payload and friction draws + slip 2 % and 0.2 mm/s + measurement noise + 1 sample "
-            "of command delay; tanh_sign = -1",
-}
-"""The disturbance sets and their Monte Carlo (see the module docstring)."""
 
 INDICES = {"iae": "m s", "itae": "m s^2", "ise": "m^2 s", "itse": "m^2 s^2", "energy": "(m/s)^2 s",
            "command_peak": "m/s", "command_peak_w": "rad/s", "saturated_fraction": "1",
@@ -129,33 +93,21 @@ def _choice(name: str, value, accepted) -> tuple[str, ...]:
     return value
 
 
-def _start(traj: Trajectory, T0: float) -> tuple[float, float, float, float, float]:
-    """At rest on the reference's first point, heading along the reference."""
-    p0, p1 = traj.at(0.0), traj.at(T0)
-    return (float(p0[0]), float(p0[1]), math.atan2(p1[1] - p0[1], p1[0] - p0[0]), 0.0, 0.0)
-
-
-def _draw(disturbance: str, rng: np.random.Generator) -> tuple[Disturbances, int]:
-    """One draw of a disturbance set: the disturbances and the tanh sign of (7)."""
-    pd = PAPER_DISTURBANCES
-    if disturbance == "theta_error":
-        return Disturbances(param_error=tuple(rng.uniform(-0.1, 0.1, 6))), 1
-    payload = Payload(mass=6.0, offset=float(rng.uniform(-0.1, 0.1)))
-    if disturbance == "payload":
-        return Disturbances(payload=payload), 1
-    f = pd.friction
-    scale = rng.uniform(0.5, 1.5, 4)
-    friction = Friction(coulomb_v=f.coulomb_v * scale[0], viscous_v=f.viscous_v * scale[1],
-                        coulomb_w=f.coulomb_w * scale[2], viscous_w=f.viscous_w * scale[3])
-    if disturbance == "friction":
-        return Disturbances(friction=friction), 1
-    return Disturbances(payload=payload, friction=friction, slip=pd.slip, noise=pd.noise,
-                        delay=1), -1
+def _design_base(design) -> Scenario:
+    """The scenario of a design's whole controller: a Scenario, or ``design.scenario()`` (a
+    :class:`rbfanalysis.GainDesign`, duck-typed)."""
+    base = design if isinstance(design, Scenario) else getattr(design, "scenario", None)
+    if callable(base):
+        base = base()
+    if not isinstance(base, Scenario):
+        raise ValueError("design must be a Scenario or have a scenario() method returning one "
+                         f"(a GainDesign); got {type(design).__name__}")
+    return base
 
 
 def compare_scenarios(controller: str, reference: str, disturbance: str, runs: int = 100,
                       seed: int = 0, duration: float = PAPER_DURATION,
-                      t_on: float = 10.0) -> list[Scenario]:
+                      t_on: float = 10.0, design=None) -> list[Scenario]:
     """The Monte Carlo runs of one cell of the comparison (one scenario per run).
 
     The draws depend on ``seed``, the reference and the disturbance set, not on the controller,
@@ -164,8 +116,9 @@ def compare_scenarios(controller: str, reference: str, disturbance: str, runs: i
     Parameters
     ----------
     controller, reference, disturbance : str
-        One of :data:`COMPARE_CONTROLLERS`, :data:`COMPARE_REFERENCES`, :data:`DISTURBANCE_SETS`.
-    runs, seed, duration, t_on
+        One of :data:`COMPARE_CONTROLLERS` (or ``"design"``), :data:`COMPARE_REFERENCES`,
+        :data:`DISTURBANCE_SETS`.
+    runs, seed, duration, t_on, design
         As in :func:`compare`.
 
     Returns
@@ -180,7 +133,8 @@ def compare_scenarios(controller: str, reference: str, disturbance: str, runs: i
     >>> [s.true_robot.theta == t.true_robot.theta for s, t in zip(a, b)]
     [True, True]
     """
-    _choice("controller", controller, COMPARE_CONTROLLERS)
+    _choice("controller", controller,
+            tuple(COMPARE_CONTROLLERS) + (("design",) if design is not None else ()))
     _choice("reference", reference, COMPARE_REFERENCES)
     _choice("disturbance", disturbance, DISTURBANCE_SETS)
     runs = integer("runs", runs, 1)
@@ -188,18 +142,22 @@ def compare_scenarios(controller: str, reference: str, disturbance: str, runs: i
     rng = np.random.default_rng([seed, list(COMPARE_REFERENCES).index(reference),
                                  list(DISTURBANCE_SETS).index(disturbance)])
     traj = COMPARE_REFERENCES[reference]
-    settings = COMPARE_CONTROLLERS[controller]
-    x0 = _start(traj, PIONEER_2DX.T0)
+    x0 = start_state(traj, PIONEER_2DX.T0)
+    base = _design_base(design) if controller == "design" else None
     out = []
     for _ in range(runs):
-        dist, sign = _draw(disturbance, rng)
-        kw = dict(settings)
+        dist, sign = draw_disturbances(disturbance, rng)
+        cell = dict(disturbances=dist, trajectory=traj, duration=duration, t_on=t_on,
+                    seed=int(rng.integers(0, 2 ** 31 - 1)), initial_state=x0)
+        if base is not None:
+            # the design's whole controller (gains, learning law, tanh sign), the cell's plant
+            out.append(base.replace(**cell))
+            continue
+        kw = dict(COMPARE_CONTROLLERS[controller])
         if dist.delay:
             kw["gains"] = replace(DELAY_GAINS, weight_bound=kw.get("gains", PAPER_GAINS)
                                   .weight_bound)
-        out.append(Scenario(robot=PIONEER_2DX, disturbances=dist, trajectory=traj,
-                            duration=duration, seed=int(rng.integers(0, 2 ** 31 - 1)),
-                            t_on=t_on, initial_state=x0, tanh_sign=sign, **kw))
+        out.append(Scenario(robot=PIONEER_2DX, tanh_sign=sign, **cell, **kw))
     return out
 
 
@@ -235,6 +193,8 @@ class Comparison:
         ``values[(controller, reference, disturbance)][index]``: an array of the runs
         (NaN for a run that diverged); ``"diverged"``: a boolean array; for ``"adaptive"``,
         ``"theta_hat_error"``: the final ``||theta_hat - theta|| / ||theta||``.
+    design : Scenario, optional
+        The scenario of the ``"design"`` controller, when one was compared.
     """
 
     controllers: tuple
@@ -246,6 +206,7 @@ class Comparison:
     t_on: float
     metrics_from: float
     values: dict
+    design: Scenario | None = None
 
     def stats(self, controller: str, reference: str, disturbance: str, index: str) -> dict | None:
         """Mean, std, min, max and median of an index over the runs that did not diverge."""
@@ -306,7 +267,7 @@ class Comparison:
         return {
             "results": self.rows(),
             "adaptive_vs_rbf": self.verdicts(),
-            "controllers": {c: _describe_controller(c) for c in self.controllers},
+            "controllers": {c: _describe_controller(c, self.design) for c in self.controllers},
             "references": {r: _describe_reference(r) for r in self.references},
             "disturbances": {d: DISTURBANCE_SETS[d] for d in self.disturbances},
             "indices": dict(INDICES),
@@ -322,7 +283,11 @@ def _gains(g) -> dict:
     return {n: getattr(g, n) for n in ("k_x", "k_y", "l_x", "l_y", "k_v", "k_w", "eta", "M")}
 
 
-def _describe_controller(name: str) -> dict:
+def _describe_controller(name: str, design: Scenario | None = None) -> dict:
+    if name == "design":
+        return {"controller": design.controller, "update_law": design.update_law,
+                "tanh_sign": design.tanh_sign, "gains": _gains(design.gains),
+                "weight_bound": list(design.gains.weight_bound)}
     out = {k: v for k, v in COMPARE_CONTROLLERS[name].items() if k != "gains"}
     if name == "rbf_projection":
         out["weight_bound"] = list(RBF_WEIGHT_BOUND)
@@ -343,7 +308,7 @@ def compare(controllers=tuple(COMPARE_CONTROLLERS), references=tuple(COMPARE_REF
             disturbances=tuple(DISTURBANCE_SETS), runs: int = 100, seed: int = 0,
             duration: float = PAPER_DURATION, t_on: float = 10.0,
             metrics_from: float | None = None, n_threads: int = 2, compile: bool = True,
-            cache_dir=None) -> Comparison:
+            cache_dir=None, design=None) -> Comparison:
     """Every controller on the same scenarios, batched (:func:`rbfanalysis.simulate_metrics`).
 
     Parameters
@@ -367,6 +332,10 @@ def compare(controllers=tuple(COMPARE_CONTROLLERS), references=tuple(COMPARE_REF
         Run compiled C (default; see :func:`rbfanalysis.simulate_batch`).
     cache_dir : path, optional
         Where the compiled libraries are kept.
+    design : Scenario or GainDesign, optional
+        A designed controller to compare as ``"design"``: its ``scenario()`` (or the Scenario):
+        its nominal robot, gains, learning law and tanh sign (also in ``"full"``), with the
+        cell's disturbances (the command delay among them), reference, duration and seeds.
 
     Returns
     -------
@@ -386,7 +355,11 @@ def compare(controllers=tuple(COMPARE_CONTROLLERS), references=tuple(COMPARE_REF
     >>> [row["controller"] for row in cmp.to_dict()["results"]]
     ['inverse_dynamics', 'rbf']
     """
-    controllers = _choice("controllers", controllers, COMPARE_CONTROLLERS)
+    base = None if design is None else _design_base(design)
+    if base is not None and "design" not in controllers:
+        controllers = tuple(controllers) + ("design",)
+    controllers = _choice("controllers", controllers,
+                          tuple(COMPARE_CONTROLLERS) + (("design",) if base else ()))
     references = _choice("references", references, COMPARE_REFERENCES)
     disturbances = _choice("disturbances", disturbances, DISTURBANCE_SETS)
     runs, seed = integer("runs", runs, 1), integer("seed", seed, 0)
@@ -395,7 +368,7 @@ def compare(controllers=tuple(COMPARE_CONTROLLERS), references=tuple(COMPARE_REF
         raise ValueError(f"metrics_from must be in [0, duration = {duration:g}) s; got {start!r}")
     cells = [(c, r, d) for r in references for d in disturbances for c in controllers]
     scenarios = {cell: compare_scenarios(*cell, runs=runs, seed=seed, duration=duration,
-                                         t_on=t_on) for cell in cells}
+                                         t_on=t_on, design=base) for cell in cells}
     # one batch per structure (the command delay of "full" changes the carried state)
     groups: dict = {}
     for cell in cells:
@@ -418,7 +391,7 @@ def compare(controllers=tuple(COMPARE_CONTROLLERS), references=tuple(COMPARE_REF
             values[cell] = v
     return Comparison(controllers=controllers, references=references, disturbances=disturbances,
                       runs=runs, seed=seed, duration=float(duration), t_on=float(t_on),
-                      metrics_from=float(start), values=values)
+                      metrics_from=float(start), values=values, design=base)
 
 
 def compare_traces(comparison: Comparison, run: int = 0) -> dict:
@@ -448,9 +421,16 @@ def compare_traces(comparison: Comparison, run: int = 0) -> dict:
     for ref in comparison.references:
         for dist in comparison.disturbances:
             scs = [compare_scenarios(c, ref, dist, runs=run + 1, seed=comparison.seed,
-                                     duration=comparison.duration, t_on=comparison.t_on)[run]
+                                     duration=comparison.duration, t_on=comparison.t_on,
+                                     design=comparison.design)[run]
                    for c in comparison.controllers]
-            out[(ref, dist)] = dict(zip(comparison.controllers, simulate_batch(scs)))
+            groups: dict = {}   # a design may have another structure (neurons, delays)
+            for c, sc in zip(comparison.controllers, scs):
+                groups.setdefault(sc.structure, []).append((c, sc))
+            runs = {}
+            for group in groups.values():
+                runs.update(zip([c for c, _ in group], simulate_batch([sc for _, sc in group])))
+            out[(ref, dist)] = {c: runs[c] for c in comparison.controllers}
     return out
 
 

@@ -125,6 +125,39 @@ def test_diverged_runs_are_counted_never_averaged():
     assert row["iae_ratio_to_inverse_dynamics"] is None
 
 
+class _Design:
+    """Stands for a GainDesign: what compare needs of one is its scenario()."""
+
+    def scenario(self, **overrides):
+        gains = rbf.Gains(M=5, weight_bound=(0.2, 0.2))
+        return rbf.Scenario(controller="rbf", update_law="projection", gains=gains,
+                            tanh_sign=-1).replace(**overrides)
+
+
+def test_a_design_joins_the_comparison():
+    cmp = rbf.compare(["inverse_dynamics"], ["circle"], ["friction", "full"], design=_Design(),
+                      **SMALL)
+    assert cmp.controllers == ("inverse_dynamics", "design")
+    rows = {(r["controller"], r["disturbance"]): r for r in cmp.to_dict()["results"]}
+    assert rows[("design", "full")]["iae"] is not None
+    ctrl = cmp.to_dict()["controllers"]["design"]
+    assert ctrl["update_law"] == "projection" and ctrl["tanh_sign"] == -1
+    # paired with the other controllers' draws, on its own structure (M = 5)
+    traces = rbf.compare_traces(cmp)
+    d, n = traces[("circle", "full")]["design"], traces[("circle", "full")]["inverse_dynamics"]
+    assert d.scenario.disturbances == n.scenario.disturbances and d.scenario.seed == n.scenario.seed
+    assert d.weights.shape == (5, 2) and d.scenario.disturbances.delay == 1
+    assert cmp.values[("design", "circle", "full")]["iae"][0] == pytest.approx(
+        d.metrics((10.0, 30.0))["iae"], rel=1e-9)
+    # a Scenario is accepted as it is; anything else is refused
+    sc = _Design().scenario()
+    assert rbf.compare(["rbf"], ["line"], ["payload"], design=sc, **SMALL).design == sc
+    with pytest.raises(ValueError, match="design"):
+        rbf.compare(design=object(), **SMALL)
+    with pytest.raises(ValueError, match="controller"):
+        rbf.compare_scenarios("design", "line", "payload")
+
+
 def test_bad_input_names_the_parameter():
     for kwargs, name in (({"controllers": ["pid"]}, "controllers"),
                          ({"references": []}, "references"),
