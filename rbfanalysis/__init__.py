@@ -12,6 +12,7 @@ from .disturbances import *  # noqa: F401,F403
 from .plant import *  # noqa: F401,F403
 from .trajectories import *  # noqa: F401,F403
 from .compensator import *  # noqa: F401,F403
+from .adaptive import *  # noqa: F401,F403
 from .controllers import *  # noqa: F401,F403
 from .scenario import *  # noqa: F401,F403
 from .simulate import *  # noqa: F401,F403
@@ -29,13 +30,14 @@ from .paper import *  # noqa: F401,F403
 from .plots import *  # noqa: F401,F403
 from .export import *  # noqa: F401,F403
 from .iosys import *  # noqa: F401,F403
+from .compare import *  # noqa: F401,F403
 
 __version__ = "0.2.0"
 
 PUBLIC_MODULES = ("params", "disturbances", "plant", "trajectories", "compensator", "controllers",
                   "scenario", "simulate", "experiment", "linear", "responses", "robustness",
                   "spec", "certificate", "synthesis", "falsification", "montecarlo", "validate",
-                  "paper", "plots", "export", "iosys")
+                  "paper", "plots", "export", "iosys", "adaptive", "compare")
 """The modules whose ``__all__`` make up the package's API (the names above, star-imported)."""
 
 __all__ = ["symbolic", "PUBLIC_MODULES", "__version__"] + [

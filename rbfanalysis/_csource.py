@@ -91,6 +91,10 @@ def state_fields(st):
         "prev_on": ("prev_on", "1 if the compensator was on at k-1 (it adapts only then)"),
         "vN_hist": (f"vN_hist[{st.t_a - 1}][2]", "v_N(k-1) .. v_N(k-t_a+1), newest first"),
         "v_hist": (f"v_hist[{st.t_b - 1}][2]", "[v, w](k-1) .. [v, w](k-t_b+1), newest first"),
+        "theta_hat": ("theta_hat[6]", "the adaptive law's estimate of theta (kind 'adaptive'; "
+                                      "unused otherwise)"),
+        "regressor": ("regressor[6]", "the adaptive law's regressor of the last sample"),
+        "sigma_prev": ("sigma_prev[2]", "the velocity target sigma (16) of the last sample"),
     }
     return [(name, n, *doc[name]) for name, n in controller_state_layout(st).fields]
 

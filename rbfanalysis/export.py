@@ -148,7 +148,7 @@ def controller_initial_state(design) -> np.ndarray:
     --------
     >>> import rbfanalysis as rbf
     >>> rbf.controller_initial_state(rbf.paper_scenario()).shape
-    (123,)
+    (137,)
     """
     sc = design_scenario(design)
     st = sc.structure
@@ -164,7 +164,7 @@ def export_settings(design, predictor: str | None = None) -> dict:
     >>> import rbfanalysis as rbf
     >>> s = rbf.export_settings(rbf.paper_scenario())
     >>> s["controller"], s["update_law"], s["predictor"], s["t_on"], s["state_size"]
-    ('rbf', 'gradient', 'none', 83.0, 123)
+    ('rbf', 'gradient', 'none', 83.0, 137)
     """
     sc = design_scenario(design)
     p, g = sc.controller_parameters(), sc.gains

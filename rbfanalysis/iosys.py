@@ -70,6 +70,9 @@ def controller_state_names(st) -> list[str]:
         "prev_on": ["on_prev"],
         "vN_hist": [f"{ch}_N_{d}" for d in range(1, st.t_a) for ch in ("v", "w")],
         "v_hist": [f"{ch}_{d}" for d in range(1, st.t_b) for ch in ("v", "w")],
+        "theta_hat": [f"theta_hat{i}" for i in range(1, 7)],
+        "regressor": [f"phi{i}" for i in range(1, 7)],
+        "sigma_prev": ["sigma_v_prev", "sigma_w_prev"],
     }
     return [n for field_name in controller_state_layout(st).names for n in names[field_name]]
 
@@ -95,7 +98,7 @@ def controller_nlsys(design, name: str = "controller"):
     >>> import rbfanalysis as rbf
     >>> ctrl = rbf.controller_nlsys(rbf.paper_scenario())
     >>> ctrl.dt, ctrl.nstates, ctrl.output_labels
-    (0.1, 123, ['v_ref', 'w_ref', 'v_N', 'w_N'])
+    (0.1, 137, ['v_ref', 'w_ref', 'v_N', 'w_N'])
     >>> ctrl.input_labels[:5], ctrl.state_labels[:2]
     (['r_x', 'r_y', 'psi', 'v', 'w'], ['w1_v', 'w1_w'])
     """

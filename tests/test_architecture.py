@@ -8,7 +8,8 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "rbfanalysis"
 NUMERIC = ["plant", "controllers", "trajectories", "disturbances", "simulate", "experiment",
-           "export", "iosys", "_csource"]
+           "export", "iosys", "_csource",
+           "adaptive", "compare"]
 SYMBOLIC = sorted(p.stem for p in (PACKAGE / "symbolic").glob("*.py"))
 
 

@@ -38,7 +38,7 @@ def test_paper_gains_satisfy_eq46_for_both_channels():
     ("theta", (0.0, 0.2768, 0, 1, 0, 1), "theta1 must be > 0"),
     ("theta", (0.3, -0.1, 0, 1, 0, 1), "theta2 must be > 0"),
     ("theta", (0.3, 0.2, math.nan, 1, 0, 1), "theta3 must be a finite"),
-    ("theta", (0.3, 0.2, 0, 1, 0), "theta must have 6 entries"),
+    ("theta", (0.3, 0.2, 0, 1, 0), "theta must be 6 numbers"),
     ("a", 0.0, "a must be non-zero"),
     ("a", math.inf, "a must be a finite"),
     ("T0", 0.0, "T0 must be > 0"),
