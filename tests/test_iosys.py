@@ -86,7 +86,9 @@ def test_signal_names_and_sample_time():
     assert ctrl.output_labels == ["v_ref", "w_ref", "v_N", "w_N"]
     assert ctrl.nstates == controller_state_layout(sc.structure).size
     assert len(set(ctrl.state_labels)) == ctrl.nstates
-    assert ctrl.state_labels[-4:] == ["v_N_1", "w_N_1", "v_1", "w_1"]
+    names = ctrl.state_labels
+    assert names[names.index("v_N_1"):names.index("v_N_1") + 4] == ["v_N_1", "w_N_1", "v_1", "w_1"]
+    assert names[-2:] == ["sigma_v_prev", "sigma_w_prev"]
     assert plant.state_labels == list(rbf.STATE_NAMES) + ["v_ref_1", "w_ref_1"]
 
 
