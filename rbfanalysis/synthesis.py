@@ -691,11 +691,13 @@ def synthesize(spec: DesignSpec = DEFAULT_SPEC, robust: bool = True,
     return GainDesign(spec, gains, settings, cert, info, choices, checked)
 
 
-def _extra_advice(extra) -> list[Relaxation]:
-    """Advice for the constraints the robust rounds added (they cannot be relaxed by slacks)."""
+def _extra_advice(extra, stability: bool = True) -> list[Relaxation]:
+    """Advice for the constraints the robust rounds added (they cannot be relaxed by slacks):
+    the command noise whenever it was constrained (it is only where it failed); the robust
+    stability (constrained from the start) only with ``stability``."""
     kinds = sorted({getattr(c, "kind", "") for c in extra} - {""})
     out = []
-    if any(k.startswith("stability") for k in kinds):
+    if stability and any(k.startswith("stability") for k in kinds):
         out.append(Relaxation("robust stability", math.nan, (
             "the linearized loop had to be kept stable at points of the uncertainty set ("
             + "; ".join(k for k in kinds if k.startswith("stability")) + "): if that excludes "
@@ -717,7 +719,7 @@ def _explain(spec: DesignSpec, sv, forms, info, extra=()) -> InfeasibleDesign:
             "noise constraints of the uncertainty set may exclude every design: reduce "
             "delay_steps, theta_rel_error or payload_range"),) + tuple(_extra_advice(extra)),
             info)
-    out = _extra_advice(extra)
+    out = _extra_advice(extra, stability=False)
     for f, s in zip(forms, sv):
         if s <= 1e-6 or not f.relaxable:
             continue
@@ -732,7 +734,10 @@ def _explain(spec: DesignSpec, sv, forms, info, extra=()) -> InfeasibleDesign:
         else:
             advice = f"relax '{f.name}' by {s:.4g}"
         out.append(Relaxation(f.name, float(s), advice))
-    if not any(math.isfinite(r.by) for r in out) and not extra:
+    if not any(math.isfinite(r.by) for r in out):
+        named = {r.condition for r in out}
+        out += [r for r in _extra_advice(extra) if r.condition not in named]
+    if not out:
         out.append(Relaxation("solver", math.nan, f"IPOPT reported '{info.status}' and the "
                               "relaxed program needs no relaxation: a numerical failure; try "
                               "another objective or margin"))
