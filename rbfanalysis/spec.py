@@ -89,9 +89,9 @@ class DesignSpec:
         The compensator's learning law, one of :data:`rbfanalysis.UPDATE_LAWS`; the certified
         bounds need ``"projection"`` (the default), which proves their hypothesis.
     weight_bound : tuple of 2 float, optional
-        Radius W of the projection per channel, command units. Default: one and a half times the
-        largest model error on the steady circle over the uncertainty set, divided by sqrt(M)
-        (what M neurons with activations near 1 need to cancel it, with room to spare).
+        Radius W of the projection per channel, command units. Default: the largest model error on
+        the steady circle over the uncertainty set, divided by sqrt(M) (what M neurons with
+        activations near 1 need to cancel it).
     tanh_sign : int, optional
         Sign of the tanh term of (7); None (default) lets the synthesis choose (+1 is the printed
         (7); it does not survive one sample of delay).
