@@ -21,10 +21,13 @@ from .linear import *  # noqa: F401,F403
 from .responses import *  # noqa: F401,F403
 from .robustness import *  # noqa: F401,F403
 from .spec import *  # noqa: F401,F403
+from .model_error import *  # noqa: F401,F403
 from .certificate import *  # noqa: F401,F403
+from .gain_design import *  # noqa: F401,F403
 from .synthesis import *  # noqa: F401,F403
 from .falsification import *  # noqa: F401,F403
 from .montecarlo import *  # noqa: F401,F403
+from .worstcase import *  # noqa: F401,F403
 from .validate import *  # noqa: F401,F403
 from .paper import *  # noqa: F401,F403
 from .plots import *  # noqa: F401,F403
@@ -36,7 +39,8 @@ __version__ = "0.2.0"
 
 PUBLIC_MODULES = ("params", "disturbances", "plant", "trajectories", "compensator", "controllers",
                   "scenario", "simulate", "experiment", "linear", "responses", "robustness",
-                  "spec", "certificate", "synthesis", "falsification", "montecarlo", "validate",
+                  "spec", "model_error", "certificate", "gain_design", "synthesis",
+                  "falsification", "montecarlo", "worstcase", "validate",
                   "paper", "plots", "export", "iosys", "adaptive", "compare")
 """The modules whose ``__all__`` make up the package's API (the names above, star-imported)."""
 

@@ -25,36 +25,36 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import casadi as ca
 import numpy as np
 import sympy as sp
 
-from .certificate import C_N, K_MAX, Certificate, Settings, certify, chain, robust_radius, \
-    steady_model_error
-from .disturbances import Disturbances, Noise, Payload
+from ._robust import SEED_POINTS, STABILITY_POWER, STABILITY_RADIUS, robust_constraints
+from .certificate import (
+    C_N, K_MAX, Certificate, Condition, Settings, certify, chain, robust_radius,
+)
+from .gain_design import (
+    GAIN_NAMES, GainDesign, InfeasibleDesign, SolverInfo, default_weight_bound,
+    explain_infeasible, predictor_choice, tanh_choice, unmet_certificate,
+)
+from .model_error import model_error_bound
+from .paper import printed_equations
 from .params import Gains
-from .scenario import Scenario, scenario_to_dict
 from .spec import DEFAULT_SPEC, DesignSpec
 from .symbolic import bounded as bd
-from .symbolic.convert import to_casadi
+from .symbolic import kinematics as kin
+from .symbolic import lyapunov as lyap
+from .symbolic.convert import to_casadi, to_numpy
+from .symbolic.symbols import T0 as T0_s, a as a_s
 from .symbolic.symbols import eta as eta_s, k_v as kv_s, k_w as kw_s, k_x as kx_s, \
     k_y as ky_s, l_x as lx_s, l_y as ly_s
-from .trajectories import circle
 
-__all__ = ["SolverInfo", "Relaxation", "GainDesign", "InfeasibleDesign", "synthesize",
-           "robust_stability", "default_weight_bound", "predictor_choice", "STABILITY_POWER",
-           "STABILITY_RADIUS", "ParetoFront", "pareto_front"]
+__all__ = ["synthesize", "robust_stability", "STABILITY_POWER", "STABILITY_RADIUS",
+           "ParetoFront", "pareto_front"]
 
-GAIN_NAMES = ("k_x", "k_y", "l_x", "l_y", "k_v", "k_w", "eta")
-"""The gains the program chooses."""
-STABILITY_POWER = 256
-"""Power of the state matrix in the robust-stability constraint: rho(A) <= ||A^m||_F^(1/m) (a
-high power keeps the bound near rho where A is far from normal, as the learning loop's is)."""
-STABILITY_RADIUS = 0.999
-"""Largest spectral radius accepted over the uncertainty set (a margin below 1)."""
 L_BOX = (1e-3, 2.0)
 """The box of l_x, l_y, m: the saturation levels of (7) enter the bounds only through tanh's
 slope, so the search is kept in a physical range."""
@@ -68,166 +68,8 @@ BOUND_GAP = 1e-6
 """The gains' simple bounds stay this far below 1 (the bounds divide by 1 - k)."""
 MAX_ITER = 500
 """IPOPT iterations per solve (a program that needs more is reported as not solved)."""
-WEIGHT_BOUND_FACTOR = 1.0
-"""Default W: this times the steady model error over sqrt(M) (see :func:`default_weight_bound`)."""
 _STARTS = {1: {"k_x": 0.3, "k_v": 0.1, "l_x": 0.2}, -1: {"k_x": 0.9, "k_v": 0.05, "l_x": 1.0}}
 """Initial guesses per tanh sign (the sign -1 needs slow loops to survive a delay)."""
-
-
-def default_weight_bound(spec: DesignSpec) -> tuple[float, float]:
-    """``W = f_steady / sqrt(M)`` per channel: with every activation at 1 the M neurons can then
-    output the largest model error on the steady circle (:func:`rbfanalysis.certificate.
-    steady_model_error`), no more. A larger W gives the compensator more authority and the
-    certificate a larger hypothesis ``u_bar = f_bar + W sqrt(M)``; the spec's ``weight_bound``
-    overrides it."""
-    if spec.weight_bound is not None:
-        return spec.weight_bound
-    f = steady_model_error(spec)
-    return tuple(WEIGHT_BOUND_FACTOR * fi / math.sqrt(spec.M) for fi in f)
-
-
-def predictor_choice(spec: DesignSpec, gains: Gains) -> tuple[str, str]:
-    """Whether the design takes a delay predictor, and why: a predictor over d samples makes the
-    nominal velocity loop ``v(k+1) = alpha v(k) + u(k-d)/Omega_1`` with the inverse dynamics on
-    the predicted state exact for a delay of exactly d; for a shorter actual delay the loop is
-    ``[[alpha(1 - k - alpha), -(k + alpha)], [-(k + alpha) alpha, -(k + alpha)]]`` (d = 1 on an
-    undelayed robot), unstable for the Pioneer's alpha. The spec covers delays 0 to
-    ``delay_steps``, so the design takes none."""
-    if spec.delay_steps == 0:
-        return "none", "no command delay to predict"
-    Om = spec.robot.Omega
-    alpha, k = Om[3] / Om[0], gains.k_v
-    A = np.array([[alpha * (1 - k - alpha), -(k + alpha)], [-(k + alpha) * alpha, -(k + alpha)]])
-    rho = float(np.max(np.abs(np.linalg.eigvals(A))))
-    return "none", (f"a one-sample predictor would make the nominal velocity loop at delay 0 "
-                    f"{'unstable' if rho >= 1 else 'stable'} (spectral radius {rho:.3g}); the "
-                    f"spec covers delays 0 to {spec.delay_steps}")
-
-
-# --- results -----------------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class SolverInfo:
-    """What the solver reported (over all the solves of a synthesis)."""
-
-    status: str
-    success: bool
-    iterations: int
-    time: float
-    solves: int = 1
-
-    def to_dict(self) -> dict:
-        """JSON-ready."""
-        return {"status": self.status, "success": self.success, "iterations": self.iterations,
-                "time": self.time, "solves": self.solves}
-
-
-@dataclass(frozen=True)
-class Relaxation:
-    """A condition that the spec must relax, by how much, and in words."""
-
-    condition: str
-    by: float
-    advice: str
-
-    def to_dict(self) -> dict:
-        """JSON-ready."""
-        return {"condition": self.condition, "by": self.by, "advice": self.advice}
-
-
-@dataclass(frozen=True, eq=False)
-class GainDesign:
-    """A synthesized design: the gains, the controller settings, the certificate and how it was
-    obtained.
-
-    Attributes
-    ----------
-    spec : DesignSpec
-    gains : Gains
-        Including ``weight_bound``.
-    settings : Settings
-        The tanh sign, the weight bound and the learning law.
-    certificate : Certificate
-    solver : SolverInfo
-    choices : dict
-        The choices the synthesis took and why (``tanh_sign``, ``predictor``).
-    uncertainty_checked : tuple of int
-        Points added as robust-stability constraints per round.
-    """
-
-    spec: DesignSpec
-    gains: Gains
-    settings: Settings
-    certificate: Certificate
-    solver: SolverInfo
-    choices: dict = field(default_factory=dict)
-    uncertainty_checked: tuple = ()
-
-    @property
-    def u_bar(self) -> float:
-        """The larger channel's hypothesis bound ``f_bar + W sqrt(M)`` (command units)."""
-        return max(self.certificate.u_bar)
-
-    @property
-    def predictor(self) -> str:
-        """``"none"``: the design takes no delay predictor (see :func:`predictor_choice`; the
-        reason is ``choices["predictor"]``)."""
-        return "none"
-
-    def scenario(self, **overrides) -> Scenario:
-        """A scenario that runs the design's whole controller: its gains (and weight bound),
-        learning law, tanh sign, the spec's robot and reference; the robot's command delay and
-        position noise of the spec (bounded as the certificate covers); no payload, friction or
-        slip unless given in ``overrides`` (any :class:`rbfanalysis.Scenario` field)."""
-        spec = self.spec
-        base = dict(robot=spec.robot, trajectory=circle(spec.radius, spec.rate),
-                    controller="rbf", gains=self.gains, tanh_sign=self.settings.tanh_sign,
-                    update_law=self.settings.update_law,
-                    disturbances=Disturbances(delay=spec.delay_steps,
-                                              noise=Noise(position=spec.position_noise,
-                                                          bound=spec.noise_bound)))
-        base.update(overrides)
-        return Scenario(**base)
-
-    def to_dict(self) -> dict:
-        """The JSON payload of ``rbfanalysis design`` (the DESIGN contract: ``gains``, ``eta``,
-        ``certificate``, ``solver``, and the controller settings)."""
-        g, cert = self.gains, self.certificate
-        return {"gains": {n: getattr(g, n) for n in GAIN_NAMES if n != "eta"},
-                "eta": g.eta, "certificate": cert.to_dict(), "certificate_holds": cert.holds,
-                "velocity_ball": list(cert.velocity_bound), "position_bound": cert.position_bound,
-                "bounds": cert.bounds_dict(), "approx_error_bound": self.u_bar,
-                "conditions_form": self.spec.conditions, "solver": self.solver.to_dict(),
-                "feasible": True, "update_law": self.settings.update_law,
-                "tanh_sign": self.settings.tanh_sign, "delay_steps": self.spec.delay_steps,
-                "weight_bound": list(self.settings.weight_bound), "predictor": self.predictor,
-                "choices": dict(self.choices),
-                "controller_scenario": scenario_to_dict(self.scenario())}
-
-    def __repr__(self) -> str:
-        g = self.gains
-        return (f"GainDesign(k_x={g.k_x:.4g}, k_y={g.k_y:.4g}, k_v={g.k_v:.4g}, "
-                f"k_w={g.k_w:.4g}, eta={g.eta:.4g}, tanh_sign={self.settings.tanh_sign}, "
-                f"certificate={self.certificate!r})")
-
-
-@dataclass(frozen=True, eq=False)
-class InfeasibleDesign:
-    """No gains meet the spec: what must be relaxed, and by how much."""
-
-    spec: DesignSpec
-    relaxations: tuple[Relaxation, ...]
-    solver: SolverInfo
-    u_bar: float = math.nan
-
-    def to_dict(self) -> dict:
-        """JSON-ready (``feasible: false`` and the relaxations)."""
-        return {"feasible": False, "gains": None, "eta": None, "certificate": [],
-                "relax": [r.to_dict() for r in self.relaxations],
-                "approx_error_bound": self.u_bar, "solver": self.solver.to_dict()}
-
-    def __repr__(self) -> str:
-        return f"InfeasibleDesign(relax={[r.condition for r in self.relaxations]})"
 
 
 # --- the program ---------------------------------------------------------------------------------
@@ -251,11 +93,6 @@ class _Form:
 def _printed_forms(spec: DesignSpec, settings: Settings) -> list[_Form]:
     """The paper's conditions as printed (for comparison): the printed (48) with the derived
     ``u_bar`` feeding the printed (54), ``q - eta^2 > 0`` and ``k/l < 1``."""
-    from .paper import printed_equations
-    from .symbolic import kinematics as kin
-    from .symbolic import lyapunov as lyap
-    from .symbolic.symbols import T0, a
-    from .certificate import model_error_bound
     ch = lyap.channel_symbols(spec.M)
     b = model_error_bound(spec)
     W = settings.weight_bound
@@ -264,7 +101,7 @@ def _printed_forms(spec: DesignSpec, settings: Settings) -> list[_Form]:
     balls = [printed_equations()["48"].subs({ch.k: k, ch.Omega: Om[i], lyap.u_bar: u[i]})
              for i, k in enumerate((kv_s, kw_s))]
     bound = printed_equations()["54"].subs({kin.norm_e: sp.sqrt(balls[0] ** 2 + balls[1] ** 2),
-                                           T0: spec.robot.T0, a: spec.robot.a})
+                                           T0_s: spec.robot.T0, a_s: spec.robot.a})
     return [
         _Form("lyapunov_v (48): q_v - eta^2 > 0", 1 - kv_s ** 2 - eta_s ** 2, ">=", 0.0),
         _Form("lyapunov_w (48): q_w - eta^2 > 0", 1 - kw_s ** 2 - eta_s ** 2, ">=", 0.0),
@@ -386,11 +223,11 @@ def _solve(spec: DesignSpec, settings: Settings, slack: bool, extra=(),
     # simple bounds (IPOPT keeps its iterates inside them): the gains' ranges, where every
     # expression of the program is defined
     lo, hi = spec.position_gain_range
-    for name, (a, b) in {"k_x": (lo, hi), "k_y": (lo, hi), "k_max": (0.0, 1.0 - BOUND_GAP),
+    for name, (low, high) in {"k_x": (lo, hi), "k_y": (lo, hi), "k_max": (0.0, 1.0 - BOUND_GAP),
                          "k_v": (0.0, 1.0 - BOUND_GAP), "k_w": (0.0, 1.0 - BOUND_GAP),
                          "eta": (0.0, 10.0), "l_x": L_BOX, "l_y": L_BOX, "c_n": (0.0, 3.0),
                          "R": (0.0, 10.0)}.items():
-        opti.subject_to(opti.bounded(a, z[name], b))
+        opti.subject_to(opti.bounded(low, z[name], high))
     for constraint in extra:
         opti.subject_to(constraint(z))
     if eta_min is not None:
@@ -426,93 +263,6 @@ def _gains_from(z: dict, spec: DesignSpec, weight_bound) -> Gains:
     return Gains(**{n: z[n] for n in GAIN_NAMES}, M=spec.M, weight_bound=weight_bound)
 
 
-__all__ += ["GAIN_NAMES"]
-
-
-# --- robustness over the uncertainty set, with the command delay ---------------------------------
-
-@lru_cache(maxsize=None)
-def _jacobian_functions(tanh_sign: int, delay: int, learning: bool = False):
-    """The symbolic Jacobians (A, B, C, D) of the cascade with the delay line (and the
-    quasi-static learning law) as CasADi Functions of (state, inputs, params), built once."""
-    from .symbolic.convert import casadi_function
-    from .symbolic.loop import closed_loop_jacobians, loop_symbols
-    syms = loop_symbols(0, 1, 1, delay, learning)
-    args = [*syms.state, *syms.inputs, *syms.params]
-    mats = closed_loop_jacobians(tanh_sign, 0, 1, 1, delay, learning)
-    return tuple(casadi_function(f"cascade_{n}", m, args) for n, m in zip("ABCD", mats)), syms
-
-
-def _linear_point(spec, gains, settings, mass, param_error, delay, share=None):
-    """The symbolic Jacobians at the fixed point of the current design at one point of the
-    uncertainty set, as functions of the named decision variables (with the quasi-static
-    learning law of gain ``share * eta M`` when ``share`` is given)."""
-    from ._cascade import loop_params
-    from .linear import OperatingPoint, linearize_loop
-    op = OperatingPoint(robot=spec.robot, gains=gains, tanh_sign=settings.tanh_sign,
-                        trajectory=circle(spec.radius, spec.rate),
-                        disturbances=Disturbances(payload=Payload(mass=mass) if mass > 0
-                                                  else None, param_error=tuple(param_error),
-                                                  delay=delay),
-                        learning_gain=None if share is None else share * gains.eta * spec.M)
-    z_eq = linearize_loop(op).z_eq
-    fns, syms = _jacobian_functions(settings.tanh_sign, delay, share is not None)
-    params = loop_params(op)
-    n = len(syms.state)
-
-    def value(z, name):
-        if name == "G":
-            return share * z["eta"] * spec.M
-        return z[name] if name in GAIN_NAMES else float(params[name])
-
-    def matrices(z):
-        p = [value(z, name) for name in syms.param_names]
-        x = ca.vertcat(*z_eq.tolist(), *[0.0] * len(syms.inputs), *p)
-        shapes = ((n, n), (n, len(syms.inputs)), (6, n), (6, len(syms.inputs)))
-        return [ca.reshape(f(x), *s) for f, s in zip(fns, shapes)]
-    return matrices
-
-
-def _stability_constraint(spec, gains, settings, mass, param_error, delay, share=None):
-    """Excludes gains whose linearized loop is unstable at one point of the uncertainty set:
-    ``||A(gains)^m||_F <= STABILITY_RADIUS^m`` (sufficient for rho(A) below it), A at the fixed
-    point of the current design (re-checked by eigenvalues after each solve)."""
-    matrices = _linear_point(spec, gains, settings, mass, param_error, delay, share)
-    squarings = int(math.log2(STABILITY_POWER))
-
-    def build(z):
-        # log ||A^m||_F by repeated squaring, normalised at each step so that nothing
-        # overflows where the current design is far from stable: A^(2^i) = exp(s_i) C_i
-        C = matrices(z)[0]
-        s = 0
-        for _ in range(squarings):
-            C = ca.mtimes(C, C)
-            n = ca.sqrt(ca.sumsqr(C))
-            C, s = C / n, 2 * s + ca.log(n)
-        return s <= STABILITY_POWER * math.log(STABILITY_RADIUS)
-    build.kind = f"stability, delay {delay}" + ("" if share is None else ", learning")
-    return build
-
-
-def _noise_constraint(spec, gains, settings, mass, delay, channel):
-    """Keeps the H2 command noise of one channel within the limit at one payload: the
-    stationary covariance ``P = A P A^T + B B^T`` of the linearized loop driven by the position
-    noise, solved in vectorised form (``(I - A (x) A) vec P = vec B B^T``)."""
-    matrices = _linear_point(spec, gains, settings, mass, (0.0,) * 6, delay)
-    limit = spec.command_noise_limit[channel] * (1 - spec.margin)
-
-    def build(z):
-        A, B, C, D = matrices(z)
-        Bn, Cu, Du = B[:, 4:6], C[4 + channel, :], D[4 + channel, 4:6]
-        n = A.shape[0]
-        P = ca.reshape(ca.solve(ca.MX.eye(n * n) - ca.kron(A, A),
-                                ca.vec(ca.mtimes(Bn, Bn.T))), n, n)
-        var = ca.mtimes(ca.mtimes(Cu, P), Cu.T) + ca.sumsqr(Du)
-        return spec.position_noise ** 2 * var <= limit ** 2
-    build.kind = f"noise of {('v_ref', 'w_ref')[channel]}, delay {delay}"
-    return build
-
-
 def robust_stability(spec: DesignSpec, gains: Gains, tanh_sign: int = -1, delay: int = 0,
                      n_random: int = 16, seed: int = 0):
     """The linear analyses over the uncertainty set: the spectral radius of the linearized
@@ -527,38 +277,6 @@ def robust_stability(spec: DesignSpec, gains: Gains, tanh_sign: int = -1, delay:
     return robust_radius(spec, gains, tanh_sign, delay, n_random, seed)
 
 
-SEED_POINTS = 2
-"""Worst points of the uncertainty set (per delay and learning gain) of the initial guess that
-seed the program before its first solve, so that it starts near the robust region."""
-
-
-def _robust_constraints(spec, gains, settings, seed_points: int = 0) -> list:
-    """Constraints at the failing points of the current design: the worst few unstable points
-    of the uncertainty set per delay, and the command noise where it exceeds its limit; with
-    ``seed_points``, that many worst points whether they fail or not."""
-    from .certificate import command_noise
-    out = []
-    for d in range(spec.delay_steps + 1):
-        # the learning loop at its largest gain (a smaller one learns more slowly; the
-        # certificate checks it too)
-        for share in (None, 1.0):
-            res = robust_radius(spec, gains, settings.tanh_sign, d, learning_gain=None
-                                if share is None else share * gains.eta * spec.M)
-            rho = res.spectral_radius
-            bad = np.flatnonzero(~(rho < STABILITY_RADIUS))
-            if seed_points:
-                bad = np.arange(rho.size)
-            order = bad[np.argsort(-np.nan_to_num(rho[bad], nan=np.inf))][:seed_points or 3]
-            out += [_stability_constraint(spec, gains, settings, float(res.masses[i]),
-                                          res.param_errors[i], d, share) for i in order]
-        noise = command_noise(spec, gains, settings.tanh_sign, d)
-        for ch in range(2):
-            if not noise[ch] < spec.command_noise_limit[ch] * (1 - spec.margin):
-                out += [_noise_constraint(spec, gains, settings, m, d, ch)
-                        for m in sorted(set(spec.payload_range))]
-    return out
-
-
 def _robust_solve(spec, settings, robust, max_rounds, extra=(), eta_min=None):
     """Solve; with ``robust``, add the failing points as constraints and solve again. Returns
     ``(ok, z, info, extra, checked, slacks, forms)``; on failure the relaxed program's slacks
@@ -566,7 +284,7 @@ def _robust_solve(spec, settings, robust, max_rounds, extra=(), eta_min=None):
     extra = list(extra)
     if robust and not extra:
         start = _initial_guess(spec, settings)
-        extra = _robust_constraints(spec, _gains_from(start, spec, settings.weight_bound),
+        extra = robust_constraints(spec, _gains_from(start, spec, settings.weight_bound),
                                     settings, SEED_POINTS)
     solves, total, iters = 0, 0.0, 0
     checked: tuple = ()
@@ -582,7 +300,7 @@ def _robust_solve(spec, settings, robust, max_rounds, extra=(), eta_min=None):
                 forms
         if not robust:
             break
-        new = _robust_constraints(spec, _gains_from(z, spec, settings.weight_bound), settings)
+        new = robust_constraints(spec, _gains_from(z, spec, settings.weight_bound), settings)
         checked += (len(new),)
         if not new:
             break
@@ -596,8 +314,6 @@ def _robust_solve(spec, settings, robust, max_rounds, extra=(), eta_min=None):
 def _printed_certificate(spec, gains, settings, robust) -> Certificate:
     """The certificate of the printed conditions: each printed form re-evaluated in numpy, the
     robust conditions as for the corrected ones, the printed balls (48) and bound (54)."""
-    from .certificate import certify
-    from .symbolic.convert import to_numpy
     forms, _ = _compiled(spec, settings)
     base = certify(spec, gains, settings, robust)
     z = {n: getattr(gains, n) for n in GAIN_NAMES}
@@ -606,26 +322,11 @@ def _printed_certificate(spec, gains, settings, robust) -> Certificate:
     printed = _printed_forms(spec, settings)
     conds = [c for c in base.conditions if "position ultimate bound" not in c.name
              and not c.name.startswith("lyapunov")]
-    from .certificate import Condition
     for f in printed:
         conds.append(Condition.check(f.name, float(to_numpy(f.expr, _ARGS)(*vals)), f.sense,
                                      f.limit, "rule"))
     bound = float(to_numpy(printed[-1].expr, _ARGS)(*vals))
     return replace(base, conditions=tuple(conds), position_bound=bound)
-
-
-def _tanh_choice(spec: DesignSpec) -> tuple[tuple[int, ...], str]:
-    """The tanh signs to try, and why. With a command delay of d >= 1 samples and perfect
-    velocity tracking the position loop of (7) is ``r~(k+1) = r~(k) - (1 + s k) r~(k-1)`` (d = 1):
-    for s = +1 the product of the roots of ``z^2 - z + 1 + k`` is 1 + k > 1, unstable for every
-    k > 0; so the printed sign is tried only without delay."""
-    if spec.tanh_sign is not None:
-        return (spec.tanh_sign,), "given by the spec"
-    if spec.delay_steps >= 1:
-        return (-1,), ("-1: with the printed +1 and one sample of delay the kinematic loop has "
-                       "the characteristic polynomial z^2 - z + 1 + k, roots of modulus "
-                       "sqrt(1 + k) > 1 for every k")
-    return (1, -1), "the better certified objective of +1 and -1"
 
 
 def synthesize(spec: DesignSpec = DEFAULT_SPEC, robust: bool = True,
@@ -660,19 +361,19 @@ def synthesize(spec: DesignSpec = DEFAULT_SPEC, robust: bool = True,
     if isinstance(max_rounds, bool) or not isinstance(max_rounds, int) or max_rounds < 1:
         raise ValueError(f"max_rounds must be an integer >= 1; got {max_rounds!r}")
     W = default_weight_bound(spec)
-    signs, why = _tanh_choice(spec)
+    signs, why = tanh_choice(spec)
     found, failures = [], []
     for s in signs:
         settings = Settings(s, W, spec.update_law)
         ok, z, info, extra, checked, sv, forms = _robust_solve(spec, settings, robust, max_rounds)
         if not ok:
-            failures.append((s, _explain(spec, sv[0], forms, info, sv[1])))
+            failures.append((s, explain_infeasible(spec, sv[0], forms, info, sv[1])))
             continue
         gains = _gains_from(z, spec, W)
         cert = (certify(spec, gains, settings, robust) if spec.conditions == "corrected"
                 else _printed_certificate(spec, gains, settings, robust))
         if not cert.holds:
-            failures.append((s, _unmet(spec, cert, info)))
+            failures.append((s, unmet_certificate(spec, cert, info)))
             continue
         value = float(_objective(spec, {n: z[n] for n in _VARIABLES}))
         found.append((value, gains, settings, cert, info, checked))
@@ -689,78 +390,6 @@ def synthesize(spec: DesignSpec = DEFAULT_SPEC, robust: bool = True,
             why = f"{settings.tanh_sign:+d}: the better certified objective of +1 and -1"
     choices = {"tanh_sign": why, "predictor": predictor_choice(spec, gains)[1]}
     return GainDesign(spec, gains, settings, cert, info, choices, checked)
-
-
-def _extra_advice(extra, stability: bool = True) -> list[Relaxation]:
-    """Advice for the constraints the robust rounds added (they cannot be relaxed by slacks):
-    the command noise whenever it was constrained (it is only where it failed); the robust
-    stability (constrained from the start) only with ``stability``."""
-    kinds = sorted({getattr(c, "kind", "") for c in extra} - {""})
-    out = []
-    if stability and any(k.startswith("stability") for k in kinds):
-        out.append(Relaxation("robust stability", math.nan, (
-            "the linearized loop had to be kept stable at points of the uncertainty set ("
-            + "; ".join(k for k in kinds if k.startswith("stability")) + "): if that excludes "
-            "every design, reduce delay_steps, theta_rel_error or payload_range")))
-    if any(k.startswith("noise") for k in kinds):
-        out.append(Relaxation("command noise", math.nan, (
-            "the command noise (H2) had to be kept within its limit ("
-            + "; ".join(k for k in kinds if k.startswith("noise")) + "): raise "
-            "command_noise_limit or lower position_noise")))
-    return out
-
-
-def _explain(spec: DesignSpec, sv, forms, info, extra=()) -> InfeasibleDesign:
-    """What the relaxed program had to relax, in words."""
-    if sv is None:
-        return InfeasibleDesign(spec, (Relaxation(
-            "solver", math.nan, "no gains meet the spec, and the relaxed program (targets may "
-            f"be exceeded) did not solve either (IPOPT: {info.status}); the robust-stability or "
-            "noise constraints of the uncertainty set may exclude every design: reduce "
-            "delay_steps, theta_rel_error or payload_range"),) + tuple(_extra_advice(extra)),
-            info)
-    out = _extra_advice(extra, stability=False)
-    for f, s in zip(forms, sv):
-        if s <= 1e-6 or not f.relaxable:
-            continue
-        if f.name.startswith("position ultimate bound"):
-            needed = f.limit + s
-            advice = (f"the certified bound cannot go below about {needed:.4g} m here: raise "
-                      f"position_bound_target to {needed:.4g} m, or cover less (noise, slip, "
-                      "friction, uncertainty, delay)")
-        elif f.name.startswith("command"):
-            advice = (f"relax '{f.name}' by {s:.4g} (or a largest initial error below "
-                      f"{spec.max_initial_error:g} m: the r~/T0 term of (7) is not saturated)")
-        else:
-            advice = f"relax '{f.name}' by {s:.4g}"
-        out.append(Relaxation(f.name, float(s), advice))
-    if not any(math.isfinite(r.by) for r in out):
-        named = {r.condition for r in out}
-        out += [r for r in _extra_advice(extra) if r.condition not in named]
-    if not out:
-        out.append(Relaxation("solver", math.nan, f"IPOPT reported '{info.status}' and the "
-                              "relaxed program needs no relaxation: a numerical failure; try "
-                              "another objective or margin"))
-    return InfeasibleDesign(spec, tuple(out), info)
-
-
-def _unmet(spec: DesignSpec, cert: Certificate, info) -> InfeasibleDesign:
-    """A solution whose certificate fails (after the robust rounds): what failed, and what to
-    relax."""
-    out = []
-    for c in cert.conditions:
-        if c.holds:
-            continue
-        if "stable over the uncertainty set" in c.name:
-            advice = (f"{c.name}: {c.value:.4g} after the robust rounds; reduce delay_steps, "
-                      "theta_rel_error or payload_range")
-        elif c.name.startswith("std of"):
-            advice = (f"{c.name}: {c.value:.4g} > {c.limit:g}; raise command_noise_limit or "
-                      "lower position_noise")
-        else:
-            advice = f"{c.name}: {c.value:.4g} {c.sense} {c.limit:g} fails by {-c.margin:.3g}"
-        out.append(Relaxation(c.name, -float(c.margin), advice))
-    return InfeasibleDesign(spec, tuple(out), info, max(cert.u_bar))
 
 
 # --- trade-off study -----------------------------------------------------------------------------

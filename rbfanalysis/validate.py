@@ -36,9 +36,10 @@ import numpy as np
 from ._checks import integer
 from .controllers import InverseDynamicsController, KinematicController
 from .disturbances import Disturbances, Payload
-from .experiment import LAP, PAPER_DURATION
+from .gain_design import GainDesign
+from .experiment import LAP, PAPER_DURATION, paper_scenario
 from .linear import OperatingPoint, analyze, linearize_loop
-from .montecarlo import monte_carlo
+from .montecarlo import SETTLE_TIME, monte_carlo, violation_upper_bound
 from .params import PAPER_GAINS, Gains, RobotParams
 from .paper import printed_equations
 from .plant import Plant, euler_step
@@ -50,13 +51,14 @@ from .symbolic import kinematics as kin
 from .symbolic import lyapunov as lyap
 from .symbolic.convert import to_numpy
 from .symbolic.symbols import T0, a, eta, k_x, k_y, l_x, l_y
-from .synthesis import GainDesign, synthesize
+from .synthesis import synthesize
 from .trajectories import circle, line
+from .worstcase import (
+    NN_ERROR_SEQUENCES, noise_position_peak, position_peak, velocity_peak,
+)
 
-__all__ = ["Check", "ValidationReport", "validate", "NN_ERROR_SEQUENCES", "FORMS"]
+__all__ = ["Check", "ValidationReport", "validate", "FORMS"]
 
-NN_ERROR_SEQUENCES = ("alternating", "constant", "random", "adversarial")
-"""Shapes of the injected NN approximation error u(k), |u(k)| <= u_bar."""
 FORMS = ("corrected", "printed", "gradient")
 """What a check tests: the derivation's claims, the paper's as printed, the unbounded law."""
 BOUND_TOL = 1e-9
@@ -138,43 +140,6 @@ class ValidationReport:
 
 # --- velocity loop: the comparison bound and the printed (48) ---------------------------------
 
-def _nn_error(kind: str, u_bar: float, n: int, rng: np.random.Generator):
-    """u(k) for k < n (2 channels); ``adversarial`` is decided online (None here)."""
-    if kind == "alternating":
-        return u_bar * (-1.0) ** np.arange(n)[:, None] * np.ones((1, 2))
-    if kind == "constant":
-        return np.full((n, 2), u_bar)
-    if kind == "random":
-        return rng.uniform(-u_bar, u_bar, size=(n, 2))
-    if kind == "adversarial":
-        return None
-    raise ValueError(f"NN error sequence must be one of {NN_ERROR_SEQUENCES}; got {kind!r}")
-
-
-def _velocity_peak(robot: RobotParams, gains: Gains, u_bar, kind: str, n: int = 400,
-                   seed: int = 0) -> np.ndarray:
-    """Largest |e| per channel over the second half of a run of the numeric plant and law.
-
-    The plant is the nominal one, so the ideal compensation (35) is zero and a compensator output
-    ``v_N = -u`` is an NN approximation error ``w_tilde^T xi = u``.
-    """
-    rng = np.random.default_rng(seed)
-    u_bar = np.broadcast_to(np.asarray(u_bar, dtype=float), (2,))
-    u_seq = _nn_error(kind, 1.0, n, rng)
-    law = InverseDynamicsController(robot, gains)
-    vc = np.array([0.0707, 0.0942])  # the circle's speeds (59)
-    x = np.array([0.0, 0.0, 0.0, *vc])
-    peak = np.zeros(2)
-    for k in range(n):
-        e = vc - x[3:]
-        # adversarial: the error that pushes e(k+1) = -K e + u/Omega farthest from 0
-        u = -u_bar * np.sign(e + (e == 0)) if u_seq is None else u_bar * u_seq[k]
-        x = euler_step(x, law.step(x[3:], vc, vc) - u, robot.theta, robot.a, robot.T0)
-        if k >= n // 2:
-            peak = np.maximum(peak, np.abs(vc - x[3:]))
-    return peak
-
-
 def _velocity_checks(design: GainDesign) -> list[Check]:
     robot, g, M = design.spec.robot, design.gains, design.spec.M
     ch = lyap.channel_symbols(M)
@@ -183,7 +148,7 @@ def _velocity_checks(design: GainDesign) -> list[Check]:
     printed = to_numpy(printed_equations()["48"], [lyap.u_bar, ch.k, ch.Omega, eta])
     out = []
     for label, u_bar in (("the design's u_bar", design.certificate.u_bar), ("5", (5.0, 5.0))):
-        peaks = np.max([_velocity_peak(robot, g, u_bar, kind) for kind in NN_ERROR_SEQUENCES],
+        peaks = np.max([velocity_peak(robot, g, u_bar, kind) for kind in NN_ERROR_SEQUENCES],
                        axis=0)
         for i, (name, k) in enumerate((("v", g.k_v), ("omega", g.k_w))):
             Om = robot.Omega[i]
@@ -199,27 +164,6 @@ def _velocity_checks(design: GainDesign) -> list[Check]:
 
 # --- position loop: (54) and (58) ---------------------------------------------------------------
 
-def _position_peak(robot: RobotParams, gains: Gains, e_max: float, h0=(0.0, 0.0),
-                   n: int = 300, skip: int | None = None) -> float:
-    """Largest ||h~|| of the numeric kinematic loop (7) on a straight line with an alternating
-    velocity error of norm e_max along the robot's heading (the direction ||H|| amplifies most
-    for a < 1), over samples from ``skip`` (default: the second half) on."""
-    law = KinematicController(robot, gains)
-    plant = Plant(robot, fidelity="kinematic")
-    traj = line(speed=0.1, heading=0.0)
-    refs = traj.samples(n + 2, robot.T0)
-    x = np.array([refs[0, 0] - h0[0], refs[0, 1] - h0[1], 0.0, 0.0, 0.0])
-    peak = 0.0
-    skip = n // 2 if skip is None else skip
-    for k in range(n):
-        vc = law.step(x[:3], refs[k], refs[k + 1])
-        e = np.array([e_max * (-1.0) ** k, 0.0])
-        x = plant.step(x, vc - e)
-        if k + 1 >= skip:
-            peak = max(peak, float(np.hypot(*(refs[k + 1] - x[:2]))))
-    return peak
-
-
 def _position_checks(robot: RobotParams, gains_list, e_max: float) -> list[Check]:
     facts = kin.norm_facts()
     corrected = to_numpy(kin.ultimate_bound_small().subs(facts).subs(kin.norm_e, e_max),
@@ -230,13 +174,13 @@ def _position_checks(robot: RobotParams, gains_list, e_max: float) -> list[Check
         [T0, a, l_x, l_y])
     out = []
     for label, g in gains_list:
-        sim = _position_peak(robot, g, e_max)
+        sim = position_peak(robot, g, e_max)
         for form, f in (("corrected", corrected), ("printed", printed)):
             theory = float(f(g.k_x, g.k_y, robot.T0, robot.a))
             out.append(Check(f"position bound (54), {label} gains, |e| = {e_max:g}", theory, sim,
                              sim <= theory * (1 + 1e-9), form,
                              "alternating velocity error along the heading (the worst case)"))
-        sim_large = _position_peak(robot, g, e_max, h0=(3.0, -2.0), n=50, skip=1)
+        sim_large = position_peak(robot, g, e_max, h0=(3.0, -2.0), n=50, skip=1)
         theory = float(large(robot.T0, robot.a, g.l_x, g.l_y))
         out.append(Check(f"position bound (58), {label} gains, |e| = {e_max:g}, start 3.6 m off",
                          theory, sim_large, sim_large <= theory * (1 + 1e-9), "corrected",
@@ -340,42 +284,11 @@ def _linear_checks(robot: RobotParams, gains: Gains) -> list[Check]:
 
 # --- the certified position bound with noise ----------------------------------------------------
 
-def _noise_position_peak(design: GainDesign, e_max, noise: str, n: int = 600) -> float:
-    """Largest ||h~|| over the second half of the numeric kinematic loop (7) with perfect
-    tracking, the design's gains and tanh sign, a velocity error of size ``e_max`` along the
-    heading (alternating) and position noise of the spec's bound: constant, alternating or
-    random (uniform) per axis, with alternating slip at the spec's bound."""
-    from .certificate import slip_bound
-    spec, g = design.spec, design.gains
-    robot = spec.robot
-    law = KinematicController(robot, g, tanh_sign=design.settings.tanh_sign)
-    plant = Plant(robot, fidelity="kinematic")
-    rng = np.random.default_rng(1)
-    refs = circle(spec.radius, spec.rate).samples(n + 2, robot.T0)
-    x = np.array([refs[0, 0], refs[0, 1], 0.0, 0.0, 0.0])
-    nb, d_bar = spec.noise_max, slip_bound(spec)
-    peak = 0.0
-    for k in range(n):
-        if noise == "constant":
-            nz = np.array([nb, -nb])
-        elif noise == "alternating":
-            nz = nb * (-1.0) ** k * np.array([1.0, 1.0])
-        else:
-            nz = rng.uniform(-nb, nb, 2)
-        vc = law.step(x[:3] + np.array([*nz, 0.0]), refs[k], refs[k + 1])
-        e = np.array([e_max[0] * (-1.0) ** k, e_max[1] * (-1.0) ** k])
-        slip = d_bar * (-1.0) ** k * np.array([math.cos(x[2]), math.sin(x[2])])
-        x = plant.step(x, vc - e, slip=slip)
-        if k >= n // 2:
-            peak = max(peak, float(np.hypot(*(refs[k + 1] - x[:2]))))
-    return peak
-
-
 def _noise_checks(design: GainDesign) -> list[Check]:
     cert = design.certificate
     out = []
     for kind in ("constant", "alternating", "random"):
-        sim = _noise_position_peak(design, cert.velocity_bound, kind)
+        sim = noise_position_peak(design, cert.velocity_bound, kind)
         out.append(Check(f"certified position bound with bounded noise and slip, {kind} noise",
                          cert.position_bound, sim, sim <= cert.position_bound * (1 + BOUND_TOL),
                          "corrected", "perfect velocity tracking up to the certified velocity "
@@ -407,8 +320,6 @@ def _paper_experiment_checks(design: GainDesign) -> list[Check]:
     """The designed controller on the paper's experiment (6 kg, friction, slip; switch-on at 83 s)
     with the spec's command delay and position noise (:func:`rbfanalysis.paper_scenario` with
     ``design``)."""
-    from .experiment import paper_scenario
-    from .montecarlo import SETTLE_TIME
     spec = design.spec
     with_nn, without = simulate_batch([paper_scenario(True, design=design),
                                        paper_scenario(False, design=design)])
@@ -458,8 +369,8 @@ def _monte_carlo_checks(design: GainDesign, n: int, seed: int, progress=None) ->
             k = mc.per_check[key]
             out.append(Check(f"Monte Carlo ({label} law): {name}", float(theory), float(sim),
                              k == 0, violations=k,
-                             violation_probability_upper=_upper(k, mc.runs), note=(
-                                 f"runs violating '{key}' after {_settle():g} s"), **common))
+                             violation_probability_upper=violation_upper_bound(k, mc.runs), note=(
+                                 f"runs violating '{key}' after {SETTLE_TIME:g} s"), **common))
         out.append(Check(f"Monte Carlo ({label} law): every certified bound and the premise, "
                          f"{mc.runs} runs (payload, theta, friction, slip, delay 0-"
                          f"{design.spec.delay_steps}, noise, start)", 0.0, float(mc.violations),
@@ -467,16 +378,6 @@ def _monte_carlo_checks(design: GainDesign, n: int, seed: int, progress=None) ->
                          violation_probability_upper=mc.violation_probability_upper,
                          note=f"violations per check: {mc.per_check}", **common))
     return out
-
-
-def _upper(k, n):
-    from .montecarlo import violation_upper_bound
-    return violation_upper_bound(k, n)
-
-
-def _settle():
-    from .montecarlo import SETTLE_TIME
-    return SETTLE_TIME
 
 
 def validate(design: GainDesign | None = None, n_monte_carlo: int = 10000, seed: int = 0,
