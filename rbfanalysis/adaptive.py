@@ -13,7 +13,8 @@ paper's discrete blocks: the kinematic law (7) and the inverse dynamics (14)-(17
 ``Omega(theta_hat)`` of eq. (6) (sign of Omega_5 corrected) instead of the nominal Omega.
 
 What is implemented (``controller="adaptive"``; the arithmetic of :func:`adaptive_regressor`
-and :func:`adaptive_update`, called by :func:`rbfanalysis.controllers.controller_step`)
+and :func:`adaptive_update`, called by :func:`rbfanalysis.controllers.controller_step`):
+
     With ``sigma(k) = v_c(k+1) + K e(k)`` of (16), the inverse dynamics on ``Omega(theta_hat)``
     is ``v_ref(k) = Y(k) theta_hat`` with the regressor of (10) as the derivation corrects it,
     written in theta::
@@ -205,14 +206,60 @@ def adaptation_parameters(adaptation: Adaptation, robot: RobotParams, adaptive: 
 
 def adaptive_regressor(sigma, v, w, T0):
     """The nonzero entries ``phi`` of the regressor Y(k) (see the module docstring):
-    ``[(sigma1 - v)/T0, (sigma2 - w)/T0, -w^2, v, v w, w]``, one per theta_i."""
+    ``[(sigma1 - v)/T0, (sigma2 - w)/T0, -w^2, v, v w, w]``, one per theta_i.
+
+    Parameters
+    ----------
+    sigma : sequence of 2
+        ``sigma(k) = v_c(k+1) + K e(k)`` of (16), m/s and rad/s.
+    v : float or casadi.SX
+        Measured linear velocity, m/s.
+    w : float or casadi.SX
+        Measured angular velocity, rad/s.
+    T0 : float
+        Sample time, s.
+
+    Returns
+    -------
+    list of 6
+        ``phi``, in the order of theta1..theta6.
+    """
     return [(sigma[0] - v) / T0, (sigma[1] - w) / T0, -w * w, v, v * w, w]
 
 
 def adaptive_update(xp, theta_hat, phi, eps, gate, gamma, leakage, theta_min, theta_max,
                     theta_0, T0):
     """One step of the normalised gradient law with leakage and box projection (see the module
-    docstring); ``gate`` is 1 where the law adapts, 0 where theta_hat must stay as it is."""
+    docstring); ``gate`` is 1 where the law adapts, 0 where theta_hat must stay as it is.
+
+    Parameters
+    ----------
+    xp : math namespace
+        ``rbfanalysis._kernels.NUMPY`` or the CasADi one (``fmin``, ``fmax``).
+    theta_hat : sequence of 6
+        The estimate theta_hat(k).
+    phi : sequence of 6
+        Regressor entries of the sample that made the command (:func:`adaptive_regressor`).
+    eps : sequence of 2
+        Velocity error of the inner loop ``sigma(k) - v(k+1)``, m/s and rad/s.
+    gate : float
+        1 where the law adapts, 0 where it holds the estimate.
+    gamma : sequence of 6
+        Adaptation gains, one per theta_i (>= 0).
+    leakage : float
+        Leakage rate towards ``theta_0``, 1/s.
+    theta_min, theta_max : sequence of 6
+        The box the estimate is clipped to.
+    theta_0 : sequence of 6
+        The nominal theta, the leakage's prior.
+    T0 : float
+        Sample time, s.
+
+    Returns
+    -------
+    list of 6
+        The estimate theta_hat(k+1).
+    """
     s = [0, 0]
     for i, ch in enumerate(ADAPTED_CHANNEL):
         s[ch] = s[ch] + gamma[i] * phi[i] * phi[i]
@@ -226,6 +273,16 @@ def adaptive_update(xp, theta_hat, phi, eps, gate, gamma, leakage, theta_min, th
 
 def regressor_matrix(phi):
     """The 2 x 6 regressor Y(k) from its entries ``phi`` (lists; for checks and figures).
+
+    Parameters
+    ----------
+    phi : sequence of 6
+        The regressor's nonzero entries (:func:`adaptive_regressor`).
+
+    Returns
+    -------
+    list of 2 lists of 6 float
+        Y(k), the linear channel's row first.
 
     Examples
     --------

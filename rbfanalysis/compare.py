@@ -209,12 +209,33 @@ class Comparison:
     design: Scenario | None = None
 
     def stats(self, controller: str, reference: str, disturbance: str, index: str) -> dict | None:
-        """Mean, std, min, max and median of an index over the runs that did not diverge."""
+        """Mean, std, min, max and median of an index over the runs that did not diverge.
+
+        Parameters
+        ----------
+        controller, reference, disturbance : str
+            The cell: names of :attr:`controllers`, :attr:`references`, :attr:`disturbances`.
+        index : str
+            A performance index (``"iae"``, ``"itae"``, ``"ise"``, ``"itse"``, ``"energy"``, ...).
+
+        Returns
+        -------
+        dict or None
+            ``mean``, ``std``, ``min``, ``max``, ``median``; None when every run diverged.
+        """
         v = self.values[(controller, reference, disturbance)]
         return _stats(v[index][~v["diverged"]])
 
     def rows(self) -> list[dict]:
-        """The ``results`` of the JSON: one row per cell and controller."""
+        """The ``results`` of the JSON: one row per cell and controller.
+
+        Returns
+        -------
+        list of dict
+            ``controller``, ``reference``, ``disturbance``, the statistics of each index,
+            ``runs``, ``diverged``, ``iae_ratio_to_inverse_dynamics`` (and ``theta_hat_error``
+            for the adaptive law).
+        """
         out = []
         for ref in self.references:
             for dist in self.disturbances:
@@ -240,7 +261,20 @@ class Comparison:
         """Controller ``a`` against ``b`` in every cell: the index's statistics for each, the
         ratio of the means, the share of the (paired) runs in which ``a`` does better, and the
         winner by the mean and by the median (they differ where a few runs dominate the
-        mean)."""
+        mean).
+
+        Parameters
+        ----------
+        a, b : str
+            The two controllers compared.
+        index : str
+            The performance index compared.
+
+        Returns
+        -------
+        list of dict
+            One row per cell (empty when ``a`` or ``b`` was not compared).
+        """
         out = []
         if a not in self.controllers or b not in self.controllers:
             return out
@@ -263,7 +297,14 @@ class Comparison:
         return out
 
     def to_dict(self) -> dict:
-        """The JSON payload of ``rbfanalysis compare``."""
+        """The JSON payload of ``rbfanalysis compare``.
+
+        Returns
+        -------
+        dict
+            ``results``, ``adaptive_vs_rbf``, ``controllers``, ``references``,
+            ``disturbances``, ``indices``, ``settings``.
+        """
         return {
             "results": self.rows(),
             "adaptive_vs_rbf": self.verdicts(),
@@ -277,6 +318,10 @@ class Comparison:
                          # the gains of the sets with a command delay ("full")
                          "delay_gains": _gains(DELAY_GAINS)},
         }
+
+    def __repr__(self) -> str:
+        return (f"Comparison(controllers={self.controllers}, references={self.references}, "
+                f"disturbances={self.disturbances}, runs={self.runs})")
 
 
 def _gains(g) -> dict:
@@ -457,7 +502,18 @@ class LastLapIAE:
 
     def reduction_of(self, controller: str = "rbf") -> float:
         """``1 - mean IAE(controller) / mean IAE(inverse_dynamics)``: the share it removes (0.5
-        is the 50 % that Martins and Brandao report for dynamic compensation)."""
+        is the 50 % that Martins and Brandao report for dynamic compensation).
+
+        Parameters
+        ----------
+        controller : str
+            A controller of :attr:`iae`.
+
+        Returns
+        -------
+        float
+            The share of the nominal inverse dynamics' IAE that it removes.
+        """
         return 1.0 - float(np.mean(self.iae[controller])) / float(
             np.mean(self.iae["inverse_dynamics"]))
 
@@ -467,7 +523,14 @@ class LastLapIAE:
         return self.reduction_of("rbf")
 
     def to_dict(self) -> dict:
-        """The ``paper_scenario`` entry of ``rbfanalysis compare --json``."""
+        """The ``paper_scenario`` entry of ``rbfanalysis compare --json``.
+
+        Returns
+        -------
+        dict
+            ``window``, ``runs``, ``iae`` statistics per controller, the RBF compensator's
+            reduction, whether it reaches 50 %, and the disturbances.
+        """
         d, f = self.disturbances, self.disturbances.friction
         out = {"window": list(self.window), "runs": len(self.seeds),
                "iae": {c: _stats(v) for c, v in self.iae.items()},
@@ -481,6 +544,10 @@ class LastLapIAE:
         if "adaptive" in self.iae:
             out["reduction_adaptive_vs_inverse_dynamics"] = self.reduction_of("adaptive")
         return out
+
+    def __repr__(self) -> str:
+        return (f"LastLapIAE(window={tuple(self.window)}, runs={len(self.seeds)}, "
+                f"reduction={self.reduction:.3g})")
 
 
 def last_lap_iae(runs: int = 10, seed: int = 0, disturbances: Disturbances = PAPER_DISTURBANCES,

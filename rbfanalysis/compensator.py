@@ -211,17 +211,54 @@ class RBFCompensator:
         return np.array(self._C, dtype=float)
 
     def activation(self, S) -> np.ndarray:
-        """``xi(S)`` of eq. (20), shape (M,)."""
+        """``xi(S)`` of eq. (20).
+
+        Parameters
+        ----------
+        S : array_like (P,)
+            The pattern S(k) (m/s and rad/s entries, ``gains.pattern_size`` of them).
+
+        Returns
+        -------
+        ndarray (M,)
+            The activations, each in (0, 1].
+        """
         return np.array(rbf_activation(np, list(np.asarray(S, float)), self._C,
                                        self.gains.Gamma), dtype=float)
 
     def output(self, S) -> np.ndarray:
-        """``v_N = w^T xi(S)`` of eq. (21), shape (2,)."""
+        """``v_N = w^T xi(S)`` of eq. (21).
+
+        Parameters
+        ----------
+        S : array_like (P,)
+            The pattern S(k).
+
+        Returns
+        -------
+        ndarray (2,)
+            The compensation ``(v_N, omega_N)``, m/s and rad/s.
+        """
         return np.array(rbf_output(self._W, list(self.activation(S))), dtype=float)
 
     def adapt(self, S, e, xi) -> np.ndarray:
-        """One step of the learning law with the error ``e`` (2,) measured after the output
-        made with ``xi = xi(S)``; returns ``xi``."""
+        """One step of the learning law with the error ``e`` measured after the output made
+        with ``xi = xi(S)``.
+
+        Parameters
+        ----------
+        S : array_like (P,)
+            The pattern the output was made with.
+        e : array_like (2,)
+            The velocity error ``e(k+1) = v_c(k+1) - v(k+1)``, m/s and rad/s.
+        xi : array_like (M,)
+            The activations ``xi(S)`` of that output.
+
+        Returns
+        -------
+        ndarray (M,)
+            ``xi``, unchanged.
+        """
         xi = [float(x) for x in np.asarray(xi, float)]
         self._W, self._C = rbf_update(np, self._W, self._C, xi, list(np.asarray(S, float)),
                                       list(np.asarray(e, float)), (1.0, 1.0), self.gains.eta,
@@ -230,3 +267,7 @@ class RBFCompensator:
         self._W = [[float(w) for w in wi] for wi in self._W]
         self._C = [[float(c) for c in ci] for ci in self._C]
         return np.asarray(xi)
+
+    def __repr__(self) -> str:
+        return (f"RBFCompensator(M={self.gains.M}, eta={self.gains.eta:g}, "
+                f"update_law={self.update_law!r})")

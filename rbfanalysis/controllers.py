@@ -230,6 +230,15 @@ def controller_params(robot: RobotParams, gains: Gains, kind: str = "rbf", tanh_
 class KinematicController:
     """The kinematic controller (7) with its causal prediction of v_c(k+1).
 
+    Parameters
+    ----------
+    robot : RobotParams
+        Gives the point of interest ``a`` (m) and the sample time ``T0`` (s).
+    gains : Gains
+        ``k_x``, ``k_y`` (dimensionless) and ``l_x``, ``l_y`` (m) of (7).
+    tanh_sign : int
+        +1 for the tanh term as printed in (7), -1 for the opposite sign.
+
     Examples
     --------
     >>> import rbfanalysis as rbf
@@ -250,13 +259,39 @@ class KinematicController:
         return (g.k_x, g.k_y, g.l_x, g.l_y, r.a, r.T0, float(self.tanh_sign))
 
     def step(self, pose, ref_k, ref_k1) -> np.ndarray:
-        """``[v_c(k), w_c(k)]`` from the pose ``[r_x, r_y, psi]`` and ``r_ref(k), r_ref(k+1)``."""
+        """``[v_c(k), w_c(k)]`` of (7) from the pose and the reference.
+
+        Parameters
+        ----------
+        pose : array_like (3,)
+            Measured ``[r_x, r_y, psi]``, m and rad.
+        ref_k, ref_k1 : array_like (2,)
+            The reference positions ``r_ref(k)`` and ``r_ref(k+1)``, m.
+
+        Returns
+        -------
+        ndarray (2,)
+            The velocity command ``v_c(k)``, m/s and rad/s.
+        """
         pose = np.asarray(pose, dtype=float)
         return np.array(kinematic_law(NUMPY, pose[:2], pose[2], np.asarray(ref_k, float),
                                        np.asarray(ref_k1, float), *self._args()), dtype=float)
 
     def predict_next(self, state, ref_k1, ref_k2) -> np.ndarray:
-        """Predicted ``v_c(k+1)`` from the measured state at k (nominal kinematics (4))."""
+        """Predicted ``v_c(k+1)`` from the measured state at k (nominal kinematics (4)).
+
+        Parameters
+        ----------
+        state : array_like (5,)
+            Measured ``[r_x, r_y, psi, v, w]`` at k (m, rad, m/s, rad/s).
+        ref_k1, ref_k2 : array_like (2,)
+            The reference positions ``r_ref(k+1)`` and ``r_ref(k+2)``, m.
+
+        Returns
+        -------
+        ndarray (2,)
+            ``v_c(k+1)`` of (7) at the predicted pose, m/s and rad/s.
+        """
         x = np.asarray(state, dtype=float)
         r_hat, psi_hat = predict_pose(NUMPY, x[:2], x[2], x[3], x[4], self.robot.a,
                                        self.robot.T0)
@@ -267,6 +302,13 @@ class KinematicController:
 @dataclass(frozen=True)
 class InverseDynamicsController:
     """The inverse-dynamics law (14)-(17) on the nominal Omega of ``robot``.
+
+    Parameters
+    ----------
+    robot : RobotParams
+        The nominal robot: its ``Omega`` of (6) is the controller's model.
+    gains : Gains
+        ``k_v`` and ``k_w`` of (16) (dimensionless).
 
     Examples
     --------
@@ -280,8 +322,22 @@ class InverseDynamicsController:
     gains: Gains
 
     def step(self, velocity, vc_k, vc_next) -> np.ndarray:
-        """``[v_d, w_d]`` from the measured ``[v, w]``, ``v_c(k)`` and the predicted
-        ``v_c(k+1)``."""
+        """``[v_d, w_d]`` of (14)-(17).
+
+        Parameters
+        ----------
+        velocity : array_like (2,)
+            Measured ``[v, w]``, m/s and rad/s.
+        vc_k : array_like (2,)
+            The kinematic command ``v_c(k)``, m/s and rad/s.
+        vc_next : array_like (2,)
+            The predicted ``v_c(k+1)``, m/s and rad/s.
+
+        Returns
+        -------
+        ndarray (2,)
+            The command ``v_d`` to the robot, m/s and rad/s.
+        """
         v, w = (float(c) for c in np.asarray(velocity, dtype=float))
         vc_k = np.asarray(vc_k, dtype=float)
         e = [vc_k[0] - v, vc_k[1] - w]

@@ -87,6 +87,18 @@ def payload_theta(theta, payload: Payload) -> np.ndarray:
     ``theta5 += c5 dm b_p``, with ``c3 = share1 theta1 / m`` and
     ``c5 = share2 theta2 / (m rho^2)``; theta4 and theta6 unchanged.
 
+    Parameters
+    ----------
+    theta : array_like (6,)
+        theta1..theta6 of the robot without the payload.
+    payload : Payload
+        The load: its mass (kg), offset (m) and the model's assumptions.
+
+    Returns
+    -------
+    ndarray (6,)
+        theta of the loaded robot.
+
     Examples
     --------
     >>> import rbfanalysis as rbf
@@ -228,14 +240,40 @@ class Disturbances:
             raise ValueError("payload must be a Payload or None")
 
     def true_theta(self, theta) -> np.ndarray:
-        """theta of the simulated robot: the nominal one with the payload and the error."""
+        """theta of the simulated robot: the nominal one with the payload and the error.
+
+        Parameters
+        ----------
+        theta : array_like (6,)
+            The nominal theta1..theta6.
+
+        Returns
+        -------
+        ndarray (6,)
+            ``payload_theta(theta) * (1 + param_error)``.
+        """
         th = np.asarray(theta, dtype=float)
         if self.payload is not None:
             th = payload_theta(th, self.payload)
         return th * (1.0 + np.asarray(self.param_error))
 
     def draw(self, rng: np.random.Generator, n_steps: int):
-        """Pre-drawn random sequences: measurement noise (n, 5) and body-frame slip (n, 2)."""
+        """Pre-drawn random sequences of the measurement noise and the body-frame slip.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            The seeded generator of the run.
+        n_steps : int
+            Number of samples.
+
+        Returns
+        -------
+        noise : ndarray (n_steps, 5)
+            Noise on ``r_x, r_y, psi, v, w`` (m, rad, m/s, rad/s), truncated at ``bound`` std.
+        slip : ndarray (n_steps, 2)
+            Longitudinal and lateral slip velocities, m/s.
+        """
         nz, sl = self.noise, self.slip
         std = np.array([nz.position, nz.position, nz.heading, nz.linear, nz.angular])
         noise = np.clip(rng.standard_normal((n_steps, 5)), -nz.bound, nz.bound) * std

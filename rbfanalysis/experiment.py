@@ -148,6 +148,8 @@ class ReproduceResult:
         The run with the compensator switched on at ``t_on`` and the same run without it.
     window : tuple of 2 float
         The statistics window (the last lap), s.
+    figures : tuple of str
+        Paths of the figures written (empty when none were).
     """
 
     with_nn: SimulationResult
@@ -156,7 +158,15 @@ class ReproduceResult:
     figures: tuple[str, ...] = field(default=())
 
     def to_dict(self) -> dict:
-        """The JSON payload of ``rbfanalysis reproduce``."""
+        """The JSON payload of ``rbfanalysis reproduce``.
+
+        Returns
+        -------
+        dict
+            ``window``, ``with_nn`` and ``without_nn`` distance-error statistics (m),
+            ``ratio_mean``, ``halved``, the statistics before and after the switch-on, the
+            weights' norm, ``iae``, ``saturation_count``, ``gains``, ``scenario``, ``figures``.
+        """
         sc = self.with_nn.scenario
         t_on, T = sc.t_on, sc.duration
         w = self.window
@@ -196,6 +206,12 @@ class ReproduceResult:
                          "disturbances": _describe(sc.disturbances)},
             "figures": list(self.figures),
         }
+
+    def __repr__(self) -> str:
+        w = self.window
+        with_s, without_s = self.with_nn.distance_stats(w), self.without_nn.distance_stats(w)
+        return (f"ReproduceResult(window={tuple(w)}, mean distance error with_nn="
+                f"{with_s['mean']:.4g} m, without_nn={without_s['mean']:.4g} m)")
 
 
 def _describe(d: Disturbances) -> dict:

@@ -61,6 +61,16 @@ def design_scenario(design) -> Scenario:
     """The scenario that carries a design's controller: ``design`` itself if it is a
     :class:`~rbfanalysis.Scenario`, else ``design.scenario()``.
 
+    Parameters
+    ----------
+    design : Scenario or GainDesign
+        The design: a scenario, or anything with a ``scenario()`` method returning one.
+
+    Returns
+    -------
+    Scenario
+        The scenario of the design's controller.
+
     Raises
     ------
     ValueError
@@ -144,6 +154,16 @@ def controller_initial_state(design) -> np.ndarray:
     :meth:`Scenario.initial_carry` (``init_rbf`` seeded ``[seed, 1]``, projected), zero
     activation, pattern and histories; laid out as the ``state`` of :func:`controller_function`.
 
+    Parameters
+    ----------
+    design : Scenario or GainDesign
+        The design: a scenario, or anything with a ``scenario()`` method returning one.
+
+    Returns
+    -------
+    ndarray
+        The controller's state vector (:func:`rbfanalysis.controller_state_names` names it).
+
     Examples
     --------
     >>> import rbfanalysis as rbf
@@ -158,6 +178,25 @@ def controller_initial_state(design) -> np.ndarray:
 
 def export_settings(design, predictor: str | None = None) -> dict:
     """The settings of the exported controller (JSON-ready; an infinite bound is ``inf``).
+
+    Parameters
+    ----------
+    design : Scenario or GainDesign
+        The design: a scenario, or anything with a ``scenario()`` method returning one.
+    predictor : str, optional
+        The command-delay predictor; default the design's own (``"none"`` when it has none).
+
+    Returns
+    -------
+    dict
+        ``controller``, ``update_law``, ``tanh_sign``, ``delay_steps``, ``predictor``, the
+        bounds and rates of the learning law, ``t_on`` (s), ``T0`` (s), ``a`` (m), ``Omega``,
+        ``gains``, the initial network's settings and ``state_size``.
+
+    Raises
+    ------
+    ValueError
+        If ``predictor`` is not one of the known predictors.
 
     Examples
     --------
@@ -208,10 +247,19 @@ class CExport:
     def to_dict(self) -> dict:
         """The JSON payload of ``rbfanalysis export``: the folder, the files, the step
         function's name, the build command, the compiler flags and the settings (an infinite
-        bound becomes null in the command's strict JSON)."""
+        bound becomes null in the command's strict JSON).
+
+        Returns
+        -------
+        dict
+            ``directory``, ``files``, ``function``, ``build``, ``cflags``, ``settings``.
+        """
         return {"directory": self.directory, "files": self.paths, "function": STEP_FUNCTION,
                 "build": f"make -C {self.directory}", "cflags": list(CFLAGS),
                 "settings": self.settings}
+
+    def __repr__(self) -> str:
+        return f"CExport(directory={self.directory!r}, files={len(self.files)})"
 
 
 def _write_atomic(path: Path, text: str) -> None:

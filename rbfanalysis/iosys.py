@@ -60,7 +60,18 @@ COMMAND_NAMES = ("v_ref", "w_ref")
 
 def controller_state_names(st) -> list[str]:
     """Names of the controller's states, in the order of
-    :func:`rbfanalysis._layout.controller_state_layout` (see the module docstring)."""
+    :func:`rbfanalysis._layout.controller_state_layout` (see the module docstring).
+
+    Parameters
+    ----------
+    st : Structure
+        The controller's structure (``Scenario.structure``: M, t_a, t_b, ...).
+
+    Returns
+    -------
+    list of str
+        One name per state, e.g. ``w1_v``, ``c1_1``, ``xi1``, ``theta_hat1``.
+    """
     M, P = st.M, st.pattern_size
     names = {
         "W": [f"w{i}_{ch}" for i in range(1, M + 1) for ch in ("v", "w")],
@@ -195,6 +206,26 @@ def reference_nlsys(trajectory: Trajectory, T0: float, name: str = "reference"):
 
     At time t the outputs are the trajectory at ``(k + j) T0``, ``k = round(t / T0)``, the
     samples of :meth:`rbfanalysis.Trajectory.samples`.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        The reference path.
+    T0 : float
+        Sample time, s (> 0).
+    name : str
+        The system's name in ``control.interconnect``.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        A discrete system (``dt = T0``) without inputs or states, outputs ``r_xref,
+        r_yref`` at k, k+1 and k+2 (m).
+
+    Raises
+    ------
+    ValueError
+        If ``trajectory`` is not a Trajectory or ``T0 <= 0``.
 
     Examples
     --------

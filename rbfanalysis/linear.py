@@ -186,7 +186,17 @@ class OperatingPoint:
         return self.robot.with_theta(self.disturbances.true_theta(self.robot.theta))
 
     def replace(self, **changes) -> OperatingPoint:
-        """A copy with some fields changed."""
+        """A copy with some fields changed.
+
+        Parameters
+        ----------
+        **changes
+            New values of fields, by name (validated as on construction).
+
+        Returns
+        -------
+        OperatingPoint
+        """
         return replace(self, **changes)
 
 
@@ -220,9 +230,24 @@ class LinearLoop:
         """The state matrix."""
         return np.asarray(self.sys.A)
 
+    def __repr__(self) -> str:
+        rho = float(np.max(np.abs(np.linalg.eigvals(self.A)))) if self.A.size else 0.0
+        return (f"LinearLoop({self.sys.name!r}, nstates={self.sys.nstates}, "
+                f"spectral_radius={rho:.4g})")
+
 
 def linearize_loop(op: OperatingPoint) -> LinearLoop:
     """The closed loop as a ``control.StateSpace`` about the reference, from the symbolic map.
+
+    Parameters
+    ----------
+    op : OperatingPoint
+        The robot, gains, reference, direction, disturbances and (frozen) compensator.
+
+    Returns
+    -------
+    LinearLoop
+        The state space (``dt = T0``, named signals), the fixed point and its outputs.
 
     Raises
     ------
@@ -261,6 +286,16 @@ def closed_loop_nlsys(op: OperatingPoint) -> ct.NonlinearIOSystem:
     :class:`~rbfanalysis.InverseDynamicsController` (14)-(17), the frozen compensator kernels of
     :mod:`rbfanalysis.controllers` and :func:`~rbfanalysis.euler_step`, followed by the same
     rigid motion, written in numpy independently of the symbolic map.
+
+    Parameters
+    ----------
+    op : OperatingPoint
+        The robot, gains, reference, direction, disturbances and (frozen) compensator.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Discrete (``dt = T0``), with the states, inputs and outputs of :func:`linearize_loop`.
 
     Examples
     --------
@@ -330,6 +365,18 @@ def promised_poles(gains: Gains, tanh_sign: int = 1) -> np.ndarray:
     """The poles of the paper's separate design: ``-s k_x, -s k_y`` of (8) and ``-k_v, -k_w``
     of (36) with a zero NN error.
 
+    Parameters
+    ----------
+    gains : Gains
+        ``k_x``, ``k_y``, ``k_v``, ``k_w``.
+    tanh_sign : int
+        The sign ``s`` of the tanh term of (7) (+1 as printed).
+
+    Returns
+    -------
+    ndarray (4,)
+        The promised poles (real).
+
     Examples
     --------
     >>> import rbfanalysis as rbf
@@ -342,6 +389,18 @@ def promised_poles(gains: Gains, tanh_sign: int = 1) -> np.ndarray:
 def disturbance_system(loop: LinearLoop, position: bool = False) -> ct.StateSpace:
     """The linearized loop from the disturbances ``d_rx d_ry d_v d_w`` of (1)-(2) to all its
     outputs, or (``position``) to the position error ``rt_x rt_y`` only; named, dt = T0.
+
+    Parameters
+    ----------
+    loop : LinearLoop
+        The linearized cascade (:func:`linearize_loop`).
+    position : bool
+        Keep only the position-error outputs.
+
+    Returns
+    -------
+    control.StateSpace
+        Inputs ``d_rx d_ry d_v d_w``; the outputs of ``loop`` (or ``rt_x rt_y``).
 
     Examples
     --------
@@ -361,6 +420,18 @@ def disturbance_system(loop: LinearLoop, position: bool = False) -> ct.StateSpac
 def disturbance_norms(loop: LinearLoop) -> tuple[float, float]:
     """H2 and H-infinity norms from the disturbances to the position error (both infinite when
     the loop is unstable).
+
+    Parameters
+    ----------
+    loop : LinearLoop
+        The linearized cascade (:func:`linearize_loop`).
+
+    Returns
+    -------
+    h2 : float
+        The H2 norm (inf when unstable).
+    hinf : float
+        The H-infinity norm (inf when unstable).
 
     Examples
     --------
@@ -417,7 +488,15 @@ class PoleAnalysis:
         return complex(w[int(np.argmax(np.abs(V[2, :]) / np.linalg.norm(V, axis=0)))])
 
     def to_dict(self) -> dict:
-        """JSON-ready: poles as [re, im], damping, norms."""
+        """JSON-ready: poles as [re, im], damping, norms.
+
+        Returns
+        -------
+        dict
+            ``poles``, ``natural_frequency``, ``damping``, ``spectral_radius``, ``stable``,
+            ``promised_poles``, ``heading_pole``, ``h2_norm``, ``hinf_norm``,
+            ``fixed_point``, ``steady_output``.
+        """
         return {"poles": [[float(p.real), float(p.imag)] for p in self.poles],
                 "natural_frequency": self.natural_frequency.tolist(),
                 "damping": self.damping.tolist(),
@@ -428,9 +507,29 @@ class PoleAnalysis:
                 "fixed_point": self.loop.z_eq.tolist(),
                 "steady_output": dict(zip(OUTPUT_NAMES, self.loop.y_eq.tolist()))}
 
+    def __repr__(self) -> str:
+        return (f"PoleAnalysis(spectral_radius={self.spectral_radius:.4g}, "
+                f"stable={self.stable}, h2_norm={self.h2_norm:.4g}, "
+                f"hinf_norm={self.hinf_norm:.4g})")
+
 
 def analyze(op: OperatingPoint) -> PoleAnalysis:
     """Poles, damping, spectral radius, verdict and norms of the cascade at ``op``.
+
+    Parameters
+    ----------
+    op : OperatingPoint
+        The robot, gains, reference, direction, disturbances and (frozen) compensator.
+
+    Returns
+    -------
+    PoleAnalysis
+        The poles sorted by decreasing modulus, their damping, the verdict and the norms.
+
+    Raises
+    ------
+    ArithmeticError
+        If the loop has no fixed point there (:func:`linearize_loop`).
 
     Examples
     --------
@@ -483,6 +582,11 @@ class PoleSweep:
     poles: dict
     spectral_radius: dict
 
+    def __repr__(self) -> str:
+        return (f"PoleSweep(parameter={self.parameter!r}, values={self.values.size} from "
+                f"{self.values.min():g} to {self.values.max():g})" if self.values.size
+                else f"PoleSweep(parameter={self.parameter!r}, values=0)")
+
 
 def _sweep_overrides(op: OperatingPoint, parameter: str, values: np.ndarray) -> dict:
     if parameter == "a":
@@ -501,6 +605,26 @@ def _sweep_overrides(op: OperatingPoint, parameter: str, values: np.ndarray) -> 
 
 def pole_sweep(op: OperatingPoint, parameter: str, values) -> PoleSweep:
     """The cascade poles as ``a`` or the reference speed varies, forward and backward.
+
+    Parameters
+    ----------
+    op : OperatingPoint
+        The robot, gains, reference, direction, disturbances and (frozen) compensator.
+    parameter : str
+        ``"a"`` (the point of interest, m) or ``"speed"`` (the reference speed, m/s).
+    values : array_like
+        The values swept.
+
+    Returns
+    -------
+    PoleSweep
+        Poles and spectral radius per direction (NaN where no fixed point exists).
+
+    Raises
+    ------
+    ValueError
+        If ``parameter`` is unknown, ``a`` is zero, or a speed sweep is asked of a reference
+        other than a circle or a line.
 
     Examples
     --------

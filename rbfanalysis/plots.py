@@ -40,6 +40,15 @@ def _draw_speeds(axs, res: SimulationResult):
 def plot_speeds(res: SimulationResult) -> Figure:
     """Fig. 5: the robot's speeds and the control actions (v_ref after saturation, v_c).
 
+    Parameters
+    ----------
+    res : SimulationResult
+        The run (:func:`rbfanalysis.simulate`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
     Examples
     --------
     >>> import rbfanalysis as rbf
@@ -64,7 +73,17 @@ def _draw_positions(axs, res: SimulationResult):
 
 
 def plot_positions(res: SimulationResult) -> Figure:
-    """Fig. 6: references and positions r_x, r_y against time."""
+    """Fig. 6: references and positions r_x, r_y against time.
+
+    Parameters
+    ----------
+    res : SimulationResult
+        The run (:func:`rbfanalysis.simulate`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig = Figure(figsize=(8, 5.5), constrained_layout=True)
     _draw_positions(fig.subplots(2, 1, sharex=True), res)
     return fig
@@ -90,7 +109,19 @@ def _draw_trajectory(ax, res: SimulationResult, without: SimulationResult | None
 
 
 def plot_trajectory(res: SimulationResult, without: SimulationResult | None = None) -> Figure:
-    """Fig. 7: the reference and actual xy paths, with the compensator switch-on marked."""
+    """Fig. 7: the reference and actual xy paths, with the compensator switch-on marked.
+
+    Parameters
+    ----------
+    res : SimulationResult
+        The run (:func:`rbfanalysis.simulate`).
+    without : SimulationResult, optional
+        The same run without the compensator, drawn beside it.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig = Figure(figsize=(6, 6), constrained_layout=True)
     _draw_trajectory(fig.subplots(), res, without)
     return fig
@@ -114,7 +145,21 @@ def _draw_distance(ax, with_nn: SimulationResult, without_nn: SimulationResult |
 
 def plot_distance_error(with_nn: SimulationResult, without_nn: SimulationResult,
                         log: bool = True) -> Figure:
-    """Fig. 8: the distance error ``||r_ref - r||`` with and without the compensator."""
+    """Fig. 8: the distance error ``||r_ref - r||`` with and without the compensator.
+
+    Parameters
+    ----------
+    with_nn : SimulationResult
+        The run with the compensator.
+    without_nn : SimulationResult or None
+        The same run without it (None draws ``with_nn`` alone).
+    log : bool
+        Logarithmic error axis.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig = Figure(figsize=(8, 4), constrained_layout=True)
     _draw_distance(fig.subplots(), with_nn, without_nn, log)
     return fig
@@ -124,6 +169,17 @@ def plot_run(res: SimulationResult, without: SimulationResult | None = None) -> 
     """The paper's figures for one run on one page: speeds and commands (Fig. 5), positions
     (Fig. 6), the path (Fig. 7) and the distance error (Fig. 8, beside the run ``without``
     the compensator when given). :meth:`rbfanalysis.SimulationResult.plot` draws it.
+
+    Parameters
+    ----------
+    res : SimulationResult
+        The run (:func:`rbfanalysis.simulate`).
+    without : SimulationResult, optional
+        The same run without the compensator, for Fig. 8.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
 
     Examples
     --------
@@ -148,7 +204,20 @@ def plot_run(res: SimulationResult, without: SimulationResult | None = None) -> 
 
 
 def save_figure(fig: Figure, path) -> Path:
-    """Write ``fig`` as PNG to ``path`` atomically (a temporary file, then a rename)."""
+    """Write ``fig`` as PNG to ``path`` atomically (a temporary file, then a rename).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    path : str or pathlib.Path
+        The PNG file to write (its folder must exist).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
     fig.savefig(tmp, format="png", dpi=120)
@@ -157,7 +226,20 @@ def save_figure(fig: Figure, path) -> Path:
 
 
 def paper_figures(with_nn: SimulationResult, without_nn: SimulationResult, out_dir) -> list:
-    """Figs. 5-8 written into ``out_dir``; returns the paths."""
+    """Figs. 5-8 written into ``out_dir``; returns the paths.
+
+    Parameters
+    ----------
+    with_nn, without_nn : SimulationResult
+        The runs with and without the compensator (:func:`rbfanalysis.reproduce`).
+    out_dir : str or pathlib.Path
+        The folder (created when missing).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The PNG files written.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     figs = {
@@ -172,6 +254,15 @@ def paper_figures(with_nn: SimulationResult, without_nn: SimulationResult, out_d
 def pareto_figure(front) -> Figure:
     """The trade-off of :func:`rbfanalysis.pareto_front`: learning rate eta against the smallest
     certified ultimate bound on the position error.
+
+    Parameters
+    ----------
+    front : ParetoFront
+        The result of :func:`rbfanalysis.pareto_front`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
 
     Examples
     --------
@@ -217,6 +308,17 @@ def plot_poles(analysis, sweep=None) -> Figure:
     -k_w); with a :class:`rbfanalysis.PoleSweep`, a second panel shows the spectral radius
     against the swept quantity, forward and backward.
 
+    Parameters
+    ----------
+    analysis : PoleAnalysis
+        The result of :func:`rbfanalysis.analyze`.
+    sweep : PoleSweep, optional
+        The result of :func:`rbfanalysis.pole_sweep`, drawn in a second panel.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
     Examples
     --------
     >>> import rbfanalysis as rbf
@@ -261,6 +363,15 @@ def plot_stability_map(smap) -> Figure:
     """A :class:`rbfanalysis.StabilityMap`: the spectral radius over two gains, the boundary
     (radius 1), and the regions the paper's and the corrected Lyapunov conditions certify.
 
+    Parameters
+    ----------
+    smap : StabilityMap
+        The result of :func:`rbfanalysis.stability_map`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
     Examples
     --------
     >>> import rbfanalysis as rbf
@@ -299,6 +410,15 @@ def plot_singular_values(freq) -> Figure:
     """A :class:`rbfanalysis.FrequencyResponse`: singular values from the disturbances to the
     position error (``control.singular_values_plot``), with the H-infinity norm.
 
+    Parameters
+    ----------
+    freq : FrequencyResponse
+        The result of :func:`rbfanalysis.frequency_response`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
     Examples
     --------
     >>> import rbfanalysis as rbf
@@ -327,6 +447,15 @@ def plot_bode(freq) -> Figure:
     (``control.bode_plot``): magnitude and phase from each disturbance ``d_rx d_ry d_v d_w``
     to each position error ``rt_x rt_y``.
 
+    Parameters
+    ----------
+    freq : FrequencyResponse
+        The result of :func:`rbfanalysis.frequency_response`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
     Examples
     --------
     >>> import rbfanalysis as rbf
@@ -347,6 +476,15 @@ def plot_bode(freq) -> Figure:
 def plot_time_responses(resp) -> Figure:
     """A :class:`rbfanalysis.TimeResponses`: position error after a unit step of each
     disturbance, and the response to the initial deviation.
+
+    Parameters
+    ----------
+    resp : TimeResponses
+        The result of :func:`rbfanalysis.time_responses`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
 
     Examples
     --------
@@ -381,6 +519,17 @@ def plot_compare_traces(traces, log: bool = True) -> Figure:
     """Distance error of one run of every controller, one panel per reference and disturbance
     set (the result of :func:`rbfanalysis.compare_traces`); on the log scale errors below 1 nm
     are drawn at 1 nm.
+
+    Parameters
+    ----------
+    traces : dict
+        The result of :func:`rbfanalysis.compare_traces`.
+    log : bool
+        Logarithmic error axis.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
 
     Examples
     --------
@@ -420,6 +569,19 @@ def plot_compare_bars(comparison, indices=("iae", "ise", "energy", "saturated_fr
     """Grouped bars of the indices of a :class:`rbfanalysis.Comparison`: one row per index, one
     column per reference, one group per disturbance set, one bar per controller (the mean over
     the runs; whiskers from the smallest to the largest run).
+
+    Parameters
+    ----------
+    comparison : Comparison
+        The result of :func:`rbfanalysis.compare`.
+    indices : sequence of str
+        The indices drawn, one row each.
+    log : bool
+        Logarithmic index axis.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
 
     Examples
     --------
@@ -461,7 +623,22 @@ def plot_compare_bars(comparison, indices=("iae", "ise", "energy", "saturated_fr
 
 def compare_figures(comparison, traces, out_dir) -> list:
     """The comparison's figures written into ``out_dir`` (the error traces and the grouped bars
-    of the indices); returns the paths."""
+    of the indices); returns the paths.
+
+    Parameters
+    ----------
+    comparison : Comparison
+        The result of :func:`rbfanalysis.compare`.
+    traces : dict
+        The result of :func:`rbfanalysis.compare_traces`.
+    out_dir : str or pathlib.Path
+        The folder (created when missing).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The PNG files written.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     figs = {"compare_traces.png": plot_compare_traces(traces),
