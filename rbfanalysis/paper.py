@@ -101,7 +101,14 @@ class AuditEntry:
     consequence: str = ""
 
     def to_dict(self) -> dict:
-        """The JSON form of the DESIGN contract (plus LaTeX of each form)."""
+        """The JSON form of the DESIGN contract (plus LaTeX of each form).
+
+        Returns
+        -------
+        dict
+            ``id``, ``status``, ``printed``, ``derived``, ``difference`` (sympy strings), ``note``,
+            ``kind``, ``root``, ``premise``, ``consequence``, ``printed_latex``, ``derived_latex``.
+        """
         return {"id": self.id, "status": self.status, "printed": sp.sstr(self.printed),
                 "derived": sp.sstr(self.derived), "difference": sp.sstr(self.difference),
                 "note": self.note, "kind": self.kind, "root": self.root,
@@ -111,7 +118,15 @@ class AuditEntry:
 
 @dataclass(frozen=True)
 class AuditResult:
-    """The audit: one :class:`AuditEntry` per equation, in the paper's order."""
+    """The audit: one :class:`AuditEntry` per equation, in the paper's order.
+
+    Indexing by the equation's number gives its entry: ``audit()["9"]``.
+
+    Parameters
+    ----------
+    entries : tuple of AuditEntry
+        One per audited equation, in the paper's order.
+    """
 
     entries: tuple[AuditEntry, ...]
 
@@ -133,14 +148,25 @@ class AuditResult:
 
     def groups(self) -> tuple[tuple[str, tuple[AuditEntry, ...]], ...]:
         """The findings grouped by root, in the paper's order: ``(root, (root entry, the entries
-        that follow or repeat it...))``."""
+        that follow or repeat it...))``.
+
+        Returns
+        -------
+        tuple of (str, tuple of AuditEntry)
+            Per root equation, the entries it accounts for (the root's entry first).
+        """
         roots = [e.id for e in self.entries if e.status == INCONSISTENT and e.root == e.id]
         return tuple((r, tuple(sorted((e for e in self.entries if e.root == r),
                                       key=lambda e: (e.id != r, int(e.id)))))
                      for r in roots)
 
     def headline(self) -> str:
-        """One line: how many equations, how many inconsistent, the counts by kind."""
+        """One line: how many equations, how many inconsistent, the counts by kind.
+
+        Returns
+        -------
+        str
+        """
         c = self.counts
         return (f"{len(self.entries)} equations audited, {len(self.inconsistent)} inconsistent as "
                 f"printed: {c[MISTAKE]} independent mistakes, {c[FOLLOWS]} follow from an earlier "
@@ -148,7 +174,13 @@ class AuditResult:
                 f"{c[COSMETIC]} cosmetic")
 
     def findings_markdown(self) -> str:
-        """The findings as a Markdown table grouped by root mistake (the README's table)."""
+        """The findings as a Markdown table grouped by root mistake (the README's table).
+
+        Returns
+        -------
+        str
+            The table, one row per inconsistent equation.
+        """
         lines = ["| root | eq. | kind | finding | consequence for the controller or the bound |",
                  "|---|---|---|---|---|"]
         for root, entries in self.groups():
@@ -159,8 +191,19 @@ class AuditResult:
         return "\n".join(lines) + "\n"
 
     def to_dict(self) -> dict:
+        """The JSON payload of ``rbfanalysis audit``.
+
+        Returns
+        -------
+        dict
+            ``equations`` (each :meth:`AuditEntry.to_dict`), ``counts`` by kind, ``summary``.
+        """
         return {"equations": [e.to_dict() for e in self.entries], "counts": self.counts,
                 "summary": self.headline()}
+
+    def __repr__(self) -> str:
+        return (f"AuditResult({len(self.entries)} equations, "
+                f"{len(self.inconsistent)} inconsistent)")
 
 
 def _md(text: str) -> str:
@@ -216,7 +259,13 @@ def _printed_sigma():
 
 @lru_cache(maxsize=None)
 def printed_equations() -> dict[str, sp.Basic]:
-    """The printed right-hand sides (or conditions), keyed by equation number."""
+    """The printed right-hand sides (or conditions), keyed by equation number.
+
+    Returns
+    -------
+    dict of str to sympy expression
+        The equations as the paper prints them (transcribed), e.g. ``"9"``.
+    """
     t1, t2, t3, t4, t5, t6 = theta
     M = 3
     ch = lyap.channel_symbols(M)
@@ -642,7 +691,17 @@ def _entry_46(p_form, d_form, ok_note, bad_note) -> AuditEntry:
 
 
 def audit_table_text(result: AuditResult) -> str:
-    """The audit as a plain-text table for the terminal, with the counts by kind at the end."""
+    """The audit as a plain-text table for the terminal, with the counts by kind at the end.
+
+    Parameters
+    ----------
+    result : AuditResult
+        The result of :func:`rbfanalysis.audit`.
+
+    Returns
+    -------
+    str
+    """
     lines = [f"{'eq':>4}  {'status':<12}  {'kind':<8}  {'root':>4}  note",
              f"{'-' * 4}  {'-' * 12}  {'-' * 8}  {'-' * 4}  {'-' * 60}"]
     for e in result.entries:
@@ -653,7 +712,17 @@ def audit_table_text(result: AuditResult) -> str:
 
 
 def audit_table_markdown(result: AuditResult) -> str:
-    """The audit as a Markdown table (with the printed and derived forms in LaTeX)."""
+    """The audit as a Markdown table (with the printed and derived forms in LaTeX).
+
+    Parameters
+    ----------
+    result : AuditResult
+        The result of :func:`rbfanalysis.audit`.
+
+    Returns
+    -------
+    str
+    """
     lines = ["| eq. | status | kind | root | printed | derived | note | premise |",
              "|---|---|---|---|---|---|---|---|"]
     for e in result.entries:

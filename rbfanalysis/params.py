@@ -123,7 +123,18 @@ class RobotParams:
         return omega_from_theta(self.theta, self.T0)
 
     def with_theta(self, theta) -> RobotParams:
-        """A copy with other dynamic parameters (for a true plant that differs from the nominal)."""
+        """A copy with other dynamic parameters (for a true plant that differs from the nominal).
+
+        Parameters
+        ----------
+        theta : sequence of 6 float
+            theta1..theta6 of the copy (units as the field ``theta``).
+
+        Returns
+        -------
+        RobotParams
+            The copy, validated as on construction.
+        """
         return replace(self, theta=tuple(theta))
 
 
@@ -131,6 +142,18 @@ def eta_from_eq46(robot: RobotParams, k_v: float) -> float:
     """Learning rate eta that makes the cross terms of eq. (44) cancel, eq. (46).
 
     ``eta = k_v / Omega_1``; the angular loop then needs ``k_w = eta * Omega_2``.
+
+    Parameters
+    ----------
+    robot : RobotParams
+        Gives ``Omega_1 = theta1 / T0`` (s/m per s).
+    k_v : float
+        The velocity gain of (16), dimensionless.
+
+    Returns
+    -------
+    float
+        eta, as the printed (46) asks (the audit finds that rule without basis).
 
     Examples
     --------
@@ -254,6 +277,22 @@ PAPER_GAINS = _paper_gains()
 def robot_from_table(value, where: str = "robot") -> RobotParams:
     """A robot from a configuration file: a preset name, or a table with ``preset`` (default
     ``"pioneer_2dx"``) and overrides of :class:`RobotParams` fields.
+
+    Parameters
+    ----------
+    value : str or dict
+        A name of :data:`ROBOT_PRESETS`, or a table as described above.
+    where : str
+        The table's name in error messages (e.g. ``"robot"``).
+
+    Returns
+    -------
+    RobotParams
+
+    Raises
+    ------
+    ValueError
+        If the preset is unknown, a field is unknown, or a value is out of its range.
 
     Examples
     --------

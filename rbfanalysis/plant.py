@@ -80,7 +80,12 @@ class Friction:
             object.__setattr__(self, name, nonnegative(name, getattr(self, name)))
 
     def as_tuple(self) -> tuple[float, float, float, float]:
-        """``(coulomb_v, viscous_v, coulomb_w, viscous_w)``."""
+        """``(coulomb_v, viscous_v, coulomb_w, viscous_w)``.
+
+        Returns
+        -------
+        tuple of 4 float
+        """
         return (self.coulomb_v, self.viscous_v, self.coulomb_w, self.viscous_w)
 
 
@@ -131,6 +136,28 @@ def continuous_rhs(x, u, theta, a, slip=(0.0, 0.0), friction: Friction | None = 
 def euler_step(x, u, theta, a, T0, slip=(0.0, 0.0), friction: Friction | None = None):
     """One step of the Euler-discretized plant (4)-(5) (see the module docstring).
 
+    Parameters
+    ----------
+    x : array_like, shape (5,)
+        State ``[r_x, r_y, psi, v, w]`` at k (m, m, rad, m/s, rad/s).
+    u : array_like, shape (2,)
+        Commands ``[v_ref, w_ref]`` held over the sample (m/s, rad/s).
+    theta : array_like, shape (6,)
+        Dynamic parameters of eq. (3).
+    a : float
+        Point-of-interest offset in m.
+    T0 : float
+        Sample time, s.
+    slip : array_like, shape (2,)
+        ``(d_rx, d_ry)`` of eq. (1), m/s.
+    friction : Friction, optional
+        The ``d_v, d_w`` of eq. (2).
+
+    Returns
+    -------
+    ndarray, shape (5,)
+        The state at k+1.
+
     Examples
     --------
     >>> import rbfanalysis as rbf
@@ -144,6 +171,30 @@ def euler_step(x, u, theta, a, T0, slip=(0.0, 0.0), friction: Friction | None = 
 def rk4_step(x, u, theta, a, T0, substeps: int = 10, slip=(0.0, 0.0),
              friction: Friction | None = None):
     """One sample of the continuous plant (1)-(2): RK4 with the command held over ``T0``.
+
+    Parameters
+    ----------
+    x : array_like, shape (5,)
+        State ``[r_x, r_y, psi, v, w]`` at k (m, m, rad, m/s, rad/s).
+    u : array_like, shape (2,)
+        Commands ``[v_ref, w_ref]`` held over the sample (m/s, rad/s).
+    theta : array_like, shape (6,)
+        Dynamic parameters of eq. (3).
+    a : float
+        Point-of-interest offset in m.
+    T0 : float
+        Sample time, s.
+    substeps : int
+        RK4 steps per sample (>= 1).
+    slip : array_like, shape (2,)
+        ``(d_rx, d_ry)`` of eq. (1), m/s.
+    friction : Friction, optional
+        The ``d_v, d_w`` of eq. (2).
+
+    Returns
+    -------
+    ndarray, shape (5,)
+        The state at k+1.
 
     Examples
     --------
@@ -193,7 +244,22 @@ class Plant:
         object.__setattr__(self, "substeps", integer("substeps", self.substeps, 1))
 
     def step(self, x, u, slip=(0.0, 0.0)) -> np.ndarray:
-        """State at k+1 from the state and the (held) command at k."""
+        """State at k+1 from the state and the (held) command at k.
+
+        Parameters
+        ----------
+        x : array_like, shape (5,)
+            State ``[r_x, r_y, psi, v, w]`` at k (m, m, rad, m/s, rad/s).
+        u : array_like, shape (2,)
+            Commands ``[v_ref, w_ref]`` held over the sample (m/s, rad/s).
+        slip : array_like, shape (2,)
+            ``(d_rx, d_ry)`` of eq. (1), m/s.
+
+        Returns
+        -------
+        ndarray, shape (5,)
+            The state at k+1.
+        """
         r = self.robot
         return np.array(plant_step(NUMPY, self.fidelity, self.substeps,
                                     list(_vec("x", x, 5)), list(_vec("u", u, 2)), r.theta,

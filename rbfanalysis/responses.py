@@ -59,13 +59,40 @@ class FrequencyResponse:
 
     def singular_values_response(self) -> ct.FrequencyResponseData:
         """The singular values as python-control's response (``control.singular_values_plot``
-        draws it)."""
+        draws it).
+
+        Returns
+        -------
+        control.FrequencyResponseData
+        """
         import control as ct
         return ct.singular_values_response(self.system, self.omega)
+
+    def __repr__(self) -> str:
+        return (f"FrequencyResponse({self.omega.size} frequencies, h2_norm={self.h2_norm:.4g}, "
+                f"hinf_norm={self.hinf_norm:.4g})")
 
 
 def frequency_response(op: OperatingPoint, omega=None) -> FrequencyResponse:
     """Frequency response and singular values from the disturbances to the position error.
+
+    Parameters
+    ----------
+    op : OperatingPoint
+        Where the cascade is linearized (:func:`rbfanalysis.linearize_loop`).
+    omega : array_like, optional
+        Frequencies, rad/s, in (0, pi/T0); default 299 log-spaced from 1e-3 rad/s.
+
+    Returns
+    -------
+    FrequencyResponse
+
+    Raises
+    ------
+    ValueError
+        If a frequency is outside (0, pi/T0).
+    ArithmeticError
+        If the loop has no fixed point there.
 
     Examples
     --------
@@ -119,11 +146,34 @@ class TimeResponses:
     step_response: ct.TimeResponseData
     initial_response: ct.TimeResponseData
 
+    def __repr__(self) -> str:
+        duration = float(self.t[-1] - self.t[0]) if self.t.size else 0.0
+        return (f"TimeResponses({self.t.size} samples over {duration:g} s, "
+                f"{self.loop.sys.noutputs} outputs)")
+
 
 def time_responses(op: OperatingPoint, duration: float = 20.0,
                    initial_state=None) -> TimeResponses:
     """Step and initial-condition responses of the linearized loop (``control.step_response``,
     ``control.initial_response``). Default initial deviation: 5 cm in r_x and 0.1 rad in psi.
+
+    Parameters
+    ----------
+    op : OperatingPoint
+        Where the cascade is linearized (:func:`rbfanalysis.linearize_loop`).
+    duration : float
+        Length of the responses, s.
+    initial_state : array_like, optional
+        Initial deviation from the fixed point (one entry per state of the linear loop).
+
+    Returns
+    -------
+    TimeResponses
+
+    Raises
+    ------
+    ValueError
+        If ``initial_state`` has the wrong number of entries.
 
     Examples
     --------

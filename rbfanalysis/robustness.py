@@ -67,12 +67,43 @@ class UncertaintyResult:
                 "param_error": self.param_errors[i].tolist(), "stable": is_stable(rho),
                 "all_stable": bool(np.all(self.spectral_radius < 1 - STABILITY_TOL))}
 
+    def __repr__(self) -> str:
+        w = self.worst
+        return (f"UncertaintyResult({self.masses.size} samples, worst spectral_radius="
+                f"{w['spectral_radius']:.4g} at {w['payload_mass']:g} kg, "
+                f"all_stable={w['all_stable']})")
+
 
 def uncertainty_sweep(op: OperatingPoint, masses=(0.0, 3.0, 6.0, 9.0, 12.0),
                       rel_error: float | tuple = 0.1, n_random: int = 200, seed: int = 0,
                       payload: Payload | None = None) -> UncertaintyResult:
     """The spectral radius over payload masses x (vertices, centre and seeded random points of the
     box ``|param_error_i| <= rel_error_i``); worst case and where it occurs.
+
+    Parameters
+    ----------
+    op : OperatingPoint
+        The nominal operating point (its disturbances are replaced by each sample's).
+    masses : sequence of float
+        Payload masses, kg (>= 0).
+    rel_error : float or tuple of 6 float
+        Half-width of the box of relative theta errors, per theta_i, in [0, 1).
+    n_random : int
+        Seeded random points of the box, besides its 64 vertices and centre.
+    seed : int
+        Seed of the random points.
+    payload : Payload, optional
+        The payload model whose mass is varied (default :class:`~rbfanalysis.Payload`).
+
+    Returns
+    -------
+    UncertaintyResult
+        One sample per mass and box point, and the worst one.
+
+    Raises
+    ------
+    ValueError
+        If ``rel_error`` is outside [0, 1) or a mass is negative or not finite.
 
     Examples
     --------
@@ -146,6 +177,11 @@ class StabilityMap:
         with np.errstate(invalid="ignore"):
             return self.spectral_radius < 1 - STABILITY_TOL
 
+    def __repr__(self) -> str:
+        return (f"StabilityMap({self.x_name} x {self.y_name}, grid "
+                f"{self.y_values.size} x {self.x_values.size}, stable fraction "
+                f"{float(np.mean(self.stable)):.3g})")
+
 
 _MAP_GAINS = ("k_x", "k_y", "k_v", "k_w", "l_x", "l_y")
 
@@ -184,6 +220,29 @@ def stability_map(op: OperatingPoint, x_name: str = "k_x", y_name: str = "k_v",
 
     The grid may leave the range that :class:`~rbfanalysis.Gains` accepts (default: (0, 1.6)),
     so that the boundary of the true stability region shows.
+
+    Parameters
+    ----------
+    op : OperatingPoint
+        The operating point; its gains fill the gains not on the axes.
+    x_name, y_name : str
+        The gains on the axes, two different ones of ``k_x``, ``k_y``, ``k_v``, ``k_w``,
+        ``l_x``, ``l_y``.
+    x_values, y_values : array_like, optional
+        The grid values (default ``n`` points in [0.02, 1.6]).
+    n : int
+        Grid points per axis when the values are not given.
+    coupled : bool
+        ``k_y`` follows ``k_x`` and ``k_w`` follows ``k_v`` at the ratios of ``op.gains``.
+
+    Returns
+    -------
+    StabilityMap
+
+    Raises
+    ------
+    ValueError
+        If a gain name is unknown or both names are the same.
 
     Examples
     --------
@@ -250,6 +309,10 @@ class FloquetResult:
     closure: float
     orbit: np.ndarray
 
+    def __repr__(self) -> str:
+        return (f"FloquetResult({self.trajectory.kind}, period_steps={self.period_steps}, "
+                f"spectral_radius={self.spectral_radius:.4g}, stable={self.stable})")
+
 
 def floquet(robot: RobotParams = PIONEER_2DX, gains: Gains = PAPER_GAINS,
             trajectory: Trajectory | None = None,
@@ -261,6 +324,32 @@ def floquet(robot: RobotParams = PIONEER_2DX, gains: Gains = PAPER_GAINS,
     found by running the symbolic one-step map (world frame) for ``settle_periods`` periods from
     the reference with its velocity; the multipliers are the eigenvalues of
     ``A(N-1) ... A(1) A(0)``.
+
+    Parameters
+    ----------
+    robot : RobotParams
+        The robot (nominal and, with ``disturbances``, true).
+    gains : Gains
+        The controller's gains.
+    trajectory : Trajectory, optional
+        A periodic reference, figure-eight or circle (default :func:`~rbfanalysis.figure_eight`).
+    disturbances : Disturbances, optional
+        Payload and parameter error of the true robot.
+    tanh_sign : int
+        The sign of the tanh term of (7).
+    settle_periods : int
+        Periods run before the orbit is taken (>= 1).
+
+    Returns
+    -------
+    FloquetResult
+
+    Raises
+    ------
+    ValueError
+        If the reference is not periodic or ``settle_periods < 1``.
+    ArithmeticError
+        If the orbit diverges.
 
     Examples
     --------

@@ -158,18 +158,45 @@ class Scenario:
                          int(self.substeps))
 
     def replace(self, **changes) -> Scenario:
-        """A copy with some fields changed."""
+        """A copy with some fields changed.
+
+        Parameters
+        ----------
+        **changes
+            New values of fields, by name (validated as on construction).
+
+        Returns
+        -------
+        Scenario
+        """
         return replace(self, **changes)
 
     def controller_parameters(self) -> dict:
-        """The scalar parameters of the controller stack (the nominal model's)."""
+        """The scalar parameters of the controller stack (the nominal model's).
+
+        Returns
+        -------
+        dict
+            :func:`rbfanalysis.controller_params` of the scenario's nominal robot, gains and laws.
+        """
         return controller_params(self.robot, self.gains, self.controller, self.tanh_sign,
                                  self.update_law, self.centre_rate, self.sign_dv,
                                  self.centre_bound, self.adaptation)
 
     def parameters(self, acc_start: int = 0) -> np.ndarray:
         """The numeric parameters of the run, laid out as :data:`rbfanalysis._layout.PARAMS`;
-        metrics accumulate from sample ``acc_start`` on."""
+        metrics accumulate from sample ``acc_start`` on.
+
+        Parameters
+        ----------
+        acc_start : int
+            First sample of the accumulated metrics.
+
+        Returns
+        -------
+        ndarray
+            The flat parameter vector of the compiled step.
+        """
         d = self.disturbances
         limits = (self.robot.v_max, self.robot.w_max) if d.saturation else (math.inf,) * 2
         return np.array(PARAMS.pack({
@@ -183,6 +210,15 @@ class Scenario:
 
         Written channel by channel into ``out`` of shape (14, N) when given; the result is the
         (N, 14) transposed view.
+
+        Parameters
+        ----------
+        out : ndarray (14, N), optional
+            Where to write the channels.
+
+        Returns
+        -------
+        ndarray (N, 14)
         """
         N, T0 = self.n_steps, self.robot.T0
         if out is None:
@@ -198,7 +234,14 @@ class Scenario:
         return out.T
 
     def initial_carry(self) -> np.ndarray:
-        """The carried state at k = 0 (:func:`rbfanalysis._layout.carry_layout`)."""
+        """The carried state at k = 0 (:func:`rbfanalysis._layout.carry_layout`).
+
+        Returns
+        -------
+        ndarray
+            The flat carried state: plant state, delay lines, sample counter, controller state
+            (seeded initial network), accumulators.
+        """
         st = self.structure
         W, C = init_rbf(self.gains, [self.seed, 1], self.weight_scale, self.centre_spread)
         W = project_weights(NUMPY, W.tolist(), self.controller_parameters()["weight_bound"])

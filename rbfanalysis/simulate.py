@@ -69,13 +69,15 @@ class SimulationResult:
     v_c, v_c_next, v_d, v_N : ndarray (N, 2)
         Kinematic command (7), its prediction at k+1, inverse-dynamics command (17), compensator
         output (21).
-    v_ref : ndarray (N, 2)
-        Controller output before saturation; ``command`` after it (what the robot receives,
-        before any delay).
+    v_ref, command : ndarray (N, 2)
+        Controller output before saturation, and after it (``command``: what the robot
+        receives, before any delay).
     e : ndarray (N, 2)
         Velocity error ``v_c - v`` (measured), eq. (32).
     r_tilde : ndarray (N, 2)
-        Position error ``r_ref - r`` (true), m; ``distance`` its norm.
+        Position error ``r_ref - r`` (true), m.
+    distance : ndarray (N,)
+        Its norm ``||r_ref - r||``, m.
     weights_norm : ndarray (N,)
         Frobenius norm of the weights after the update at k.
     adapted, saturated : ndarray (N,)
@@ -124,6 +126,21 @@ class SimulationResult:
         """Distance error ``||r_ref - r||`` over ``window = (t_start, t_end)`` s: mean, rms and
         max (m).
 
+        Parameters
+        ----------
+        window : tuple of 2 float, optional
+            ``(t_start, t_end)``, s; the whole run when None.
+
+        Returns
+        -------
+        dict
+            ``mean``, ``rms``, ``max`` of the distance error, m.
+
+        Raises
+        ------
+        ValueError
+            If the window holds no sample.
+
         Examples
         --------
         >>> import rbfanalysis as rbf
@@ -138,7 +155,19 @@ class SimulationResult:
 
     def metrics(self, window=None) -> dict:
         """Distance statistics, IAE (m s), control effort (sum of ||command||^2 T0), saturation
-        count (samples with a saturated channel) and the largest weight norm, over ``window``."""
+        count (samples with a saturated channel) and the largest weight norm, over ``window``.
+
+        Parameters
+        ----------
+        window : tuple of 2 float, optional
+            ``(t_start, t_end)``, s; the whole run when None.
+
+        Returns
+        -------
+        dict
+            ``distance`` (:meth:`distance_stats`), ``iae``, ``control_effort``,
+            ``saturation_count``, ``weights_norm_max``.
+        """
         m = self._mask(window)
         T0 = self.scenario.robot.T0
         out = {"distance": self.distance_stats(window)}
@@ -149,7 +178,14 @@ class SimulationResult:
         return out
 
     def columns(self) -> dict:
-        """The time series as named 1-D columns (for CSV)."""
+        """The time series as named 1-D columns (for CSV).
+
+        Returns
+        -------
+        dict of str to ndarray (N,)
+            ``t``, the state, the two channels of every signal, the distance, the weights' norm,
+            the flags (and theta_hat for the adaptive law).
+        """
         cols = {"t": self.t}
         for i, n in enumerate(("r_x", "r_y", "psi", "v", "w")):
             cols[n] = self.state[:, i]
@@ -167,7 +203,13 @@ class SimulationResult:
         return cols
 
     def to_csv(self) -> str:
-        """The time series as CSV text with a header row."""
+        """The time series as CSV text with a header row.
+
+        Returns
+        -------
+        str
+            The :meth:`columns`, one row per sample.
+        """
         cols = self.columns()
         data = np.column_stack(list(cols.values()))
         lines = [",".join(cols)]
@@ -179,6 +221,10 @@ class SimulationResult:
         states ``r_x r_y psi v w`` (true), inputs the reference ``r_xref r_yref``, outputs
         ``v_c w_c`` (7), ``v_d w_d`` (17), ``v_N w_N`` (21), ``v_ref w_ref`` (the controller's
         command) and ``v_cmd w_cmd`` (after the robot's limits), ``rt_x rt_y``, ``distance``.
+
+        Returns
+        -------
+        control.TimeResponseData
 
         Examples
         --------
@@ -204,6 +250,11 @@ class SimulationResult:
         """The paper's figures for this run (Figs. 5-8 on one page, with the run ``without``
         the compensator in Fig. 8 when given): :func:`rbfanalysis.plot_run`.
 
+        Parameters
+        ----------
+        without : SimulationResult, optional
+            The same run without the compensator.
+
         Returns
         -------
         matplotlib.figure.Figure
@@ -217,6 +268,12 @@ class SimulationResult:
         """
         from .plots import plot_run
         return plot_run(self, without)
+
+    def __repr__(self) -> str:
+        sc = self.scenario
+        last = float(self.distance[-1]) if self.distance.size else float("nan")
+        return (f"SimulationResult({sc.controller!r} on {sc.trajectory.kind}, {self.t.size} "
+                f"samples, final distance error {last:.4g} m)")
 
 
 def _check_divergence(scenario, Y):
@@ -342,7 +399,23 @@ class BatchSummary:
     final_state: np.ndarray
 
     def distance_stats(self, window=None) -> dict:
-        """Per-scenario mean, rms, max of the distance error over ``window`` (arrays of B)."""
+        """Per-scenario mean, rms, max of the distance error over ``window`` (arrays of B).
+
+        Parameters
+        ----------
+        window : tuple of 2 float, optional
+            ``(t_start, t_end)``, s; the whole run when None.
+
+        Returns
+        -------
+        dict
+            ``mean``, ``rms``, ``max``: arrays of B, m.
+
+        Raises
+        ------
+        ValueError
+            If the window holds no sample.
+        """
         if window is None:
             mask = np.ones(self.t.shape, dtype=bool)
         else:
@@ -352,6 +425,10 @@ class BatchSummary:
         d = self.distance[:, mask]
         return {"mean": d.mean(axis=1), "rms": np.sqrt(np.mean(d * d, axis=1)),
                 "max": d.max(axis=1)}
+
+    def __repr__(self) -> str:
+        return (f"BatchSummary({len(self.scenarios)} scenarios x {self.t.size} samples, "
+                f"largest distance error {float(np.max(self.distance, initial=0.0)):.4g} m)")
 
 
 def _lean_check(scenario, Y):
@@ -527,7 +604,7 @@ class BatchMetrics:
     energy : ndarray (B,)
         Control energy ``sum ||command||^2 T0``.
     command_peak : ndarray (B, 2)
-        Largest |command| after saturation.
+        Largest ``|command|`` after saturation.
     v_ref_std : ndarray (B, 2)
         Standard deviation of the controller's output v_ref (before saturation).
     first_bad : ndarray (B,) of int
@@ -569,7 +646,25 @@ class BatchMetrics:
     @classmethod
     def from_carries(cls, C: np.ndarray, st, T0: float, metrics_from: float,
                      acc_start: int) -> BatchMetrics:
-        """The metrics from the final carries ``C`` (nc, B) of a batch."""
+        """The metrics from the final carries ``C`` (nc, B) of a batch.
+
+        Parameters
+        ----------
+        C : ndarray (nc, B)
+            The final carried states, one column per run (:func:`rbfanalysis._layout.carry_layout`).
+        st : Structure
+            The runs' common structure.
+        T0 : float
+            Sample time, s.
+        metrics_from : float
+            Start of the accumulation, s.
+        acc_start : int
+            Its sample.
+
+        Returns
+        -------
+        BatchMetrics
+        """
         sl = carry_layout(st).slices
         acc = {name: C[sl[f"acc_{name}"]] for name in ACCUMULATORS.names}
         n = np.maximum(acc["count"][0], 1.0)
@@ -590,6 +685,11 @@ class BatchMetrics:
             v_ref_std=np.column_stack([std(0), std(1)]),
             first_bad=acc["first_bad"][0].astype(int), final_state=C[sl["x"]].T.copy(),
             theta_hat=C[sl["theta_hat"]].T.copy())
+
+    def __repr__(self) -> str:
+        return (f"BatchMetrics(n_runs={self.n_runs}, n_samples={self.n_samples}, "
+                f"diverged={int(np.count_nonzero(self.diverged))}, "
+                f"mean iae={float(np.mean(self.iae)) if self.iae.size else float('nan'):.4g})")
 
 
 def simulate_metrics(scenarios, metrics_from: float = 0.0, n_threads: int = 2,

@@ -79,7 +79,18 @@ class Trajectory:
         object.__setattr__(self, "center", center)
 
     def at(self, t) -> np.ndarray:
-        """Reference position at times ``t`` (s), shape ``t.shape + (2,)``."""
+        """Reference position at times ``t`` (s), shape ``t.shape + (2,)``.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Times, s.
+
+        Returns
+        -------
+        ndarray, shape ``t.shape + (2,)``
+            ``(r_x, r_y)`` of the reference, m.
+        """
         t = np.asarray(t, dtype=float)
         cx, cy = self.center
         if self.kind == "circle":
@@ -97,13 +108,39 @@ class Trajectory:
         return np.stack([x, y], axis=-1)
 
     def samples(self, n_steps: int, T0: float) -> np.ndarray:
-        """``r_ref(k)`` for ``k = 0 .. n_steps + 2``, shape ``(n_steps + 3, 2)``, in m."""
+        """``r_ref(k)`` for ``k = 0 .. n_steps + 2``, shape ``(n_steps + 3, 2)``, in m.
+
+        Parameters
+        ----------
+        n_steps : int
+            Number of samples N of the run (>= 0).
+        T0 : float
+            Sample time, s.
+
+        Returns
+        -------
+        ndarray (n_steps + 3, 2)
+            The reference positions, m.
+        """
         n_steps = integer("n_steps", n_steps, 0)
         return self.at(np.arange(n_steps + 3) * float(T0))
 
 
 def circle(radius: float = 0.75, rate: float = 0.03 * math.pi, center=(0.0, 0.0)) -> Trajectory:
     """The circle of eq. (59) (defaults: the paper's 0.75 m at 0.03 pi rad/s).
+
+    Parameters
+    ----------
+    radius : float
+        Radius, m (> 0).
+    rate : float
+        Angular rate Omega, rad/s.
+    center : tuple of 2 float
+        The centre, m.
+
+    Returns
+    -------
+    Trajectory
 
     Examples
     --------
@@ -116,15 +153,53 @@ def circle(radius: float = 0.75, rate: float = 0.03 * math.pi, center=(0.0, 0.0)
 
 def figure_eight(radius: float = 0.75, rate: float = 0.03 * math.pi,
                  center=(0.0, 0.0)) -> Trajectory:
-    """A figure-eight (lemniscate of Gerono) of half-width ``radius``."""
+    """A figure-eight (lemniscate of Gerono) of half-width ``radius``.
+
+    Parameters
+    ----------
+    radius : float
+        Half-width, m (> 0).
+    rate : float
+        Angular rate Omega, rad/s.
+    center : tuple of 2 float
+        The centre, m.
+
+    Returns
+    -------
+    Trajectory
+    """
     return Trajectory("figure_eight", radius=radius, rate=rate, center=center)
 
 
 def line(speed: float = 0.1, heading: float = 0.0, start=(0.0, 0.0)) -> Trajectory:
-    """A straight line from ``start`` at ``speed`` m/s along ``heading`` rad."""
+    """A straight line from ``start`` at ``speed`` m/s along ``heading`` rad.
+
+    Parameters
+    ----------
+    speed : float
+        Speed along the line, m/s.
+    heading : float
+        Direction of the line, rad.
+    start : tuple of 2 float
+        The reference at t = 0, m.
+
+    Returns
+    -------
+    Trajectory
+    """
     return Trajectory("line", speed=speed, heading=heading, center=start)
 
 
 def setpoint(point=(0.0, 0.0)) -> Trajectory:
-    """A fixed point."""
+    """A fixed point.
+
+    Parameters
+    ----------
+    point : tuple of 2 float
+        The set-point, m.
+
+    Returns
+    -------
+    Trajectory
+    """
     return Trajectory("setpoint", center=point)
