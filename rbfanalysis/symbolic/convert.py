@@ -20,6 +20,18 @@ __all__ = ["to_numpy", "to_casadi", "casadi_function"]
 def to_numpy(expr, args: Sequence[sp.Symbol]) -> Callable:
     """A numpy function of ``args`` evaluating ``expr`` (a sympy expression or matrix).
 
+    Parameters
+    ----------
+    expr : sympy expression or Matrix
+        What to evaluate.
+    args : sequence of sympy.Symbol
+        The function's arguments, in order.
+
+    Returns
+    -------
+    callable
+        ``f(*values)`` (numpy lambdify with common subexpressions).
+
     Examples
     --------
     >>> import sympy as sp
@@ -109,6 +121,25 @@ def to_casadi(expr, args: Sequence[sp.Symbol], values: Sequence):
     CasADi expression at the same place in ``values`` (SX or MX scalars).
 
     A sympy matrix becomes a CasADi matrix of the same shape.
+
+    Parameters
+    ----------
+    expr : sympy expression or Matrix
+        What to convert (``Piecewise`` becomes ``if_else``, ``sign`` stays ``sign``).
+    args : sequence of sympy.Symbol
+        The symbols to replace.
+    values : sequence of casadi.SX or casadi.MX
+        Their CasADi replacements, one per symbol.
+
+    Returns
+    -------
+    casadi.SX or casadi.MX
+        A scalar, or a matrix of the shape of ``expr``.
+
+    Raises
+    ------
+    ValueError
+        If ``args`` and ``values`` differ in length.
     """
     if len(args) != len(values):
         raise ValueError(f"args and values must have the same length; got {len(args)} and "
@@ -123,6 +154,20 @@ def to_casadi(expr, args: Sequence[sp.Symbol], values: Sequence):
 
 def casadi_function(name: str, expr, args: Sequence[sp.Symbol]) -> ca.Function:
     """A named ``casadi.Function`` of one vector input (the ``args`` in order) for ``expr``.
+
+    Parameters
+    ----------
+    name : str
+        The function's name.
+    expr : sympy expression or Matrix
+        Its output.
+    args : sequence of sympy.Symbol
+        The entries of its input vector ``z``, in order.
+
+    Returns
+    -------
+    casadi.Function
+        ``name(z) -> out``.
 
     Examples
     --------

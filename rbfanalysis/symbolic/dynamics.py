@@ -83,8 +83,12 @@ def sigma() -> sp.Matrix:
 def control_law() -> tuple[sp.Matrix, sp.Matrix]:
     """The inverse-dynamics control law (14)-(17) on the parameters Omega.
 
-    Returns ``(G, v_d)`` with G the matrix of (15) (the regressor at v(k+1) = sigma) and
-    ``v_d = G Omega`` (eq. 14), which equals ``D sigma + eta`` (eq. 17).
+    Returns
+    -------
+    G : sympy.Matrix, shape (2, 6)
+        The matrix of (15): the regressor at v(k+1) = sigma.
+    v_d : sympy.Matrix, shape (2, 1)
+        ``v_d = G Omega`` (eq. 14), which equals ``D sigma + eta`` (eq. 17).
     """
     G = regressor(sigma())
     return G, sp.expand(G * Omega_vec)
@@ -93,7 +97,13 @@ def control_law() -> tuple[sp.Matrix, sp.Matrix]:
 @lru_cache(maxsize=None)
 def closed_loop_velocity() -> sp.Matrix:
     """v(k+1) of the true plant (5) driven by ``v_ref = v_d + v_N`` (eq. 18), where v_d uses the
-    nominal parameters ``Omega + Omega_tilde`` (eq. 27) and the plant the true Omega."""
+    nominal parameters ``Omega + Omega_tilde`` (eq. 27) and the plant the true Omega.
+
+    Returns
+    -------
+    sympy.Matrix, shape (2, 1)
+        ``(v(k+1), omega(k+1))``.
+    """
     G, _ = control_law()
     v_d = G * (Omega_vec + sp.Matrix(Omega_tilde))
     u = v_d + v_N
@@ -104,7 +114,13 @@ def closed_loop_velocity() -> sp.Matrix:
 @lru_cache(maxsize=None)
 def ideal_compensation() -> sp.Matrix:
     """The compensator output that makes the loop behave as designed, e(k+1) = -K e(k): the
-    derived form of eq. (35), ``-G Omega_tilde - D T0 delta`` (= ``delta_29 - G Omega_tilde``)."""
+    derived form of eq. (35), ``-G Omega_tilde - D T0 delta`` (= ``delta_29 - G Omega_tilde``).
+
+    Returns
+    -------
+    sympy.Matrix, shape (2, 1)
+        The ideal ``(v_N, omega_N)``.
+    """
     e_next = vel_c_next - closed_loop_velocity()
     target = -K_vel * (vel_c - vel)
     sol = sp.solve(list(e_next - target), list(v_N), dict=True)[0]
@@ -117,6 +133,11 @@ def closed_loop_velocity_error() -> sp.Eq:
 
     With ``v_N = w^T xi`` and the ideal compensation written as ``w*^T xi``, the derivation gives
     ``e(k+1) = -K e(k) + D^{-1} w_tilde^T xi`` with ``w_tilde = w* - w``.
+
+    Returns
+    -------
+    sympy.Eq
+        ``e(k+1) = ...`` as a 2-vector equation.
     """
     e_next = vel_c_next - closed_loop_velocity()
     # express v(k) through the error e = v^c - v, and the ideal compensation through w*^T xi

@@ -62,6 +62,16 @@ def kinematic_control_law(tanh_sign: int = 1) -> sp.Matrix:
     """The kinematic law (7): the velocity that takes the point to ``r_ref(k+1) + s L(r~(k))``.
 
     The position error ``r~(k) = r_ref(k) - r(k)`` appears as the symbols ``rtilde_x, rtilde_y``.
+
+    Parameters
+    ----------
+    tanh_sign : int
+        The sign ``s`` of the tanh term of (7): +1 as printed, -1 the opposite.
+
+    Returns
+    -------
+    sympy.Matrix, shape (2, 1)
+        ``(v^c(k), omega^c(k))``.
     """
     return _kinematic_inverse() * _target(tanh_sign) / T0
 
@@ -72,6 +82,18 @@ def position_error_loop(tanh_sign: int = 1, perfect_tracking: bool = False) -> s
 
     With imperfect tracking the robot's velocity is ``v^c - e`` (eq. 32), which gives
     ``h~(k+1) = -s L(h~) + H e`` (49); with perfect tracking ``e = 0`` (8).
+
+    Parameters
+    ----------
+    tanh_sign : int
+        The sign ``s`` of the tanh term of (7): +1 as printed, -1 the opposite.
+    perfect_tracking : bool
+        Take the velocity error ``e = 0`` (eq. 8) instead of ``v = v^c - e`` (eq. 49).
+
+    Returns
+    -------
+    sympy.Matrix, shape (2, 1)
+        ``h~(k+1)``.
     """
     J = kinematic_matrix(psi)
     # T0 J v^c = (J J^-1) (target): simplify the 2 x 2 product, not the whole expression
@@ -85,7 +107,20 @@ def position_error_loop(tanh_sign: int = 1, perfect_tracking: bool = False) -> s
 
 @lru_cache(maxsize=None)
 def linearized_position_loop(tanh_sign: int = 1) -> tuple[sp.Matrix, sp.Matrix]:
-    """Jacobians of (49) at h~ = 0, e = 0: ``(A, B)`` with ``h~(k+1) = A h~ + B e`` (eq. 50)."""
+    """Jacobians of (49) at h~ = 0, e = 0: ``(A, B)`` with ``h~(k+1) = A h~ + B e`` (eq. 50).
+
+    Parameters
+    ----------
+    tanh_sign : int
+        The sign ``s`` of the tanh term of (7): +1 as printed, -1 the opposite.
+
+    Returns
+    -------
+    A : sympy.Matrix, shape (2, 2)
+        Jacobian with respect to ``h~``.
+    B : sympy.Matrix, shape (2, 2)
+        Jacobian with respect to ``e``.
+    """
     f = position_error_loop(tanh_sign)
     at0 = {rt_x: 0, rt_y: 0, e_v: 0, e_omega: 0}
     return (sp.simplify(f.jacobian(h_vec).subs(at0)), sp.simplify(f.jacobian(e_vec).subs(at0)))
@@ -98,7 +133,12 @@ def lyapunov_position(h=h_vec) -> sp.Expr:
 
 @lru_cache(maxsize=None)
 def lyapunov_difference_position() -> sp.Expr:
-    """V(k+1) - V(k) of (51) along the linearized loop (50): the derived form of eq. (52)."""
+    """V(k+1) - V(k) of (51) along the linearized loop (50): the derived form of eq. (52).
+
+    Returns
+    -------
+    sympy.Expr
+    """
     A, B = linearized_position_loop()
     h_next = A * h_vec + B * e_vec
     return sp.expand(lyapunov_position(h_next) - lyapunov_position(h_vec))
@@ -144,6 +184,11 @@ def ultimate_bound_small() -> sp.Expr:
 
     For diagonal K_xy it simplifies to ``||H|| ||e|| / (1 - ||K||)``, which is also the exact
     ultimate bound of the contraction ``||h~(k+1)|| <= ||K|| ||h~(k)|| + ||H|| ||e||``.
+
+    Returns
+    -------
+    sympy.Expr
+        The radius in the norm symbols ``||H||``, ``||K||``, ``||e||``, ``lambda_min``.
     """
     roots = sp.solve(sp.Eq(sufficient_condition_small(), 0), norm_h)
     (positive,) = [r for r in roots if r.subs({norm_e: 1, norm_H: 1, norm_K: sp.Rational(1, 2),
@@ -157,7 +202,13 @@ def sufficient_condition_large() -> sp.Expr:
 
 
 def ultimate_bound_large() -> sp.Expr:
-    """The derived form of (58): the radius outside which ΔV of (56) is negative."""
+    """The derived form of (58): the radius outside which ΔV of (56) is negative.
+
+    Returns
+    -------
+    sympy.Expr
+        ``||e|| ||H|| + ||L||``, in the norm symbols.
+    """
     (root,) = [r for r in sp.solve(sp.Eq(sufficient_condition_large(), 0), norm_h)
                if r.subs({norm_e: 1, norm_H: 1, norm_L: 1}) > 0]
     return root
@@ -168,11 +219,16 @@ norm_dref, norm_h0 = sp.symbols("|Deltar_ref| |h~_0|", nonnegative=True)
 
 
 def command_bound() -> tuple[sp.Expr, sp.Expr]:
-    """Bounds on |v^c| and |omega^c| of the law (7) for ``||h~|| <= |h~_0|``.
+    """Bounds on ``|v^c|`` and ``|omega^c|`` of the law (7) for ``||h~|| <= |h~_0|``.
 
     (7) is ``v^c = J^-1 q / T0`` with ``q = (r_ref(k+1) - r_ref(k)) + h~ + s L(h~)``; the rows of
-    ``J^-1`` have norms 1 and 1/a, and ``||L(h~)|| <= min(||K|| ||h~||, ||L||)`` (|tanh x| <= |x|
-    and <= 1). Returns ``(v_bound, omega_bound)``.
+    ``J^-1`` have norms 1 and 1/a, and ``||L(h~)|| <= min(||K|| ||h~||, ||L||)``
+    (``|tanh x| <= |x|`` and ``<= 1``).
+
+    Returns
+    -------
+    v_bound, omega_bound : sympy.Expr
+        The bounds, m/s and rad/s, in the norm symbols.
     """
     q = norm_dref + norm_h0 + sp.Min(norm_K * norm_h0, norm_L)
     return q / T0, q / (a * T0)

@@ -32,7 +32,8 @@ __all__ = [
     "velocity_ultimate_bound",
 ]
 
-#: Bound symbols: |w_tilde^T xi| <= u_bar, ||xi||^2 <= norm_xi_sq (<= M since 0 < xi_i <= 1).
+#: Bound symbols: ``|w_tilde^T xi| <= u_bar``, ``||xi||^2 <= norm_xi_sq`` (<= M since
+#: 0 < xi_i <= 1).
 u_bar = sp.Symbol("ubar", positive=True)
 norm_xi_sq = sp.Symbol("|xi|^2", positive=True)
 _abs_e = sp.Symbol("|e|", nonnegative=True)
@@ -79,7 +80,22 @@ def weight_gradient_update(M: int = 2) -> tuple[sp.Matrix, sp.Matrix]:
 
     J = e(k+1)^T e(k+1) / 2 with e(k+1) = v^c(k+1) - v(k+1) and ``v_N = w^T xi`` (21). The
     unknown plant derivative ``dv/dv_N`` is replaced by ``sign(Delta v / Delta v_N)`` (the symbols
-    ``s_v, s_omega``). Returns ``(Delta w_v, Delta w_omega)``, each of length M.
+    ``s_v, s_omega``).
+
+    Parameters
+    ----------
+    M : int
+        Number of neurons.
+
+    Returns
+    -------
+    Delta_w_v, Delta_w_omega : sympy.Matrix, shape (M, 1)
+        The update of each channel's weights.
+
+    Raises
+    ------
+    ArithmeticError
+        If the derived velocity loop's channels are coupled (then the per-channel law fails).
     """
     xi = sp.Matrix(sp.symbols(f"xi_1:{M + 1}", positive=True))
     w = [sp.Matrix(sp.symbols(f"w_{ch}1:{M + 1}", real=True)) for ch in ("v", "omega")]
@@ -105,6 +121,16 @@ def centre_gradient_update(n_S: int = 2) -> sp.Matrix:
     With the Gaussian (20) and two outputs, ``dJ/dc_i = -sum_ch e_ch s_ch w_{i,ch} dxi_i/dc_i`` and
     ``dxi_i/dc_i = xi_i (S - c_i) / Gamma^2``: a vector along ``S - c_i`` (the printed (26) has the
     scalar ``||S - c_i||`` instead, and the opposite sign).
+
+    Parameters
+    ----------
+    n_S : int
+        Length of the pattern S.
+
+    Returns
+    -------
+    sympy.Matrix, shape (n_S, 1)
+        ``Delta c_i``.
     """
     S = sp.Matrix(sp.symbols(f"S_1:{n_S + 1}", real=True))
     c = sp.Matrix(sp.symbols(f"c_1:{n_S + 1}", real=True))
@@ -141,6 +167,19 @@ def lyapunov_difference_velocity(M: int = 3, sign: int = 1) -> sp.Expr:
     Along the derived (37) with the update analysed in (43), ``w(k+1) = w(k) + sign eta e(k)
     xi(S(k))`` (``sign = +1``: the gradient update derived from (23)-(25) with sign(dv/dv_N) = +1,
     i.e. ``w_tilde(k+1) = w_tilde(k) - eta e xi``).
+
+    Parameters
+    ----------
+    M : int
+        Number of neurons of the channel (its symbols: :func:`channel_symbols`).
+    sign : int
+        +1 for the gradient update ``w_tilde(k+1) = w_tilde(k) - eta e xi``, -1 for the printed
+        sign of (26).
+
+    Returns
+    -------
+    sympy.Expr
+        Delta V of one channel, in the symbols of :func:`channel_symbols`.
     """
     ch = channel_symbols(M)
     e_next = velocity_error_step(ch)
@@ -159,6 +198,19 @@ def eq46_solution(M: int = 3, sign: int = 1) -> list[sp.Expr]:
     """The learning rates eta > 0 that cancel the cross terms of (44) (derived eq. 46).
 
     Empty for the derived loop and update (the cancellation needs ``eta = -k/Omega``).
+
+    Parameters
+    ----------
+    M : int
+        Number of neurons of the channel (its symbols: :func:`channel_symbols`).
+    sign : int
+        +1 for the gradient update ``w_tilde(k+1) = w_tilde(k) - eta e xi``, -1 for the printed
+        sign of (26).
+
+    Returns
+    -------
+    list of sympy.Expr
+        The solutions that may be positive (empty when none can be).
     """
     ch = channel_symbols(M)
     eta_free = sp.Symbol("eta_free", real=True)
@@ -171,7 +223,8 @@ def velocity_sufficient_condition(M: int = 3, sign: int = 1) -> sp.Expr:
     """Derived (45)/(47): Delta V of a channel is negative whenever this expression is positive.
 
     From (44): ``Delta V = -(1 - k^2) e^2 - 2 (k/Omega + sign eta) e u + u^2/Omega^2
-    + eta^2 ||xi||^2 e^2`` with ``u = w_tilde^T xi``; bound |u| <= u_bar, ||xi||^2 <= norm_xi_sq.
+    + eta^2 ||xi||^2 e^2`` with ``u = w_tilde^T xi``; bound ``|u| <= u_bar``,
+    ``||xi||^2 <= norm_xi_sq``.
     """
     ch = channel_symbols(M)
     cross = -cross_term_coefficient(M, sign) / 2  # = k/Omega + sign eta
@@ -184,6 +237,19 @@ def velocity_ball_radius(M: int = 3, sign: int = 1) -> sp.Expr:
 
     Needs ``1 - k^2 - eta^2 ||xi||^2 > 0``. With ``eta -> 0`` it becomes
     ``u_bar / (Omega (1 - k))``, the exact ultimate bound of ``e(k+1) = -k e + u/Omega``.
+
+    Parameters
+    ----------
+    M : int
+        Number of neurons of the channel (its symbols: :func:`channel_symbols`).
+    sign : int
+        +1 for the gradient update ``w_tilde(k+1) = w_tilde(k) - eta e xi``, -1 for the printed
+        sign of (26).
+
+    Returns
+    -------
+    sympy.Expr
+        The radius on ``|e|``, in ``u_bar``, k, Omega, eta and ``norm_xi_sq``.
     """
     f = velocity_sufficient_condition(M, sign)
     roots = sp.solve(sp.Eq(f, 0), _abs_e)
@@ -195,7 +261,19 @@ def velocity_ball_radius(M: int = 3, sign: int = 1) -> sp.Expr:
 
 
 def velocity_ultimate_bound(M: int = 3) -> sp.Expr:
-    """The exact ultimate bound of one channel when the NN error is any sequence |u| <= u_bar:
-    ``u_bar / (Omega (1 - k))`` (worst case: u alternating in sign with the pole at -k)."""
+    """The exact ultimate bound of one channel when the NN error is any sequence
+    ``|u| <= u_bar``: ``u_bar / (Omega (1 - k))`` (worst case: u alternating in sign with the pole
+    at -k).
+
+    Parameters
+    ----------
+    M : int
+        Number of neurons of the channel's symbols (:func:`channel_symbols`).
+
+    Returns
+    -------
+    sympy.Expr
+        The bound, in the channel's symbols.
+    """
     ch = channel_symbols(M)
     return u_bar / (ch.Omega * (1 - ch.k))

@@ -34,7 +34,13 @@ def kinematic_matrix(angle=psi) -> sp.Matrix:
 
 @lru_cache(maxsize=None)
 def continuous_model() -> sp.Matrix:
-    """Right-hand side of the continuous model (1)-(2), d/dt (r_x, r_y, psi, v, omega)."""
+    """Right-hand side of the continuous model (1)-(2), d/dt (r_x, r_y, psi, v, omega).
+
+    Returns
+    -------
+    sympy.Matrix, shape (5, 1)
+        ``f(x, u)`` in the symbols of :mod:`rbfanalysis.symbolic.symbols`.
+    """
     t1, t2, t3, t4, t5, t6 = theta
     kin = kinematic_matrix() * sp.Matrix([v, omega]) + sp.Matrix([delta_rx, delta_ry])
     dyn = sp.Matrix([
@@ -48,7 +54,12 @@ def continuous_model() -> sp.Matrix:
 def discrete_model() -> sp.Eq:
     """Euler step of (1)-(2) with sample time T0: the derived form of eqs. (4)-(5).
 
-    Returns ``Eq(x(k+1), x(k) + T0 f(x(k), u(k)))``; the disturbances enter multiplied by T0.
+    The disturbances enter multiplied by T0.
+
+    Returns
+    -------
+    sympy.Eq
+        ``Eq(x(k+1), x(k) + T0 f(x(k), u(k)))``, 5-vectors.
     """
     return sp.Eq(state_next, sp.expand(state + T0 * continuous_model()))
 
@@ -60,6 +71,12 @@ def omega_ratios() -> dict[str, sp.Expr]:
     Eq. (5) writes ``v(k+1) = (O3/O1) omega^2 + (O4/O1) v + v_ref/O1`` and
     ``omega(k+1) = -(O5/O2) v omega + (O6/O2) omega + omega_ref/O2``; each ratio is the coefficient
     of the Euler step that multiplies the same monomial (with the sign (5) puts in front of it).
+
+    Returns
+    -------
+    dict of str to sympy.Expr
+        ``"Omega_3/Omega_1"``, ``"Omega_4/Omega_1"``, ``"1/Omega_1"``, ``"Omega_5/Omega_2"``,
+        ``"Omega_6/Omega_2"``, ``"1/Omega_2"`` in theta and T0.
     """
     step = discrete_model().rhs
     dv = sp.Poly(step[3].subs({delta_v: 0}), omega, v, v_ref)
@@ -83,7 +100,13 @@ def _ratio_equations(ratios: dict[str, sp.Expr]) -> list[sp.Eq]:
 
 @lru_cache(maxsize=None)
 def omega_solution() -> dict[sp.Symbol, sp.Expr]:
-    """Omega_1..Omega_6 in terms of theta and T0, solved from the derived ratios of (6)."""
+    """Omega_1..Omega_6 in terms of theta and T0, solved from the derived ratios of (6).
+
+    Returns
+    -------
+    dict of sympy.Symbol to sympy.Expr
+        Omega_i in theta and T0.
+    """
     (solution,) = sp.solve(_ratio_equations(omega_ratios()), Omega, dict=True)
     return {O: sp.simplify(solution[O]) for O in Omega}
 

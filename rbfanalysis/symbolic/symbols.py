@@ -94,7 +94,17 @@ _TEX = {
 
 
 def latex(expr) -> str:
-    """LaTeX of a derived expression, with readable names for the package's symbols."""
+    """LaTeX of a derived expression, with readable names for the package's symbols.
+
+    Parameters
+    ----------
+    expr : sympy expression or Matrix
+        What to print.
+
+    Returns
+    -------
+    str
+    """
     free = expr.free_symbols if hasattr(expr, "free_symbols") else set()
     names = {s: _TEX[s.name] for s in free if s.name in _TEX}
     return sp.latex(expr, symbol_names=names)
