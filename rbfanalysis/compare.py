@@ -547,7 +547,7 @@ class LastLapIAE:
 
     def __repr__(self) -> str:
         return (f"LastLapIAE(window={tuple(self.window)}, runs={len(self.seeds)}, "
-                f"reduction={self.reduction:.3g})")
+                f"reduction={self.reduction:.4g})")
 
 
 def last_lap_iae(runs: int = 10, seed: int = 0, disturbances: Disturbances = PAPER_DISTURBANCES,

@@ -180,7 +180,7 @@ class StabilityMap:
     def __repr__(self) -> str:
         return (f"StabilityMap({self.x_name} x {self.y_name}, grid "
                 f"{self.y_values.size} x {self.x_values.size}, stable fraction "
-                f"{float(np.mean(self.stable)):.3g})")
+                f"{float(np.mean(self.stable)):.4g})")
 
 
 _MAP_GAINS = ("k_x", "k_y", "k_v", "k_w", "l_x", "l_y")
