@@ -154,8 +154,8 @@ def _first_sentence(doc: str) -> str:
 
 def _table(namespace: str, names: list[str], space) -> list[str]:
     """A two-column table, each name linked to its entry, with its first sentence."""
-    rows = [f"   * - :py:obj:`~{namespace}.{n}`\n     - {_first_sentence(inspect.getdoc(getattr(space, n)))}"
-            for n in names]
+    rows = [f"   * - :py:obj:`~{namespace}.{n}`\n"
+            f"     - {_first_sentence(inspect.getdoc(getattr(space, n)))}" for n in names]
     return [".. list-table::", "   :widths: 30 70", "", *rows, ""] if rows else []
 
 

@@ -10,9 +10,11 @@ reported at once, grouped by module, so the list is a to-do list.
 """
 
 import ast
+import contextlib
 import dataclasses
 import inspect
 import textwrap
+import warnings
 
 import pytest
 
@@ -20,7 +22,15 @@ docscrape = pytest.importorskip("numpydoc.docscrape")
 
 import rbfanalysis as rbf  # noqa: E402 (after the importorskip)
 
-VARIADIC = (inspect.Parameter.VAR_POSITIONAL, inspect.Parameter.VAR_KEYWORD)
+
+
+@contextlib.contextmanager
+def _quiet():
+    """numpydoc warns (UserWarning) on sections it does not know; the test reports docstrings,
+    not numpydoc's opinions, and warnings are errors in this suite."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        yield
 
 
 def _documented(entries) -> list[str]:
@@ -129,20 +139,6 @@ def check_class(label, cls) -> list[str]:
         elif inspect.isfunction(inspect.unwrap(member)):
             problems += check_function(f"{label}.{name}", member, method=True)
     return problems
-
-
-class _quiet:
-    """numpydoc warns (UserWarning) on sections it does not know; the test reports docstrings,
-    not numpydoc's opinions, and warnings are errors in this suite."""
-
-    def __enter__(self):
-        import warnings
-        self._ctx = warnings.catch_warnings()
-        self._ctx.__enter__()
-        warnings.simplefilter("ignore")
-
-    def __exit__(self, *exc):
-        return self._ctx.__exit__(*exc)
 
 
 def exported():
