@@ -17,9 +17,11 @@ from .controllers import *  # noqa: F401,F403
 from .scenario import *  # noqa: F401,F403
 from .simulate import *  # noqa: F401,F403
 from .experiment import *  # noqa: F401,F403
+from .operating_point import *  # noqa: F401,F403
 from .linear import *  # noqa: F401,F403
 from .responses import *  # noqa: F401,F403
 from .robustness import *  # noqa: F401,F403
+from .floquet import *  # noqa: F401,F403
 from .spec import *  # noqa: F401,F403
 from .model_error import *  # noqa: F401,F403
 from .certificate import *  # noqa: F401,F403
@@ -31,17 +33,19 @@ from .worstcase import *  # noqa: F401,F403
 from .validate import *  # noqa: F401,F403
 from .paper import *  # noqa: F401,F403
 from .plots import *  # noqa: F401,F403
+from .plots_linear import *  # noqa: F401,F403
 from .export import *  # noqa: F401,F403
 from .iosys import *  # noqa: F401,F403
 from .compare import *  # noqa: F401,F403
+from .last_lap import *  # noqa: F401,F403
 
 __version__ = "0.2.0"
 
 PUBLIC_MODULES = ("params", "disturbances", "plant", "trajectories", "compensator", "controllers",
-                  "scenario", "simulate", "experiment", "linear", "responses", "robustness",
-                  "spec", "model_error", "certificate", "gain_design", "synthesis",
-                  "falsification", "montecarlo", "worstcase", "validate",
-                  "paper", "plots", "export", "iosys", "adaptive", "compare")
+                  "scenario", "simulate", "experiment", "operating_point", "linear", "responses",
+                  "robustness", "floquet", "spec", "model_error", "certificate", "gain_design",
+                  "synthesis", "falsification", "montecarlo", "worstcase", "validate", "paper",
+                  "plots", "plots_linear", "export", "iosys", "adaptive", "compare", "last_lap")
 """The modules whose ``__all__`` make up the package's API (the names above, star-imported)."""
 
 __all__ = ["symbolic", "PUBLIC_MODULES", "__version__"] + [

@@ -15,7 +15,7 @@ from .plant import Friction
 from .trajectories import Trajectory, circle, figure_eight, line
 
 __all__ = ["RBF_WEIGHT_BOUND", "DELAY_GAINS", "COMPARE_CONTROLLERS", "COMPARE_REFERENCES",
-           "DISTURBANCE_SETS", "start_state", "draw_disturbances"]
+           "DISTURBANCE_SETS", "start_state", "draw_disturbances", "selection", "summary_stats"]
 
 RBF_WEIGHT_BOUND = (0.3, 0.3)
 """Weight bound of ``"rbf_projection"`` per channel (m/s, rad/s); see the module docstring."""
@@ -77,3 +77,25 @@ def draw_disturbances(disturbance: str, rng: np.random.Generator) -> tuple[Distu
         return Disturbances(friction=friction), 1
     return Disturbances(payload=payload, friction=friction, slip=pd.slip, noise=pd.noise,
                         delay=1), -1
+
+
+def selection(name: str, value, accepted) -> tuple[str, ...]:
+    """``value`` (one name or several) as a tuple, each in ``accepted``; a ``ValueError`` naming
+    ``name`` otherwise."""
+    if isinstance(value, str):
+        value = (value,)
+    value = tuple(value)
+    bad = [v for v in value if v not in accepted]
+    if bad or not value:
+        raise ValueError(f"{name} must be a non-empty selection of {tuple(accepted)}; got "
+                         f"{value!r}")
+    return value
+
+
+def summary_stats(x: np.ndarray) -> dict | None:
+    """Mean, standard deviation (ddof 1), min, max and median; None without values."""
+    x = np.asarray(x, dtype=float)
+    if x.size == 0:
+        return None
+    return {"mean": float(x.mean()), "std": float(x.std(ddof=1)) if x.size > 1 else 0.0,
+            "min": float(x.min()), "max": float(x.max()), "median": float(np.median(x))}

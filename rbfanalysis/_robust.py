@@ -19,7 +19,8 @@ from ._cascade import loop_params
 from .certificate import command_noise, robust_radius
 from .disturbances import Disturbances, Payload
 from .gain_design import GAIN_NAMES
-from .linear import OperatingPoint, linearize_loop
+from .linear import linearize_loop
+from .operating_point import OperatingPoint
 from .symbolic.convert import casadi_function
 from .symbolic.loop import closed_loop_jacobians, loop_symbols
 from .trajectories import circle

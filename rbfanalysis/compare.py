@@ -62,35 +62,25 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ._cells import (COMPARE_CONTROLLERS, COMPARE_REFERENCES, DELAY_GAINS, DISTURBANCE_SETS,
-                     RBF_WEIGHT_BOUND, draw_disturbances, start_state)
+from ._cells import (
+    COMPARE_CONTROLLERS, COMPARE_REFERENCES, DELAY_GAINS, DISTURBANCE_SETS, RBF_WEIGHT_BOUND,
+    draw_disturbances, selection, start_state, summary_stats,
+)
 from ._checks import integer
-from .disturbances import Disturbances
-from .experiment import LAP, PAPER_DISTURBANCES, PAPER_DURATION, PAPER_T_ON, paper_scenario
+from .experiment import PAPER_DURATION
 from .params import PAPER_GAINS, PIONEER_2DX
 from .scenario import Scenario
-from .simulate import BatchMetrics, DivergenceError, simulate_batch, simulate_metrics
+from .simulate import BatchMetrics, simulate_batch, simulate_metrics
 
 __all__ = ["COMPARE_CONTROLLERS", "COMPARE_REFERENCES", "DISTURBANCE_SETS", "INDICES",
            "RBF_WEIGHT_BOUND", "DELAY_GAINS", "Comparison", "compare", "compare_scenarios",
-           "compare_traces", "LastLapIAE", "last_lap_iae"]
+           "compare_traces"]
 
 INDICES = {"iae": "m s", "itae": "m s^2", "ise": "m^2 s", "itse": "m^2 s^2", "energy": "(m/s)^2 s",
            "command_peak": "m/s", "command_peak_w": "rad/s", "saturated_fraction": "1",
            "distance_max": "m"}
 """The indices reported per cell and their units (``energy`` mixes the channels' units as
 ``sum (v_ref^2 + w_ref^2) T0``, as Martins' package does)."""
-
-
-def _choice(name: str, value, accepted) -> tuple[str, ...]:
-    if isinstance(value, str):
-        value = (value,)
-    value = tuple(value)
-    bad = [v for v in value if v not in accepted]
-    if bad or not value:
-        raise ValueError(f"{name} must be a non-empty selection of {tuple(accepted)}; got "
-                         f"{value!r}")
-    return value
 
 
 def _design_base(design) -> Scenario:
@@ -133,10 +123,10 @@ def compare_scenarios(controller: str, reference: str, disturbance: str, runs: i
     >>> [s.true_robot.theta == t.true_robot.theta for s, t in zip(a, b)]
     [True, True]
     """
-    _choice("controller", controller,
+    selection("controller", controller,
             tuple(COMPARE_CONTROLLERS) + (("design",) if design is not None else ()))
-    _choice("reference", reference, COMPARE_REFERENCES)
-    _choice("disturbance", disturbance, DISTURBANCE_SETS)
+    selection("reference", reference, COMPARE_REFERENCES)
+    selection("disturbance", disturbance, DISTURBANCE_SETS)
     runs = integer("runs", runs, 1)
     seed = integer("seed", seed, 0)
     rng = np.random.default_rng([seed, list(COMPARE_REFERENCES).index(reference),
@@ -165,15 +155,6 @@ def _index_values(m: BatchMetrics) -> dict:
     return {"iae": m.iae, "itae": m.itae, "ise": m.ise, "itse": m.itse, "energy": m.energy,
             "command_peak": m.command_peak[:, 0], "command_peak_w": m.command_peak[:, 1],
             "saturated_fraction": m.saturated_fraction, "distance_max": m.distance_max}
-
-
-def _stats(x: np.ndarray) -> dict | None:
-    """Mean, standard deviation (ddof 1), min, max and median; None without values."""
-    x = np.asarray(x, dtype=float)
-    if x.size == 0:
-        return None
-    return {"mean": float(x.mean()), "std": float(x.std(ddof=1)) if x.size > 1 else 0.0,
-            "min": float(x.min()), "max": float(x.max()), "median": float(np.median(x))}
 
 
 @dataclass(frozen=True, eq=False)
@@ -224,7 +205,7 @@ class Comparison:
             ``mean``, ``std``, ``min``, ``max``, ``median``; None when every run diverged.
         """
         v = self.values[(controller, reference, disturbance)]
-        return _stats(v[index][~v["diverged"]])
+        return summary_stats(v[index][~v["diverged"]])
 
     def rows(self) -> list[dict]:
         """The ``results`` of the JSON: one row per cell and controller.
@@ -253,7 +234,7 @@ class Comparison:
                         iae["mean"] / base["mean"] if iae and base and base["mean"] > 0
                         else None)
                     if "theta_hat_error" in v:
-                        row["theta_hat_error"] = _stats(v["theta_hat_error"][~v["diverged"]])
+                        row["theta_hat_error"] = summary_stats(v["theta_hat_error"][~v["diverged"]])
                     out.append(row)
         return out
 
@@ -282,7 +263,7 @@ class Comparison:
             for dist in self.disturbances:
                 va, vb = self.values[(a, ref, dist)], self.values[(b, ref, dist)]
                 ok = ~(va["diverged"] | vb["diverged"])
-                sa, sb = _stats(va[index][ok]), _stats(vb[index][ok])
+                sa, sb = summary_stats(va[index][ok]), summary_stats(vb[index][ok])
                 row = {"reference": ref, "disturbance": dist, "index": index, a: sa, b: sb,
                        "paired_runs": int(ok.sum())}
                 if sa and sb:
@@ -403,10 +384,10 @@ def compare(controllers=tuple(COMPARE_CONTROLLERS), references=tuple(COMPARE_REF
     base = None if design is None else _design_base(design)
     if base is not None and "design" not in controllers:
         controllers = tuple(controllers) + ("design",)
-    controllers = _choice("controllers", controllers,
+    controllers = selection("controllers", controllers,
                           tuple(COMPARE_CONTROLLERS) + (("design",) if base else ()))
-    references = _choice("references", references, COMPARE_REFERENCES)
-    disturbances = _choice("disturbances", disturbances, DISTURBANCE_SETS)
+    references = selection("references", references, COMPARE_REFERENCES)
+    disturbances = selection("disturbances", disturbances, DISTURBANCE_SETS)
     runs, seed = integer("runs", runs, 1), integer("seed", seed, 0)
     start = t_on if metrics_from is None else metrics_from
     if not 0 <= start < duration:
@@ -479,119 +460,3 @@ def compare_traces(comparison: Comparison, run: int = 0) -> dict:
     return out
 
 
-# --- the paper's scenario: the RBF compensator against the nominal inverse dynamics ------------
-
-@dataclass(frozen=True, eq=False)
-class LastLapIAE:
-    """IAE of the distance error over the last lap of the paper's scenario, per controller.
-
-    Attributes
-    ----------
-    window : tuple of 2 float
-        The last lap, s.
-    iae : dict
-        ``iae[controller]``: array of the runs' IAE (m s), one per seed.
-    seeds : tuple of int
-    disturbances : Disturbances
-    """
-
-    window: tuple
-    iae: dict
-    seeds: tuple
-    disturbances: Disturbances
-
-    def reduction_of(self, controller: str = "rbf") -> float:
-        """``1 - mean IAE(controller) / mean IAE(inverse_dynamics)``: the share it removes (0.5
-        is the 50 % that Martins and Brandao report for dynamic compensation).
-
-        Parameters
-        ----------
-        controller : str
-            A controller of :attr:`iae`.
-
-        Returns
-        -------
-        float
-            The share of the nominal inverse dynamics' IAE that it removes.
-        """
-        return 1.0 - float(np.mean(self.iae[controller])) / float(
-            np.mean(self.iae["inverse_dynamics"]))
-
-    @property
-    def reduction(self) -> float:
-        """The RBF compensator's :meth:`reduction_of`."""
-        return self.reduction_of("rbf")
-
-    def to_dict(self) -> dict:
-        """The ``paper_scenario`` entry of ``rbfanalysis compare --json``.
-
-        Returns
-        -------
-        dict
-            ``window``, ``runs``, ``iae`` statistics per controller, the RBF compensator's
-            reduction, whether it reaches 50 %, and the disturbances.
-        """
-        d, f = self.disturbances, self.disturbances.friction
-        out = {"window": list(self.window), "runs": len(self.seeds),
-               "iae": {c: _stats(v) for c, v in self.iae.items()},
-               "reduction_rbf_vs_inverse_dynamics": self.reduction,
-               "reaches_50_percent": bool(self.reduction >= 0.5),
-               "disturbances": {"payload_kg": d.payload.mass if d.payload else 0.0,
-                                "coulomb_v": f.coulomb_v, "viscous_v": f.viscous_v,
-                                "coulomb_w": f.coulomb_w, "viscous_w": f.viscous_w,
-                                "slip_ratio": d.slip.ratio, "noise": d.noise.linear > 0,
-                                "delay": d.delay}}
-        if "adaptive" in self.iae:
-            out["reduction_adaptive_vs_inverse_dynamics"] = self.reduction_of("adaptive")
-        return out
-
-    def __repr__(self) -> str:
-        return (f"LastLapIAE(window={tuple(self.window)}, runs={len(self.seeds)}, "
-                f"reduction={self.reduction:.4g})")
-
-
-def last_lap_iae(runs: int = 10, seed: int = 0, disturbances: Disturbances = PAPER_DISTURBANCES,
-                 controllers=("inverse_dynamics", "rbf", "adaptive"), n_threads: int = 2,
-                 compile: bool = True, cache_dir=None) -> LastLapIAE:
-    """The paper's scenario (:func:`rbfanalysis.paper_scenario`: 6 kg, Coulomb and viscous
-    friction, slip, noise, compensator on at 83 s) with each controller, IAE over the last lap.
-
-    Parameters
-    ----------
-    runs, seed : int
-        The seeds ``seed .. seed + runs - 1`` (noise, slip, the network's initialisation; seed 0
-        is the run of ``rbfanalysis reproduce``).
-    disturbances : Disturbances
-        The disturbances (default the experiment's).
-    controllers : sequence of str
-        ``"inverse_dynamics"`` and ``"rbf"`` (needed), ``"adaptive"`` (on at 83 s too).
-    n_threads, compile, cache_dir
-        As in :func:`compare`.
-
-    Returns
-    -------
-    LastLapIAE
-
-    Examples
-    --------
-    >>> import rbfanalysis as rbf
-    >>> res = rbf.last_lap_iae(runs=1, compile=False)
-    >>> 0 < res.reduction < 1
-    True
-    """
-    runs, seed = integer("runs", runs, 1), integer("seed", seed, 0)
-    controllers = _choice("controllers", controllers, ("inverse_dynamics", "rbf", "adaptive"))
-    if not {"inverse_dynamics", "rbf"} <= set(controllers):
-        raise ValueError("controllers must include 'inverse_dynamics' and 'rbf'")
-    window = (max(PAPER_T_ON, PAPER_DURATION - LAP), PAPER_DURATION)
-    base = paper_scenario(disturbances=disturbances)
-    batch = [base.replace(controller=c, seed=s) for c in controllers
-             for s in range(seed, seed + runs)]
-    m = simulate_metrics(batch, metrics_from=window[0], n_threads=n_threads, compile=compile,
-                         cache_dir=cache_dir)
-    if m.diverged.any():
-        raise DivergenceError(f"{int(m.diverged.sum())} of {len(batch)} runs of the paper's "
-                              "scenario diverged")
-    iae = {c: m.iae[i * runs:(i + 1) * runs] for i, c in enumerate(controllers)}
-    return LastLapIAE(window=window, iae=iae, seeds=tuple(range(seed, seed + runs)),
-                      disturbances=disturbances)

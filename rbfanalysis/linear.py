@@ -20,8 +20,10 @@ Independent checks (tests): :func:`closed_loop_nlsys` builds the same loop from 
 (:mod:`rbfanalysis.controllers`, :mod:`rbfanalysis.plant`) as a ``control.nlsys`` for
 ``control.linearize``; and :func:`rbfanalysis.simulate` is compared with the linear prediction.
 
-Sweeps over many loops (uncertainty sets, stability maps) and the Floquet multipliers of
-periodic references are in :mod:`rbfanalysis.robustness`.
+The inputs are :class:`rbfanalysis.OperatingPoint` (:mod:`rbfanalysis.operating_point`); sweeps
+over many loops (uncertainty sets, stability maps, pole sweeps) are in
+:mod:`rbfanalysis.robustness`, the Floquet multipliers of periodic references in
+:mod:`rbfanalysis.floquet`.
 
 Frequency and time responses of the same loop are in :mod:`rbfanalysis.responses`. Results
 carry python-control's own objects (``StateSpace`` with the signals' names). ``control`` is
@@ -32,172 +34,35 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .compensator import rbf_activation, rbf_output
 from .controllers import InverseDynamicsController, KinematicController
-from .disturbances import Disturbances
-from .params import PAPER_GAINS, PIONEER_2DX, Gains, RobotParams
-from .plant import euler_step
 from ._cascade import (
     DIST, POS, evaluate, fixed_points, functions, is_stable, jacobians, loop_params,
     reference_frame, structure,
 )
+from .operating_point import OperatingPoint
+from .params import Gains
+from .plant import euler_step
 from .symbolic.loop import INPUT_NAMES, OUTPUT_NAMES
-from .trajectories import Trajectory, circle
 
 if TYPE_CHECKING:  # annotations only: control is imported where it is used
     import control as ct
 
 __all__ = [
-    "DIRECTIONS",
-    "FrozenCompensator",
-    "OperatingPoint",
     "LinearLoop",
     "PoleAnalysis",
-    "PoleSweep",
     "promised_poles",
     "linearize_loop",
     "closed_loop_nlsys",
     "analyze",
-    "pole_sweep",
     "disturbance_system",
     "disturbance_norms",
 ]
-
-DIRECTIONS = ("forward", "backward")
-"""Direction of travel at the fixed point: facing the reference's velocity, or reversing."""
-
-
-
-# --- inputs -------------------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class FrozenCompensator:
-    """RBF weights and centres held constant (eqs. 19-21 with no adaptation).
-
-    Parameters
-    ----------
-    weights : tuple of tuple of float
-        ``w``, shape (M, 2).
-    centres : tuple of tuple of float
-        ``c``, shape (M, P) with ``P = gains.pattern_size``.
-    """
-
-    weights: tuple
-    centres: tuple
-
-    def __post_init__(self):
-        W = np.asarray(self.weights, dtype=float)
-        C = np.asarray(self.centres, dtype=float)
-        if W.ndim != 2 or W.shape[1] != 2 or W.shape[0] < 1:
-            raise ValueError(f"weights must have shape (M, 2); got {W.shape}")
-        if C.ndim != 2 or C.shape[0] != W.shape[0]:
-            raise ValueError(f"centres must have shape (M, P) with M = {W.shape[0]}; got {C.shape}")
-        if not (np.all(np.isfinite(W)) and np.all(np.isfinite(C))):
-            raise ValueError("weights and centres must be finite")
-        object.__setattr__(self, "weights", tuple(map(tuple, W.tolist())))
-        object.__setattr__(self, "centres", tuple(map(tuple, C.tolist())))
-
-    @property
-    def M(self) -> int:
-        """Number of neurons."""
-        return len(self.weights)
-
-
-@dataclass(frozen=True)
-class OperatingPoint:
-    """What a linearization needs: the nominal robot, gains, reference and the true plant.
-
-    Parameters
-    ----------
-    robot : RobotParams
-        The nominal robot (the controller's model), with ``a`` and ``T0``.
-    gains : Gains
-        Controller gains (only ``k_x k_y l_x l_y k_v k_w`` and, with a compensator, ``t_a t_b
-        Gamma`` matter).
-    trajectory : Trajectory
-        ``"circle"``, ``"line"`` or ``"setpoint"`` (the figure-eight: use :func:`floquet`).
-    disturbances : Disturbances
-        Only ``payload`` and ``param_error`` (the true theta) are used.
-    direction : str
-        ``"forward"`` or ``"backward"`` (see :data:`DIRECTIONS`).
-    tanh_sign : int
-        Sign s of the tanh term of (7) (+1, the printed (7)).
-    compensator : FrozenCompensator, optional
-        RBF compensator on with frozen weights; None: off.
-    heading : float
-        Heading at a set-point, rad (the set-point leaves it free).
-    learning_gain : float, optional
-        With the quasi-static model of the learning law (see
-        :func:`rbfanalysis.symbolic.loop.closed_loop_map`): the integral gain
-        ``G = eta ||xi||^2`` (>= 0; at most ``eta M``); None: no learning.
-
-    Examples
-    --------
-    >>> import rbfanalysis as rbf
-    >>> op = rbf.OperatingPoint(trajectory=rbf.line(speed=0.1))
-    >>> op.true_robot.theta == op.robot.theta
-    True
-    """
-
-    robot: RobotParams = PIONEER_2DX
-    gains: Gains = PAPER_GAINS
-    trajectory: Trajectory = field(default_factory=circle)
-    disturbances: Disturbances = field(default_factory=Disturbances)
-    direction: str = "forward"
-    tanh_sign: int = 1
-    compensator: FrozenCompensator | None = None
-    heading: float = 0.0
-    learning_gain: float | None = None
-
-    def __post_init__(self):
-        for name, cls in (("robot", RobotParams), ("gains", Gains), ("trajectory", Trajectory),
-                          ("disturbances", Disturbances)):
-            if not isinstance(getattr(self, name), cls):
-                raise ValueError(f"{name} must be a {cls.__name__}")
-        if self.trajectory.kind == "figure_eight":
-            raise ValueError("trajectory kind 'figure_eight' has no fixed point in a moving frame;"
-                             " use rbfanalysis.floquet for periodic references")
-        if self.direction not in DIRECTIONS:
-            raise ValueError(f"direction must be one of {DIRECTIONS}; got {self.direction!r}")
-        if self.tanh_sign not in (1, -1):
-            raise ValueError(f"tanh_sign must be +1 or -1; got {self.tanh_sign!r}")
-        if self.compensator is not None:
-            if not isinstance(self.compensator, FrozenCompensator):
-                raise ValueError("compensator must be a FrozenCompensator or None")
-            P = len(self.compensator.centres[0])
-            if P != self.gains.pattern_size:
-                raise ValueError(f"compensator centres must have gains.pattern_size = "
-                                 f"{self.gains.pattern_size} columns; got {P}")
-        if not math.isfinite(float(self.heading)):
-            raise ValueError(f"heading must be finite; got {self.heading!r}")
-        if self.learning_gain is not None and not (math.isfinite(float(self.learning_gain))
-                                                   and self.learning_gain >= 0):
-            raise ValueError(f"learning_gain must be a finite number >= 0 or None; got "
-                             f"{self.learning_gain!r}")
-
-    @property
-    def true_robot(self) -> RobotParams:
-        """The plant: nominal theta with the payload and the relative error."""
-        return self.robot.with_theta(self.disturbances.true_theta(self.robot.theta))
-
-    def replace(self, **changes) -> OperatingPoint:
-        """A copy with some fields changed.
-
-        Parameters
-        ----------
-        **changes
-            New values of fields, by name (validated as on construction).
-
-        Returns
-        -------
-        OperatingPoint
-        """
-        return replace(self, **changes)
 
 
 # --- the linear loop ----------------------------------------------------------------------------
@@ -555,100 +420,3 @@ def analyze(op: OperatingPoint) -> PoleAnalysis:
                         damping=np.asarray(zeta)[order], spectral_radius=radius, stable=stable,
                         promised=promised_poles(op.gains, op.tanh_sign), h2_norm=h2,
                         hinf_norm=hinf)
-
-
-SWEEP_PARAMETERS = ("a", "speed")
-
-
-@dataclass(frozen=True, eq=False)
-class PoleSweep:
-    """Poles as one quantity varies (forward and backward travel).
-
-    Attributes
-    ----------
-    op : OperatingPoint
-    parameter : str
-        ``"a"`` (m) or ``"speed"`` (reference speed, m/s; for the circle ``radius * rate``).
-    values : ndarray (n,)
-    poles : dict
-        ``{"forward": (n, nz) complex, "backward": (n, nz) complex}`` (NaN where no fixed point).
-    spectral_radius : dict
-        Per direction, (n,).
-    """
-
-    op: OperatingPoint
-    parameter: str
-    values: np.ndarray
-    poles: dict
-    spectral_radius: dict
-
-    def __repr__(self) -> str:
-        return (f"PoleSweep(parameter={self.parameter!r}, values={self.values.size} from "
-                f"{self.values.min():g} to {self.values.max():g})" if self.values.size
-                else f"PoleSweep(parameter={self.parameter!r}, values=0)")
-
-
-def _sweep_overrides(op: OperatingPoint, parameter: str, values: np.ndarray) -> dict:
-    if parameter == "a":
-        if np.any(values == 0):
-            raise ValueError("a must be non-zero")
-        return {"a": values}
-    if parameter == "speed":
-        traj = op.trajectory
-        if traj.kind == "circle":
-            return reference_frame(traj, op.robot.T0, rate=values / traj.radius)
-        if traj.kind == "line":
-            return reference_frame(traj, op.robot.T0, speed=values)
-        raise ValueError("a speed sweep needs a circle or a line")
-    raise ValueError(f"parameter must be one of {SWEEP_PARAMETERS}; got {parameter!r}")
-
-
-def pole_sweep(op: OperatingPoint, parameter: str, values) -> PoleSweep:
-    """The cascade poles as ``a`` or the reference speed varies, forward and backward.
-
-    Parameters
-    ----------
-    op : OperatingPoint
-        The robot, gains, reference, direction, disturbances and (frozen) compensator.
-    parameter : str
-        ``"a"`` (the point of interest, m) or ``"speed"`` (the reference speed, m/s).
-    values : array_like
-        The values swept.
-
-    Returns
-    -------
-    PoleSweep
-        Poles and spectral radius per direction (NaN where no fixed point exists).
-
-    Raises
-    ------
-    ValueError
-        If ``parameter`` is unknown, ``a`` is zero, or a speed sweep is asked of a reference
-        other than a circle or a line.
-
-    Examples
-    --------
-    >>> import numpy as np, rbfanalysis as rbf
-    >>> sw = rbf.pole_sweep(rbf.OperatingPoint(trajectory=rbf.line(0.1)), "a", [0.1, 0.2])
-    >>> np.round(sw.spectral_radius["forward"], 3).tolist()
-    [0.9, 0.95]
-    >>> np.round(sw.spectral_radius["backward"], 3).tolist()
-    [1.1, 1.05]
-    """
-    values = np.asarray(values, dtype=float).ravel()
-    poles, radius = {}, {}
-    for direction in DIRECTIONS:
-        o = op.replace(direction=direction)
-        params = loop_params(o, **_sweep_overrides(o, parameter, values))
-        z, ok = fixed_points(o, params, values.size)
-        A = jacobians(o, z, params)[0]
-        A[~ok] = np.nan
-        p = np.full((values.size, A.shape[1]), np.nan, dtype=complex)
-        good = np.all(np.isfinite(A), axis=(1, 2))
-        if good.any():
-            ev = np.linalg.eigvals(A[good])
-            p[good] = np.take_along_axis(ev, np.argsort(-np.abs(ev), axis=1), axis=1)
-        poles[direction] = p
-        radius[direction] = np.max(np.abs(p), axis=1)
-    return PoleSweep(op=op, parameter=parameter, values=values, poles=poles,
-                     spectral_radius=radius)

@@ -17,8 +17,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .linear import LinearLoop, OperatingPoint, disturbance_norms, disturbance_system, \
-    linearize_loop
+from .linear import LinearLoop, disturbance_norms, disturbance_system, linearize_loop
+from .operating_point import OperatingPoint
 
 if TYPE_CHECKING:  # annotations only: control is imported where it is used
     import control as ct

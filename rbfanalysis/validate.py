@@ -38,7 +38,8 @@ from .controllers import InverseDynamicsController, KinematicController
 from .disturbances import Disturbances, Payload
 from .gain_design import GainDesign
 from .experiment import LAP, PAPER_DURATION, paper_scenario
-from .linear import OperatingPoint, analyze, linearize_loop
+from .linear import analyze, linearize_loop
+from .operating_point import OperatingPoint
 from .montecarlo import SETTLE_TIME, monte_carlo, violation_upper_bound
 from .params import PAPER_GAINS, Gains, RobotParams
 from .paper import printed_equations

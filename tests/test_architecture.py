@@ -9,7 +9,7 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "rbfanalysis"
 NUMERIC = ["plant", "controllers", "trajectories", "disturbances", "simulate", "experiment",
            "export", "iosys", "_csource",
-           "adaptive", "compare"]
+           "adaptive", "compare", "last_lap", "operating_point"]
 SYMBOLIC = sorted(p.stem for p in (PACKAGE / "symbolic").glob("*.py"))
 
 

@@ -14,6 +14,7 @@ from rbfanalysis.symbolic import dynamics as dyn
 from rbfanalysis.symbolic import kinematics as kin
 from rbfanalysis.symbolic import lyapunov as lyap
 from rbfanalysis.symbolic import model
+from rbfanalysis.symbolic.audited import q_as_used
 from rbfanalysis.symbolic.symbols import (
     Gamma, Omega, Omega_tilde, T0, a, delta_omega, delta_v, e_omega, e_v, eta, k_v, k_w, k_x, k_y,
     l_x, l_y, omega, omega_c, omega_c_next, omega_next, omega_ref, psi, r_x, r_xref_next, r_y,
@@ -259,7 +260,7 @@ def test_lyapunov_difference_velocity_eq44():
 
 def test_q_of_eq42_as_eq44_uses_it():
     """-q e^2 is the e^2 term of (44) without NN error and learning: q = 1 - k^2 > 0."""
-    assert_zero(paper._q_as_used() - sp.diag(1 - k_v**2, 1 - k_w**2))
+    assert_zero(q_as_used() - sp.diag(1 - k_v**2, 1 - k_w**2))
 
 
 def test_cross_terms_and_eq46():

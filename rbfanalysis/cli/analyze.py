@@ -12,9 +12,11 @@ __all__ = ["add_parser", "run"]
 
 def run(args) -> int:
     from ..disturbances import Disturbances, Payload
-    from ..linear import OperatingPoint, analyze, pole_sweep
+    from ..linear import analyze
+    from ..operating_point import OperatingPoint
     from ..responses import frequency_response, time_responses
-    from ..robustness import floquet, stability_map, uncertainty_sweep
+    from ..floquet import floquet
+    from ..robustness import pole_sweep, stability_map, uncertainty_sweep
     from ..params import PIONEER_2DX
     from ..trajectories import circle, line, setpoint
 
@@ -58,8 +60,9 @@ def run(args) -> int:
                                     "spectral_radius": fl.spectral_radius, "stable": fl.stable,
                                     "per_step_rates": fl.exponents.tolist()}
     if out is not None:
-        from ..plots import (
-            plot_poles, plot_singular_values, plot_stability_map, plot_time_responses, save_figure,
+        from ..plots import save_figure
+        from ..plots_linear import (
+            plot_poles, plot_singular_values, plot_stability_map, plot_time_responses,
         )
         sweep = None
         if traj.kind != "setpoint":

@@ -79,7 +79,8 @@ def format_table(payload: dict) -> str:
 
 def run(args) -> int:
     from ..compare import (COMPARE_CONTROLLERS, COMPARE_REFERENCES, DISTURBANCE_SETS, compare,
-                           compare_traces, last_lap_iae)
+                           compare_traces)
+    from ..last_lap import last_lap_iae
     from ..simulate import DivergenceError
 
     controllers = _selection(args.controllers, COMPARE_CONTROLLERS, "--controllers")

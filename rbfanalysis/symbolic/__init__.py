@@ -1,7 +1,10 @@
 """The sympy derivation of the paper's model, controllers, closed loops and Lyapunov bounds.
 
 Modules: :mod:`.model` (eqs. 1-6), :mod:`.kinematics` (7-9, 49-58), :mod:`.dynamics` (10-18,
-27-37), :mod:`.lyapunov` (20-26, 38-48), :mod:`.convert` (to numpy and CasADi), :mod:`.symbols`.
+27-37), :mod:`.lyapunov` (20-26, 38-48), :mod:`.loop` (the cascade's one-step map, with command
+delays and the learning law), :mod:`.bounded` (the certificate's closed forms), :mod:`.audited`
+(the derived counterpart of each printed equation), :mod:`.convert` (to numpy and CasADi),
+:mod:`.symbols`.
 This package never imports the numeric blocks (plant, controllers, simulate): the two are
 independent implementations of the paper, compared in the tests and by ``validate``.
 """
