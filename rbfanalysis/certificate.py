@@ -24,16 +24,19 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-import sympy as sp
 
+# the bound chain lives in a module of its own (this one stays readable); its public names are
+# part of this module's API, as they were before the split
+from ._bound_chain import (
+    Settings, chain, chain_functions, command_bounds, least_fixed_point, nu_bound, slip_bound,
+)
 from .disturbances import Payload
 from .model_error import SEARCH_TOL, ModelErrorBound, model_error_bound
 from .spec import DesignSpec
-from .symbolic import dynamics as dyn
 from .symbolic.convert import to_numpy
-from .symbolic.symbols import Omega, omega, omega_c, omega_c_next, v, v_c, v_c_next
 
-__all__ = ["BASES", "EQUALITY_TOL", "Condition", "Certificate", "certify"]
+__all__ = ["BASES", "EQUALITY_TOL", "Condition", "Certificate", "certify", "Settings",
+           "slip_bound", "nu_bound", "chain", "command_bounds"]
 
 BASES = ("proven", "sampled", "rule")
 """What a condition of the certificate rests on (see the module docstring)."""
@@ -50,10 +53,16 @@ class Condition:
     Attributes
     ----------
     name : str
-    value, limit, margin : float
+        The condition in words, with the paper's equation where it has one.
+    value, limit : float
+        The evaluated left side and the limit it is compared with, in the condition's units.
     sense : str
-        ``"<="``, ``">="`` or ``"=="``.
+        ``"<="``, ``">="`` or ``"=="`` (an equality holds within :data:`EQUALITY_TOL`).
+    margin : float
+        ``limit - value`` for ``"<="``, ``value - limit`` for ``">="``, ``EQUALITY_TOL - |value -
+        limit|`` for ``"=="``: positive where the condition holds.
     holds : bool
+        ``margin > 0`` (a NaN value or limit never holds).
     basis : str
         One of :data:`BASES`.
     """
@@ -69,7 +78,34 @@ class Condition:
     @classmethod
     def check(cls, name: str, value: float, sense: str, limit: float,
               basis: str = "rule") -> Condition:
-        """The condition evaluated: the margin and whether it holds (NaN never holds)."""
+        """The condition evaluated: the margin and whether it holds (NaN never holds).
+
+        Parameters
+        ----------
+        name : str
+            The condition in words.
+        value, limit : float
+            Left side and limit (anything ``float`` accepts).
+        sense : str
+            ``"<="``, ``">="`` or ``"=="``.
+        basis : str
+            What the condition rests on, one of :data:`BASES` (not checked).
+
+        Returns
+        -------
+        Condition
+
+        Raises
+        ------
+        ValueError
+            If ``sense`` is not one of the three comparisons.
+
+        Examples
+        --------
+        >>> import rbfanalysis as rbf
+        >>> print(rbf.Condition.check("velocity decay k_v <= target", 0.5, "<=", 0.95))
+        holds [rule] velocity decay k_v <= target: 0.5 <= 0.95 (margin 0.45)
+        """
         value, limit = float(value), float(limit)
         if sense == "==":
             margin = EQUALITY_TOL - abs(value - limit)
@@ -82,7 +118,13 @@ class Condition:
         return cls(name, value, sense, limit, margin, bool(margin > 0), basis)
 
     def to_dict(self) -> dict:
-        """JSON-ready (the DESIGN contract: ``name``, ``value``, ``margin``, ``holds``)."""
+        """JSON-ready (the DESIGN contract: ``name``, ``value``, ``margin``, ``holds``).
+
+        Returns
+        -------
+        dict
+            ``name``, ``value``, ``sense``, ``limit``, ``margin``, ``holds``, ``basis``.
+        """
         return {"name": self.name, "value": self.value, "sense": self.sense,
                 "limit": self.limit, "margin": self.margin, "holds": self.holds,
                 "basis": self.basis}
@@ -92,143 +134,6 @@ class Condition:
         return (f"{mark:5s} [{self.basis}] {self.name}: {self.value:.4g} {self.sense} "
                 f"{self.limit:.4g} (margin {self.margin:.3g})")
 
-
-# --- the bound chain of symbolic.bounded, for a spec ------------------------------------------
-
-K_MAX = sp.Symbol("k_max", positive=True)
-"""The synthesis's stand-in for max(k_x, k_y) (k_max >= k_x, k_y; every bound grows with it)."""
-C_N = sp.Symbol("c_n", positive=True)
-"""The noise factor of :func:`rbfanalysis.symbolic.bounded.noise_factor` (the larger of the two
-axes'), a decision variable of the synthesis with ``c_n >= `` each axis's factor."""
-
-
-def slip_bound(spec: DesignSpec) -> float:
-    """The largest slip speed ``||d||`` over the premise: ``ratio |v| + random`` longitudinal,
-    ``random`` lateral (bounded at ``slip.bound`` standard deviations), m/s."""
-    (v_lo, v_hi), _ = spec.velocity_box
-    sl = spec.slip
-    longitudinal = sl.ratio * max(abs(v_lo), abs(v_hi)) + sl.bound * sl.std_longitudinal
-    return math.hypot(longitudinal, sl.bound * sl.std_lateral)
-
-
-@dataclass(frozen=True)
-class Settings:
-    """The controller settings a certificate is for (what the synthesis chose)."""
-
-    tanh_sign: int
-    weight_bound: tuple[float, float]
-    update_law: str = "projection"
-
-
-def nu_bound(spec: DesignSpec, weight_bound) -> tuple[float, float]:
-    """``nu_bar`` per channel: the model error plus the compensator's largest output
-    ``W sqrt(M)``, in velocity units (divided by the smallest true Omega)."""
-    b = model_error_bound(spec)
-    return tuple(b.nu_bar0[i] + weight_bound[i] * math.sqrt(spec.M) / b.omega_min[i]
-                 for i in range(2))
-
-
-def chain(spec: DesignSpec, settings: Settings) -> dict:
-    """The bounds of item 3 of :mod:`rbfanalysis.symbolic.bounded` as sympy expressions of the
-    gains, :data:`K_MAX`, :data:`C_N` and ``R`` (the position bound), the spec's constants
-    substituted: the two axes' noise factors, the prediction errors, the velocity bounds and the
-    position bound that ``R`` must exceed (``R >= R_needed(R)`` makes ``||r~|| <= R``
-    invariant)."""
-    from .symbolic import bounded as bd
-    from .symbolic.symbols import T0 as T0_, a as a_, k_v as kv, k_w as kw, k_x as kx, \
-        k_y as ky, l_x as lx, l_y as ly
-    n_bar, d_bar = spec.noise_max, slip_bound(spec)
-    const = {bd.n_bar: n_bar, bd.d_bar: d_bar, T0_: spec.robot.T0, a_: spec.robot.a}
-    Z = bd.R + 3 * bd.n_bar + T0_ * bd.d_bar  # the largest argument of the tanh terms
-    nf = [bd.noise_factor(settings.tanh_sign, Z).subs({bd.k_tanh: k, bd.l_tanh: l})
-          for k, l in ((kx, lx), (ky, ly))]
-    if settings.tanh_sign == 1:
-        nf = [1 + K_MAX] * 2
-    _, p_v, p_w = bd.prediction_error_bound(C_N)
-    nu = nu_bound(spec, settings.weight_bound)
-    E_v = bd.velocity_comparison_bound(kv).subs({bd.p_bar: p_v, bd.nu_bar: nu[0]})
-    E_w = bd.velocity_comparison_bound(kw).subs({bd.p_bar: p_w, bd.nu_bar: nu[1]})
-    R_needed = bd.position_comparison_bound(C_N).subs({bd.E_v: E_v, bd.E_w: E_w,
-                                                       bd.k_max: K_MAX})
-    out = {"noise_factor_x": nf[0], "noise_factor_y": nf[1], "p_v": p_v, "p_w": p_w,
-           "E_v": E_v, "E_w": E_w, "R_needed": R_needed}
-    return {k: sp.sympify(e).subs(const) for k, e in out.items()}
-
-
-@lru_cache(maxsize=64)
-def _chain_functions(spec: DesignSpec, settings: Settings):
-    """The chain's expressions as numpy functions of (k_x, k_y, l_x, l_y, k_v, k_w, k_max, c_n,
-    R)."""
-    from .symbolic.symbols import k_v as kv, k_w as kw, k_x as kx, k_y as ky, l_x as lx, \
-        l_y as ly
-    from .symbolic import bounded as bd
-    args = [kx, ky, lx, ly, kv, kw, K_MAX, C_N, bd.R]
-    return {k: to_numpy(e, args) for k, e in chain(spec, settings).items()}
-
-
-MAX_ITERATIONS = 500
-"""Iterations of ``R <- R_needed(R)`` before the certificate gives up (the least fixed point)."""
-R_DIVERGED = 10.0
-"""A position bound beyond this, m, counts as no bound (the iteration diverges)."""
-
-
-def _least_fixed_point(fns, g) -> dict:
-    """The chain at the least R with ``R >= R_needed(R)``, by iterating from 0 (``R_needed``
-    grows with R, so the iterates increase to the least fixed point); R = inf if none."""
-    k_max = max(g.k_x, g.k_y)
-    R = 0.0
-    for _ in range(MAX_ITERATIONS):
-        args = [g.k_x, g.k_y, g.l_x, g.l_y, g.k_v, g.k_w, k_max]
-        c_n = max(float(fns["noise_factor_x"](*args, 1.0, R)),
-                  float(fns["noise_factor_y"](*args, 1.0, R)))
-        R_new = float(fns["R_needed"](*args, c_n, R))
-        if not math.isfinite(R_new) or R_new > R_DIVERGED:
-            R = math.inf
-            break
-        if abs(R_new - R) <= 1e-14 + 1e-12 * R:
-            R = R_new
-            break
-        R = R_new
-    else:
-        R = math.inf
-    args = [g.k_x, g.k_y, g.l_x, g.l_y, g.k_v, g.k_w, k_max]
-    if not math.isfinite(R):
-        return {"R": math.inf, "c_n": math.nan, "E_v": math.nan, "E_w": math.nan,
-                "p_v": math.nan, "p_w": math.nan}
-    c_n = max(float(fns["noise_factor_x"](*args, 1.0, R)), float(fns["noise_factor_y"](*args,
-                                                                                        1.0, R)))
-    return {"R": R, "c_n": c_n,
-            **{k: float(fns[k](*args, c_n, R)) for k in ("E_v", "E_w", "p_v", "p_w")}}
-
-
-@lru_cache(maxsize=None)
-def _command_bound_fns():
-    """|v_d| of (14)-(17) with ``sigma = v + a`` bounded by the triangle inequality over
-    ``|a| <= A``, ``|v| <= V``, ``|w| <= W_``: numpy functions of (A_v, A_w, V, W_, Omega)."""
-    from .symbolic import bounded as bd
-    _, v_d = dyn.control_law()
-    acc = sp.symbols("a_v a_w", real=True)
-    bnd = sp.symbols("A_v A_w V_abs W_abs", nonnegative=True)
-    vd = v_d.subs({v_c: v, omega_c: omega}).subs({v_c_next: v + acc[0],
-                                                  omega_c_next: omega + acc[1]})
-    out = []
-    for ch in range(2):
-        tb = bd.triangle_bound(vd[ch], [acc[0], acc[1], v, omega], bnd)
-        out.append(to_numpy(tb, [*bnd, *Omega]))
-    return out
-
-
-def command_bounds(spec: DesignSpec, weight_bound) -> tuple[float, float]:
-    """The largest |v_ref|, |w_ref| over the operating premise: the inverse dynamics (14)-(17)
-    on the nominal model plus the compensator's ``W sqrt(M)``."""
-    (v_lo, v_hi), (w_lo, w_hi) = spec.velocity_box
-    Av, Aw = spec.step_limits
-    args = (Av, Aw, max(abs(v_lo), abs(v_hi)), max(abs(w_lo), abs(w_hi)), *spec.robot.Omega)
-    return tuple(float(f(*args)) + weight_bound[i] * math.sqrt(spec.M)
-                 for i, f in enumerate(_command_bound_fns()))
-
-
-__all__ += ["Settings", "slip_bound", "nu_bound", "chain", "command_bounds"]
 
 
 # --- the certificate ---------------------------------------------------------------------------
@@ -240,24 +145,29 @@ class Certificate:
     Attributes
     ----------
     conditions : tuple of Condition
+        Every condition, in the order of :func:`certify`; the JSON's ``certificate``.
     position_bound : float
         The certified ultimate bound on ``||r_ref - r||``, m (the least R of the comparison bound
         of :mod:`rbfanalysis.symbolic.bounded`; ``||r~|| <= R`` is invariant).
     velocity_bound : tuple of 2 float
-        The certified bounds on the true velocity errors ``|v_c - v|``, ``|w_c - w|``.
+        The certified bounds on the true velocity errors ``|v_c - v|``, ``|w_c - w|``, m/s and
+        rad/s (the velocity comparison bounds ``E_v``, ``E_w``).
     lyapunov_ball : tuple of 2 float
-        The Lyapunov ball of the simulator's index (reported, not certified: its premise is
-        constant ideal weights and no measurement noise).
+        The Lyapunov ball of the simulator's index, m/s and rad/s (reported, not certified: its
+        premise is constant ideal weights and no measurement noise).
     u_bar : tuple of 2 float
-        The hypothesis ``|w~^T xi| <= u_bar = f_bar + W sqrt(M)``, command units.
+        The hypothesis ``|w~^T xi| <= u_bar = f_bar + W sqrt(M)``, command units (m/s, rad/s).
     nu_bar : tuple of 2 float
-        The same in velocity units per sample (divided by the true Omega).
+        The same in velocity units per sample (divided by the true Omega; :func:`nu_bound`).
     prediction_error : tuple of 2 float
-        Bound on the error of the predicted ``v^c(k+1)`` (position noise and slip).
+        Bounds ``p_v``, ``p_w`` on the error of the predicted ``v^c(k+1)`` (position noise and
+        slip), m/s and rad/s.
     noise_factor : float
-        ``c_n`` at the certified bound.
+        ``c_n`` at the certified bound (dimensionless; NaN when there is no bound).
     model_error : ModelErrorBound
+        ``f_bar`` and how it was found.
     settings : Settings
+        The controller settings the certificate is for.
     """
 
     conditions: tuple[Condition, ...]
@@ -288,11 +198,25 @@ class Certificate:
                 f"failing={failing})")
 
     def to_dict(self) -> list[dict]:
-        """The conditions, JSON-ready (the DESIGN contract's ``certificate``)."""
+        """The conditions, JSON-ready (the DESIGN contract's ``certificate``).
+
+        Returns
+        -------
+        list of dict
+            :meth:`Condition.to_dict` of each condition, in order.
+        """
         return [c.to_dict() for c in self.conditions]
 
     def bounds_dict(self) -> dict:
-        """The bounds and what they rest on, JSON-ready."""
+        """The bounds and what they rest on, JSON-ready.
+
+        Returns
+        -------
+        dict
+            ``position_bound``, ``velocity_bound``, ``lyapunov_ball``, ``u_bar``, ``nu_bar``,
+            ``prediction_error``, ``noise_factor`` (the attributes; pairs as lists) and
+            ``model_error`` (:meth:`ModelErrorBound.to_dict`).
+        """
         return {"position_bound": self.position_bound,
                 "velocity_bound": list(self.velocity_bound),
                 "lyapunov_ball": list(self.lyapunov_ball), "u_bar": list(self.u_bar),
@@ -301,8 +225,24 @@ class Certificate:
 
 
 def lyapunov_ball(spec: DesignSpec, gains, u_bar) -> tuple[float, float]:
-    """The ball of :func:`rbfanalysis.symbolic.bounded.velocity_ball_index` per channel, the
-    largest over the true Omega of the uncertainty set (infinite where ``q <= 0``)."""
+    """The ball of :func:`rbfanalysis.symbolic.bounded.velocity_ball_index` per channel.
+
+    The largest over the true Omega of the uncertainty set's vertices, with ``||xi||^2 = M``;
+    infinite where ``q = 1 - k^2 (1 + eta^2 M) <= 0``.
+
+    Parameters
+    ----------
+    spec : DesignSpec
+    gains : Gains
+        Its ``k_v``, ``k_w`` and ``eta``.
+    u_bar : pair of float
+        The hypothesis ``|w~^T xi| <= u_bar`` per channel, command units (m/s, rad/s).
+
+    Returns
+    -------
+    tuple of 2 float
+        Radii of the v and omega velocity-error balls, m/s and rad/s.
+    """
     fn = _ball_fn(spec.M)
     _, thetas = spec.uncertainty_vertices
     T0 = spec.robot.T0
@@ -327,9 +267,32 @@ def _ball_fn(M: int):
 
 
 def command_noise(spec: DesignSpec, gains, tanh_sign: int, delay: int) -> tuple[float, float]:
-    """Standard deviation of v_ref and w_ref caused by the position noise (``position_noise``
-    on each axis, white), by the H2 norm of the linearized loop (delay states included), the
-    larger over the ends of the payload range with the nominal theta; infinite when unstable."""
+    """Standard deviation of v_ref and w_ref caused by the position noise.
+
+    The noise is white, ``position_noise`` on each axis; the standard deviation is its H2 norm
+    through the linearized loop (delay states included), the larger over the ends of the payload
+    range with the nominal theta; infinite when unstable.
+
+    Parameters
+    ----------
+    spec : DesignSpec
+    gains : Gains
+    tanh_sign : int
+        Sign of the tanh term of (7), +1 or -1.
+    delay : int
+        Command delay, samples (>= 0).
+
+    Returns
+    -------
+    tuple of 2 float
+        Standard deviations of v_ref (m/s) and w_ref (rad/s); ``(inf, inf)`` where no fixed
+        point is found or the linearized loop's spectral radius is at least 1.
+
+    Raises
+    ------
+    ValueError
+        For a ``tanh_sign`` other than +1 or -1, or a bad ``delay``.
+    """
     import control as ct
 
     from .disturbances import Disturbances
@@ -361,10 +324,38 @@ LEARNING_SHARES = (1.0, 0.25)
 
 def robust_radius(spec: DesignSpec, gains, tanh_sign: int, delay: int, n_random: int = 16,
                   seed: int = 0, learning_gain: float | None = None):
-    """The linearized cascade's spectral radius over the uncertainty set (both payload ends x the
-    vertices, centre and ``n_random`` seeded points of the theta box) with ``delay`` samples of
-    command delay, and with the quasi-static learning law of gain ``learning_gain`` when given:
-    :class:`rbfanalysis.UncertaintyResult`."""
+    """The linearized cascade's spectral radius over the uncertainty set.
+
+    At both payload ends x the vertices, centre and ``n_random`` seeded points of the theta box,
+    with ``delay`` samples of command delay, and with the quasi-static learning law of gain
+    ``learning_gain`` when given.
+
+    Parameters
+    ----------
+    spec : DesignSpec
+    gains : Gains
+    tanh_sign : int
+        Sign of the tanh term of (7), +1 or -1.
+    delay : int
+        Command delay, samples (>= 0).
+    n_random : int
+        Seeded random points of the theta box, besides its 64 vertices and centre (>= 0).
+    seed : int
+        Seed of the random points.
+    learning_gain : float, optional
+        Integral gain ``G = eta ||xi||^2`` of the quasi-static learning law (>= 0, at most
+        ``eta M``); None: compensator off.
+
+    Returns
+    -------
+    rbfanalysis.UncertaintyResult
+        NaN spectral radius where no fixed point was found.
+
+    Raises
+    ------
+    ValueError
+        For a ``tanh_sign`` other than +1 or -1, a bad ``delay`` or ``learning_gain``.
+    """
     from .disturbances import Disturbances
     from .linear import OperatingPoint
     from .robustness import uncertainty_sweep
@@ -383,7 +374,9 @@ def certify(spec: DesignSpec, gains, settings: Settings, robust: bool = True) ->
     Parameters
     ----------
     spec : DesignSpec
+        The targets, the covered set and the operating premise.
     gains : Gains
+        The design's gains and learning rate.
     settings : Settings
         The tanh sign, the weight bound and the learning law of the design.
     robust : bool
@@ -393,13 +386,22 @@ def certify(spec: DesignSpec, gains, settings: Settings, robust: bool = True) ->
     Returns
     -------
     Certificate
+        Every condition with its margin, and the bounds (a failing condition is reported in it,
+        not raised).
+
+    Raises
+    ------
+    ValueError
+        If ``settings.tanh_sign`` is not +1 or -1.
+    ArithmeticError
+        From :func:`rbfanalysis.model_error_bound`.
     """
     b = model_error_bound(spec)
     W = settings.weight_bound
     sq = math.sqrt(spec.M)
     u_bar = (b.f_bar[0] + W[0] * sq, b.f_bar[1] + W[1] * sq)
     nu = nu_bound(spec, W)
-    fp = _least_fixed_point(_chain_functions(spec, settings), gains)
+    fp = least_fixed_point(chain_functions(spec, settings), gains)
     Om = spec.robot.Omega
     cmd = command_bounds(spec, W)
     lo, hi = spec.position_gain_range
@@ -456,7 +458,7 @@ def certify(spec: DesignSpec, gains, settings: Settings, robust: bool = True) ->
 
 
 def _initial_command(spec: DesignSpec, gains) -> tuple[float, float]:
-    """|v_c|, |w_c| of (7) for a position error up to ``max_initial_error`` on the circle:
+    """``|v_c|``, ``|w_c|`` of (7) for a position error up to ``max_initial_error`` on the circle:
     ``(chord + h0 + min(k_max h0, ||L||)) / T0`` and the same over ``a T0``."""
     T0, a = spec.robot.T0, spec.robot.a
     chord = 2 * spec.radius * math.sin(spec.rate * T0 / 2)

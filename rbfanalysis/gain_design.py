@@ -6,7 +6,7 @@ design takes with their reasons: the weight bound W, the tanh sign of (7), no de
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
@@ -28,11 +28,30 @@ WEIGHT_BOUND_FACTOR = 1.0
 
 
 def default_weight_bound(spec: DesignSpec) -> tuple[float, float]:
-    """``W = f_steady / sqrt(M)`` per channel: with every activation at 1 the M neurons can then
-    output the largest model error on the steady circle (:func:`rbfanalysis.model_error.
-    steady_model_error`), no more. A larger W gives the compensator more authority and the
-    certificate a larger hypothesis ``u_bar = f_bar + W sqrt(M)``; the spec's ``weight_bound``
-    overrides it."""
+    """The radius W of the projection per channel, ``W = f_steady / sqrt(M)``.
+
+    With every activation at 1 the M neurons can then output the largest model error on the
+    steady circle (:func:`rbfanalysis.steady_model_error`), no more. A larger W gives the
+    compensator more authority and the certificate a larger hypothesis ``u_bar = f_bar + W
+    sqrt(M)``; the spec's ``weight_bound`` overrides it.
+
+    Parameters
+    ----------
+    spec : DesignSpec
+        Its ``weight_bound`` (returned as it is when given), ``M`` and the covered set.
+
+    Returns
+    -------
+    tuple of 2 float
+        W of the v and omega channels, command units (m/s, rad/s), times
+        :data:`WEIGHT_BOUND_FACTOR`.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> rbf.default_weight_bound(rbf.DEFAULT_SPEC.replace(weight_bound=(0.02, 0.03)))
+    (0.02, 0.03)
+    """
     if spec.weight_bound is not None:
         return spec.weight_bound
     f = steady_model_error(spec)
@@ -40,12 +59,34 @@ def default_weight_bound(spec: DesignSpec) -> tuple[float, float]:
 
 
 def predictor_choice(spec: DesignSpec, gains: Gains) -> tuple[str, str]:
-    """Whether the design takes a delay predictor, and why: a predictor over d samples makes the
-    nominal velocity loop ``v(k+1) = alpha v(k) + u(k-d)/Omega_1`` with the inverse dynamics on
-    the predicted state exact for a delay of exactly d; for a shorter actual delay the loop is
-    ``[[alpha(1 - k - alpha), -(k + alpha)], [-(k + alpha) alpha, -(k + alpha)]]`` (d = 1 on an
-    undelayed robot), unstable for the Pioneer's alpha. The spec covers delays 0 to
-    ``delay_steps``, so the design takes none."""
+    """Whether the design takes a delay predictor, and why.
+
+    A predictor over d samples makes the nominal velocity loop ``v(k+1) = alpha v(k) +
+    u(k-d)/Omega_1`` with the inverse dynamics on the predicted state exact for a delay of
+    exactly d; for a shorter actual delay the loop is ``[[alpha(1 - k - alpha), -(k + alpha)],
+    [-(k + alpha) alpha, -(k + alpha)]]`` (d = 1 on an undelayed robot), unstable for the
+    Pioneer's alpha. The spec covers delays 0 to ``delay_steps``, so the design takes none.
+
+    Parameters
+    ----------
+    spec : DesignSpec
+        Its ``delay_steps`` and the robot's Omega (``alpha = Omega_4 / Omega_1``).
+    gains : Gains
+        Its ``k_v`` (the k of the loop above).
+
+    Returns
+    -------
+    choice : str
+        Always ``"none"``.
+    reason : str
+        Why, with the spectral radius of the loop above when the spec has a delay.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> rbf.predictor_choice(rbf.DEFAULT_SPEC.replace(delay_steps=0), rbf.PAPER_GAINS)
+    ('none', 'no command delay to predict')
+    """
     if spec.delay_steps == 0:
         return "none", "no command delay to predict"
     Om = spec.robot.Omega
@@ -75,7 +116,22 @@ def tanh_choice(spec: DesignSpec) -> tuple[tuple[int, ...], str]:
 
 @dataclass(frozen=True)
 class SolverInfo:
-    """What the solver reported (over all the solves of a synthesis)."""
+    """What the solver reported (over all the solves of a synthesis).
+
+    Parameters
+    ----------
+    status : str
+        IPOPT's ``return_status`` of the program's last solve (not of the relaxed program that
+        explains an infeasible spec; ``"unknown"`` when IPOPT reported none).
+    success : bool
+        Whether the synthesis's program solved (False: the spec was reported infeasible).
+    iterations : int
+        IPOPT iterations, summed over the solves (-1 where a single solve reported none).
+    time : float
+        Wall time of the solves, s.
+    solves : int
+        Number of IPOPT solves (the robust rounds and the relaxed program count).
+    """
 
     status: str
     success: bool
@@ -84,22 +140,44 @@ class SolverInfo:
     solves: int = 1
 
     def to_dict(self) -> dict:
-        """JSON-ready."""
-        return {"status": self.status, "success": self.success, "iterations": self.iterations,
-                "time": self.time, "solves": self.solves}
+        """JSON-ready (the DESIGN contract's ``solver``).
+
+        Returns
+        -------
+        dict
+            The fields by name: ``status``, ``success``, ``iterations``, ``time``, ``solves``.
+        """
+        return asdict(self)
 
 
 @dataclass(frozen=True)
 class Relaxation:
-    """A condition that the spec must relax, by how much, and in words."""
+    """A condition that the spec must relax, by how much, and in words.
+
+    Parameters
+    ----------
+    condition : str
+        The condition's name (as in the certificate), or ``"solver"``, ``"robust stability"``,
+        ``"command noise"`` where no single condition is to blame.
+    by : float
+        How much it must be relaxed, in the condition's units (NaN where no amount is known).
+    advice : str
+        What to change in the spec, in words.
+    """
 
     condition: str
     by: float
     advice: str
 
     def to_dict(self) -> dict:
-        """JSON-ready."""
-        return {"condition": self.condition, "by": self.by, "advice": self.advice}
+        """JSON-ready (an entry of the infeasible design's ``relax``).
+
+        Returns
+        -------
+        dict
+            The fields by name: ``condition``, ``by``, ``advice``.
+        """
+        return asdict(self)
 
 
 @dataclass(frozen=True, eq=False)
@@ -142,10 +220,29 @@ class GainDesign:
         return "none"
 
     def scenario(self, **overrides) -> Scenario:
-        """A scenario that runs the design's whole controller: its gains (and weight bound),
-        learning law, tanh sign, the spec's robot and reference; the robot's command delay and
-        position noise of the spec (bounded as the certificate covers); no payload, friction or
-        slip unless given in ``overrides`` (any :class:`rbfanalysis.Scenario` field)."""
+        """A scenario that runs the design's whole controller.
+
+        Its gains (and weight bound), learning law, tanh sign, the spec's robot and reference;
+        the robot's command delay and position noise of the spec (bounded as the certificate
+        covers); no payload, friction or slip unless given in ``overrides``.
+
+        Parameters
+        ----------
+        **overrides
+            Any :class:`rbfanalysis.Scenario` field, by name (``disturbances`` replaces the
+            delay and noise above as a whole).
+
+        Returns
+        -------
+        Scenario
+
+        Raises
+        ------
+        ValueError
+            If an override is out of range (the scenario's validation).
+        TypeError
+            If an override names no field of :class:`rbfanalysis.Scenario`.
+        """
         spec = self.spec
         base = dict(robot=spec.robot, trajectory=circle(spec.radius, spec.rate),
                     controller="rbf", gains=self.gains, tanh_sign=self.settings.tanh_sign,
@@ -157,8 +254,19 @@ class GainDesign:
         return Scenario(**base)
 
     def to_dict(self) -> dict:
-        """The JSON payload of ``rbfanalysis design`` (the DESIGN contract: ``gains``, ``eta``,
-        ``certificate``, ``solver``, and the controller settings)."""
+        """The JSON payload of ``rbfanalysis design``.
+
+        Returns
+        -------
+        dict
+            The DESIGN contract's ``gains`` (without ``eta``), ``eta``, ``certificate``
+            (:meth:`Certificate.to_dict`) and ``solver``; also ``certificate_holds``,
+            ``velocity_ball`` and ``position_bound`` (the certified bounds), ``bounds``
+            (:meth:`Certificate.bounds_dict`), ``approx_error_bound`` (:attr:`u_bar`),
+            ``conditions_form``, ``feasible`` (True), the controller settings ``update_law``,
+            ``tanh_sign``, ``delay_steps``, ``weight_bound``, ``predictor``, ``choices``, and
+            ``controller_scenario`` (:meth:`scenario` as a scenario file's dict).
+        """
         g, cert = self.gains, self.certificate
         return {"gains": {n: getattr(g, n) for n in GAIN_NAMES if n != "eta"},
                 "eta": g.eta, "certificate": cert.to_dict(), "certificate_holds": cert.holds,
@@ -180,7 +288,20 @@ class GainDesign:
 
 @dataclass(frozen=True, eq=False)
 class InfeasibleDesign:
-    """No gains meet the spec: what must be relaxed, and by how much."""
+    """No gains meet the spec: what must be relaxed, and by how much.
+
+    Parameters
+    ----------
+    spec : DesignSpec
+        The spec that no design meets.
+    relaxations : tuple of Relaxation
+        What to relax (at least one).
+    solver : SolverInfo
+        What the solver reported.
+    u_bar : float
+        The larger channel's hypothesis bound ``f_bar + W sqrt(M)`` where a solution was found
+        and its certificate failed, command units; NaN otherwise.
+    """
 
     spec: DesignSpec
     relaxations: tuple[Relaxation, ...]
@@ -188,7 +309,15 @@ class InfeasibleDesign:
     u_bar: float = math.nan
 
     def to_dict(self) -> dict:
-        """JSON-ready (``feasible: false`` and the relaxations)."""
+        """JSON-ready (``feasible: false`` and the relaxations).
+
+        Returns
+        -------
+        dict
+            ``feasible`` (False), ``gains`` and ``eta`` (None), ``certificate`` (empty), ``relax``
+            (:meth:`Relaxation.to_dict` of each), ``approx_error_bound`` (:attr:`u_bar`) and
+            ``solver``.
+        """
         return {"feasible": False, "gains": None, "eta": None, "certificate": [],
                 "relax": [r.to_dict() for r in self.relaxations],
                 "approx_error_bound": self.u_bar, "solver": self.solver.to_dict()}

@@ -72,7 +72,7 @@ def _ranges(lo, hi):
 
 
 def _evaluate_boxes(spec: DesignSpec, v, w, av, aw, mass_theta, fric, sv, sw):
-    """|f| and |f|/Omega_true (2 channels) at points given as broadcastable arrays."""
+    """``|f|`` and ``|f|/Omega_true`` (2 channels) at points given as broadcastable arrays."""
     fn, _, _ = _compensation_fn()
     T0 = spec.robot.T0
     Om_t = _omega(mass_theta, T0)
@@ -119,7 +119,11 @@ class ModelErrorBound:
         The CasADi maximisation's ``|f|`` (several starts; at most ``f_bar``).
     sampled : tuple of 2 float
         The largest ``|f|`` among ``n_samples`` random points of the box (at most ``f_bar``).
-    n_vertices, n_samples : int
+    n_vertices : int
+        Vertices of the box enumerated (velocities, changes per sample, friction and the
+        uncertainty set's vertices, per sign region).
+    n_samples : int
+        Random points of the box checked (:data:`N_SAMPLES`).
     """
 
     f_bar: tuple[float, float]
@@ -131,7 +135,14 @@ class ModelErrorBound:
     n_samples: int
 
     def to_dict(self) -> dict:
-        """JSON-ready."""
+        """JSON-ready (the certificate's ``bounds.model_error``).
+
+        Returns
+        -------
+        dict
+            The fields by name, pairs as lists: ``f_bar``, ``nu_bar0``, ``omega_min``,
+            ``casadi``, ``sampled``, ``n_vertices``, ``n_samples``.
+        """
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
 
 
@@ -207,12 +218,15 @@ def model_error_bound(spec: DesignSpec, seed: int = 0) -> ModelErrorBound:
     Parameters
     ----------
     spec : DesignSpec
+        The operating premise (``velocity_box``, ``step_limits``), the uncertainty set and the
+        friction.
     seed : int
         Seed of the CasADi starts and of the samples.
 
     Returns
     -------
     ModelErrorBound
+        ``f_bar`` from the vertices, with the CasADi and sampled maxima that confirm it.
 
     Raises
     ------
@@ -260,8 +274,29 @@ def model_error_bound(spec: DesignSpec, seed: int = 0) -> ModelErrorBound:
 
 
 def steady_model_error(spec: DesignSpec) -> tuple[float, float]:
-    """The largest model error (35) on the steady circle (no acceleration, velocities the
-    reference's) over the uncertainty set and the friction, command units per channel."""
+    """The largest model error (35) on the steady circle.
+
+    No velocity change, the body velocities the reference's (``spec.steady_velocities``), over
+    the vertices of the uncertainty set and of the friction box.
+
+    Parameters
+    ----------
+    spec : DesignSpec
+        The circle, the uncertainty set and the friction.
+
+    Returns
+    -------
+    tuple of 2 float
+        The largest ``|f|`` of the v and omega channels, command units (m/s, rad/s).
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> f = rbf.steady_model_error(rbf.DEFAULT_SPEC)
+    >>> b = rbf.model_error_bound(rbf.DEFAULT_SPEC)
+    >>> all(0 < fs <= fb for fs, fb in zip(f, b.f_bar))  # the circle is inside the premise
+    True
+    """
     (v0, w0) = spec.steady_velocities
     _, thetas = spec.uncertainty_vertices
     fr = spec.friction.as_tuple()

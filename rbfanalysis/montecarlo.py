@@ -85,6 +85,13 @@ def monte_carlo_scenarios(design, indices, seed: int = 0, update_law: str | None
     Returns
     -------
     list of Scenario
+        One per index, in order; each with ``seed = i`` (its noise and slip draws).
+
+    Raises
+    ------
+    ValueError
+        If ``seed`` is not an integer >= 0, or ``update_law`` is not one of
+        :data:`rbfanalysis.UPDATE_LAWS`.
     """
     seed = integer("seed", seed, 0)
     spec = design.spec
@@ -114,7 +121,24 @@ def monte_carlo_scenarios(design, indices, seed: int = 0, update_law: str | None
 
 
 def violations(design, metrics: BatchMetrics) -> dict[str, np.ndarray]:
-    """Per run and per check of :data:`CHECKS`: True where the run violates it (NaN violates)."""
+    """Per run and per check of :data:`CHECKS`: True where the run violates it (NaN violates).
+
+    Each bound is allowed a relative slack of ``BOUND_TOL`` (1e-9, the bound's round-off).
+
+    Parameters
+    ----------
+    design : GainDesign
+        The certified bounds (``design.certificate``), the weight bound and the premise
+        (``design.spec``).
+    metrics : BatchMetrics
+        The runs' metrics, from :func:`rbfanalysis.simulate_metrics` with ``metrics_from =``
+        :data:`SETTLE_TIME`.
+
+    Returns
+    -------
+    dict of str to ndarray of bool, shape (B,)
+        One entry per name of :data:`CHECKS`, one element per run.
+    """
     cert, spec = design.certificate, design.spec
     tol = 1 + BOUND_TOL
     W = np.asarray(design.settings.weight_bound)
@@ -139,13 +163,53 @@ def violations(design, metrics: BatchMetrics) -> dict[str, np.ndarray]:
 
 
 def any_violation(design, metrics: BatchMetrics) -> np.ndarray:
-    """Per run: True where the run violates any check of :data:`CHECKS`."""
+    """Per run: True where the run violates any check of :data:`CHECKS`.
+
+    Parameters
+    ----------
+    design : GainDesign
+    metrics : BatchMetrics
+        As for :func:`violations`.
+
+    Returns
+    -------
+    ndarray of bool, shape (B,)
+    """
     return np.any(np.column_stack(list(violations(design, metrics).values())), axis=1)
 
 
 def violation_upper_bound(k: int, n: int, confidence: float = CONFIDENCE) -> float:
-    """The one-sided Clopper-Pearson upper bound on a probability after k events in n trials
-    (``1 - (1 - confidence)^(1/n)`` for k = 0, about 3/n at 95 %)."""
+    """The one-sided Clopper-Pearson upper bound on a probability after k events in n trials.
+
+    ``1 - (1 - confidence)^(1/n)`` for k = 0, about 3/n at 95 %; otherwise the ``confidence``
+    quantile of the Beta(k + 1, n - k) distribution.
+
+    Parameters
+    ----------
+    k : int
+        Events (violating runs), >= 0.
+    n : int
+        Trials (runs), >= 1.
+    confidence : float
+        One-sided confidence level, in (0, 1) (not checked; beyond [0, 1] the result is NaN).
+
+    Returns
+    -------
+    float
+        The upper bound, in (0, 1]; 1.0 when ``k >= n``.
+
+    Raises
+    ------
+    ValueError
+        If ``k`` or ``n`` is not an integer in its range.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> bound = rbf.violation_upper_bound(0, 100)
+    >>> round(bound, 5), abs(bound - (1 - 0.05 ** (1 / 100))) < 1e-12
+    (0.02951, True)
+    """
     n = integer("n", n, 1)
     k = integer("k", k, 0)
     if k >= n:
@@ -160,6 +224,7 @@ class MonteCarloResult:
     Attributes
     ----------
     runs : int
+        Number of runs.
     violations : int
         Runs that violate any check.
     per_check : dict
@@ -171,7 +236,9 @@ class MonteCarloResult:
         The largest simulated value of each bounded quantity over the runs (per channel where
         the bound is; the velocity ranges' extremes).
     update_law : str
+        The learning law of the runs.
     seed : int
+        Seed of the campaign's draws.
     """
 
     runs: int
@@ -188,7 +255,15 @@ class MonteCarloResult:
         return self.violations == 0
 
     def to_dict(self) -> dict:
-        """JSON-ready (``runs``, ``violations``, ``violation_probability_upper``, ...)."""
+        """JSON-ready (``runs``, ``violations``, ``violation_probability_upper``, ...).
+
+        Returns
+        -------
+        dict
+            The fields by name (``runs``, ``violations``, ``violation_probability_upper``,
+            ``per_check``, ``worst``, ``update_law``, ``seed``), ``confidence``
+            (:data:`CONFIDENCE`) and ``holds``.
+        """
         return {"runs": self.runs, "violations": self.violations,
                 "violation_probability_upper": self.violation_probability_upper,
                 "confidence": CONFIDENCE, "per_check": dict(self.per_check),
@@ -253,6 +328,14 @@ def monte_carlo(design, runs: int = 10000, seed: int = 0, update_law: str | None
     Returns
     -------
     MonteCarloResult
+        The counts per check and in all, the worst values and the upper bound on the violation
+        probability (a violating run is counted, not raised).
+
+    Raises
+    ------
+    ValueError
+        If ``runs``, ``chunk`` or ``seed`` is not an integer in its range, or ``update_law`` is
+        not one of :data:`rbfanalysis.UPDATE_LAWS`.
     """
     runs = integer("runs", runs, 1)
     chunk = integer("chunk", chunk, 1)

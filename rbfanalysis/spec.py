@@ -69,7 +69,7 @@ class DesignSpec:
     M : int
         Number of RBF neurons (>= 1); the bounds use ``||xi||^2 <= M``.
     position_bound_target : float
-        Largest acceptable certified ultimate bound on ||h~||, m (> 0).
+        Largest acceptable certified ultimate bound on ``||h~||``, m (> 0).
     decay_target : float
         Largest acceptable contraction factor per sample of the position and velocity loops, in
         (0, 1).
@@ -225,7 +225,19 @@ class DesignSpec:
         return (T0 * self.acceleration_limits[0], T0 * self.acceleration_limits[1])
 
     def uncertainty_points(self) -> list[tuple[float, np.ndarray]]:
-        """The vertices of the uncertainty set: (payload mass, true theta) pairs."""
+        """The vertices of the uncertainty set: (payload mass, true theta) pairs.
+
+        Returns
+        -------
+        list of (float, ndarray of shape (6,))
+            The rows of :attr:`uncertainty_vertices`: mass in kg and the true theta.
+
+        Examples
+        --------
+        >>> import rbfanalysis as rbf
+        >>> len(rbf.DEFAULT_SPEC.uncertainty_points())  # 2 payload ends x 2^6 corners
+        128
+        """
         return [(m, th) for m, th in zip(*self.uncertainty_vertices)]
 
     @cached_property
@@ -243,7 +255,30 @@ class DesignSpec:
         return np.array(masses), np.array(thetas)
 
     def replace(self, **changes) -> DesignSpec:
-        """A copy with some fields changed."""
+        """A copy with some fields changed.
+
+        Parameters
+        ----------
+        **changes
+            New values of fields, by name (validated as on construction).
+
+        Returns
+        -------
+        DesignSpec
+
+        Raises
+        ------
+        ValueError
+            If a new value is out of its range.
+        TypeError
+            If a name is not a field of the spec.
+
+        Examples
+        --------
+        >>> import rbfanalysis as rbf
+        >>> rbf.DEFAULT_SPEC.replace(delay_steps=0).delay_steps
+        0
+        """
         return replace(self, **changes)
 
 

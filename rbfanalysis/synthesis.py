@@ -32,10 +32,9 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
+from ._bound_chain import C_N, K_MAX
 from ._robust import SEED_POINTS, STABILITY_POWER, STABILITY_RADIUS, robust_constraints
-from .certificate import (
-    C_N, K_MAX, Certificate, Condition, Settings, certify, chain, robust_radius,
-)
+from .certificate import Certificate, Condition, Settings, certify, chain, robust_radius
 from .gain_design import (
     GAIN_NAMES, GainDesign, InfeasibleDesign, SolverInfo, default_weight_bound,
     explain_infeasible, predictor_choice, tanh_choice, unmet_certificate,
@@ -265,14 +264,35 @@ def _gains_from(z: dict, spec: DesignSpec, weight_bound) -> Gains:
 
 def robust_stability(spec: DesignSpec, gains: Gains, tanh_sign: int = -1, delay: int = 0,
                      n_random: int = 16, seed: int = 0):
-    """The linear analyses over the uncertainty set: the spectral radius of the linearized
-    cascade (compensator off, ``delay`` samples of command delay) at each payload of
+    """The linear analyses over the uncertainty set: the spectral radius of the linearized cascade.
+
+    With the compensator off and ``delay`` samples of command delay, at each end of
     ``payload_range`` x (vertices, centre and ``n_random`` seeded points of the box of relative
-    theta errors).
+    theta errors): :func:`rbfanalysis.robust_radius` without the learning law.
+
+    Parameters
+    ----------
+    spec : DesignSpec
+        The robot, the circle and the uncertainty set.
+    gains : Gains
+    tanh_sign : int
+        Sign of the tanh term of (7), +1 or -1.
+    delay : int
+        Command delay, samples (>= 0).
+    n_random : int
+        Seeded random points of the theta box, besides its 64 vertices and centre (>= 0).
+    seed : int
+        Seed of the random points.
 
     Returns
     -------
     rbfanalysis.UncertaintyResult
+        One spectral radius per sample (NaN where no fixed point was found), and the worst.
+
+    Raises
+    ------
+    ValueError
+        For a ``tanh_sign`` other than +1 or -1 or a bad ``delay``.
     """
     return robust_radius(spec, gains, tanh_sign, delay, n_random, seed)
 
@@ -348,6 +368,14 @@ def synthesize(spec: DesignSpec = DEFAULT_SPEC, robust: bool = True,
     Returns
     -------
     GainDesign or InfeasibleDesign
+        The certified design with the best objective over the tanh signs tried, or, when no
+        sign gives one, what the spec must relax (the infeasible result with the least finite
+        total relaxation).
+
+    Raises
+    ------
+    ValueError
+        If ``spec`` is not a :class:`DesignSpec` or ``max_rounds`` is not an integer >= 1.
 
     Examples
     --------
@@ -401,8 +429,14 @@ class ParetoFront:
     Attributes
     ----------
     spec : DesignSpec
-    eta_min, eta, position_bound, k_v : ndarray
-    feasible : ndarray of bool
+    eta_min : ndarray (n_points,)
+        The lower limits on eta, from 0 to the largest feasible eta.
+    eta, k_v : ndarray (n_points,)
+        The learning rate and the velocity gain of each point's design (NaN where infeasible).
+    position_bound : ndarray (n_points,)
+        Each point's certified position bound, m (NaN where infeasible).
+    feasible : ndarray of bool (n_points,)
+        Whether the point's program solved and its certificate holds.
     """
 
     spec: DesignSpec
@@ -427,6 +461,8 @@ def pareto_front(spec: DesignSpec = DEFAULT_SPEC, n_points: int = 20,
     n_points : int
         Points of the front (>= 2).
     robust : bool
+        Keep every point stable over the uncertainty set and certify it with the sampled
+        conditions, as :func:`synthesize` does.
 
     Returns
     -------

@@ -72,13 +72,16 @@ class Check:
     Attributes
     ----------
     name : str
+        The claim in words.
     theory, simulated : float
         For bounds: the bound and the largest simulated value; for rates: the promised and the
         measured value.
     holds : bool
+        Whether the simulation agrees with the claim.
     form : str
         One of :data:`FORMS`.
     note : str
+        How the simulated value was obtained.
     runs, violations : int, optional
         For Monte Carlo checks: the number of runs and of runs that violate the claim.
     violation_probability_upper : float, optional
@@ -97,7 +100,14 @@ class Check:
     violation_probability_upper: float | None = None
 
     def to_dict(self) -> dict:
-        """JSON-ready (the DESIGN contract: ``name``, ``theory``, ``simulated``, ``holds``)."""
+        """JSON-ready (the DESIGN contract: ``name``, ``theory``, ``simulated``, ``holds``).
+
+        Returns
+        -------
+        dict
+            ``name``, ``theory``, ``simulated``, ``holds``, ``form``, ``note``; for Monte Carlo
+            checks also ``runs``, ``violations``, ``violation_probability_upper``.
+        """
         out = {"name": self.name, "theory": self.theory, "simulated": self.simulated,
                "holds": self.holds, "form": self.form, "note": self.note}
         if self.runs is not None:
@@ -117,7 +127,19 @@ class Check:
 
 @dataclass(frozen=True, eq=False)
 class ValidationReport:
-    """All checks; ``passed`` is True when every check of the corrected theory holds."""
+    """All checks; ``passed`` is True when every check of the corrected theory holds.
+
+    Attributes
+    ----------
+    checks : tuple of Check
+        Every check, in the order :func:`validate` runs them.
+    design : GainDesign
+        The design the checks are of.
+    passed : bool
+        Every check of the form ``"corrected"`` holds.
+    printed_violations : tuple of str
+        Names of the checks of the printed paper that fail.
+    """
 
     checks: tuple[Check, ...]
     design: GainDesign
@@ -133,7 +155,13 @@ class ValidationReport:
         return tuple(c.name for c in self.checks if c.form == "printed" and not c.holds)
 
     def to_dict(self) -> dict:
-        """JSON-ready."""
+        """JSON-ready (the payload of ``rbfanalysis validate``).
+
+        Returns
+        -------
+        dict
+            ``checks`` (:meth:`Check.to_dict` of each), ``passed`` and ``printed_violations``.
+        """
         return {"checks": [c.to_dict() for c in self.checks], "passed": self.passed,
                 "printed_violations": list(self.printed_violations)}
 
