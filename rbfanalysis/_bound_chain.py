@@ -113,10 +113,10 @@ def chain(spec: DesignSpec, settings: Settings) -> dict:
     """The bounds of item 3 of :mod:`rbfanalysis.symbolic.bounded` as sympy expressions.
 
     Expressions of the gains (``k_x k_y l_x l_y k_v k_w`` of :mod:`rbfanalysis.symbolic`),
-    :data:`K_MAX`, :data:`C_N` and ``R`` (the position bound), the spec's constants (``n_bar``,
-    ``d_bar``, T0, a, ``nu_bar``) substituted: the two axes' noise factors, the prediction
-    errors, the velocity bounds and the position bound that ``R`` must exceed (``R >=
-    R_needed(R)`` makes ``||r~|| <= R`` invariant).
+    ``k_max`` (the stand-in for ``max(k_x, k_y)``), ``c_n`` (the noise factor) and ``R`` (the
+    position bound), the spec's constants (``n_bar``, ``d_bar``, T0, a, ``nu_bar``) substituted:
+    the two axes' noise factors, the prediction errors, the velocity bounds and the position
+    bound that ``R`` must exceed (``R >= R_needed(R)`` makes ``||r~|| <= R`` invariant).
 
     Parameters
     ----------

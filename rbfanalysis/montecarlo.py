@@ -29,7 +29,7 @@ in 20 s) it must stay within every certified bound:
 
 A run violates the certificate if any of them fails; the check holds only with none. With k
 violations in N runs the 95 % upper bound on the violation probability is Clopper-Pearson's
-(:func:`violation_upper_bound`).
+(:func:`~rbfanalysis.violation_upper_bound`).
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ Every bound is a sympy expression of :mod:`rbfanalysis.symbolic` converted to Ca
 certificate re-evaluates every condition in numpy after the solve. Where the spec leaves the tanh
 sign free, both signs are solved and the certified design with the better objective is kept (the
 printed +1 does not survive one sample of delay). A delay predictor is not among the choices: see
-:func:`predictor_choice`.
+:func:`~rbfanalysis.predictor_choice`.
 """
 
 from __future__ import annotations

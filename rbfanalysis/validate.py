@@ -135,10 +135,6 @@ class ValidationReport:
         Every check, in the order :func:`validate` runs them.
     design : GainDesign
         The design the checks are of.
-    passed : bool
-        Every check of the form ``"corrected"`` holds.
-    printed_violations : tuple of str
-        Names of the checks of the printed paper that fail.
     """
 
     checks: tuple[Check, ...]

@@ -2,12 +2,13 @@
 velocity error and position noise that push the numeric loops to their peaks, and the peaks they
 reach. :mod:`rbfanalysis.validate` holds them against the bounds.
 
-- :func:`velocity_peak`: the velocity loop (plant (5) and inverse dynamics (14)-(17)) driven by
-  an NN error of a given size, against the comparison bound and the printed (48);
-- :func:`position_peak`: the kinematic loop (7) with an alternating velocity error along the
-  heading, against (54) and (58);
-- :func:`noise_position_peak`: the kinematic loop with the certified velocity error, position
-  noise and slip at their bounds, against the certified position bound.
+- :func:`~rbfanalysis.velocity_peak`: the velocity loop (plant (5) and inverse dynamics
+  (14)-(17)) driven by an NN error of a given size, against the comparison bound and the
+  printed (48);
+- :func:`~rbfanalysis.position_peak`: the kinematic loop (7) with an alternating velocity error
+  along the heading, against (54) and (58);
+- :func:`~rbfanalysis.noise_position_peak`: the kinematic loop with the certified velocity
+  error, position noise and slip at their bounds, against the certified position bound.
 """
 
 from __future__ import annotations
