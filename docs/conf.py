@@ -114,11 +114,13 @@ def _entry(module: str, namespace: str, name: str, obj) -> str:
     """The autodoc directive of one exported name of ``module``, documented as
     ``namespace.name``."""
     if inspect.isclass(obj):
-        return (f".. autoclass:: {namespace}.{name}\n   :members:\n   :show-inheritance:\n"
+        return (f".. autoclass:: {namespace}.{name}\n   :members:\n"
                 f"   :exclude-members: __init__, __new__\n")
     if _is_callable(obj):
         return f".. autofunction:: {namespace}.{name}\n"
-    lines = [f".. py:data:: {namespace}.{name}"]
+    # the name alone: the page's currentmodule is the namespace (a dotted name would be
+    # read as namespace.namespace.name, and :data: references would not resolve)
+    lines = [f".. py:data:: {name}"]
     text = repr(obj)
     if len(text) <= 100 and "\n" not in text:
         lines.append(f"   :value: {text}")
