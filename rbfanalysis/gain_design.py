@@ -10,7 +10,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from .certificate import Certificate, Settings
+from ._bound_chain import Settings
+from .certificate import Certificate
 from .disturbances import Disturbances, Noise
 from .model_error import steady_model_error
 from .params import Gains

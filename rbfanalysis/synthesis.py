@@ -32,9 +32,9 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from ._bound_chain import C_N, K_MAX
+from ._bound_chain import C_N, K_MAX, Settings, chain
 from ._robust import SEED_POINTS, STABILITY_POWER, STABILITY_RADIUS, robust_constraints
-from .certificate import Certificate, Condition, Settings, certify, chain, robust_radius
+from .certificate import Certificate, Condition, certify
 from .gain_design import (
     GAIN_NAMES, GainDesign, InfeasibleDesign, SolverInfo, default_weight_bound,
     explain_infeasible, predictor_choice, tanh_choice, unmet_certificate,
@@ -51,8 +51,7 @@ from .symbolic.symbols import T0 as T0_s, a as a_s
 from .symbolic.symbols import eta as eta_s, k_v as kv_s, k_w as kw_s, k_x as kx_s, \
     k_y as ky_s, l_x as lx_s, l_y as ly_s
 
-__all__ = ["synthesize", "robust_stability", "STABILITY_POWER", "STABILITY_RADIUS",
-           "ParetoFront", "pareto_front"]
+__all__ = ["synthesize", "STABILITY_POWER", "STABILITY_RADIUS", "ParetoFront", "pareto_front"]
 
 L_BOX = (1e-3, 2.0)
 """The box of l_x, l_y, m: the saturation levels of (7) enter the bounds only through tanh's
@@ -260,41 +259,6 @@ def _solve(spec: DesignSpec, settings: Settings, slack: bool, extra=(),
 
 def _gains_from(z: dict, spec: DesignSpec, weight_bound) -> Gains:
     return Gains(**{n: z[n] for n in GAIN_NAMES}, M=spec.M, weight_bound=weight_bound)
-
-
-def robust_stability(spec: DesignSpec, gains: Gains, tanh_sign: int = -1, delay: int = 0,
-                     n_random: int = 16, seed: int = 0):
-    """The linear analyses over the uncertainty set: the spectral radius of the linearized cascade.
-
-    With the compensator off and ``delay`` samples of command delay, at each end of
-    ``payload_range`` x (vertices, centre and ``n_random`` seeded points of the box of relative
-    theta errors): :func:`rbfanalysis.robust_radius` without the learning law.
-
-    Parameters
-    ----------
-    spec : DesignSpec
-        The robot, the circle and the uncertainty set.
-    gains : Gains
-    tanh_sign : int
-        Sign of the tanh term of (7), +1 or -1.
-    delay : int
-        Command delay, samples (>= 0).
-    n_random : int
-        Seeded random points of the theta box, besides its 64 vertices and centre (>= 0).
-    seed : int
-        Seed of the random points.
-
-    Returns
-    -------
-    rbfanalysis.UncertaintyResult
-        One spectral radius per sample (NaN where no fixed point was found), and the worst.
-
-    Raises
-    ------
-    ValueError
-        For a ``tanh_sign`` other than +1 or -1 or a bad ``delay``.
-    """
-    return robust_radius(spec, gains, tanh_sign, delay, n_random, seed)
 
 
 def _robust_solve(spec, settings, robust, max_rounds, extra=(), eta_min=None):

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from .certificate import slip_bound
+from ._bound_chain import slip_bound
 from .controllers import InverseDynamicsController, KinematicController
 from .params import Gains, RobotParams
 from .plant import Plant, euler_step

@@ -189,11 +189,11 @@ def test_the_robust_step_adds_the_failing_points(design):
     """Without the robust step the optimum is unstable over the uncertainty set with one sample
     of delay (eigenvalues of the linearized cascade); the robust design is stable there."""
     plain = rbf.synthesize(robust=False)
-    rho_plain = rbf.robust_stability(plain.spec, plain.gains, plain.settings.tanh_sign,
-                                     delay=1).spectral_radius
+    rho_plain = rbf.robust_radius(plain.spec, plain.gains, plain.settings.tanh_sign,
+                                  delay=1).spectral_radius
     assert np.nanmax(rho_plain) > 1
     for d in (0, 1):
-        rho = rbf.robust_stability(design.spec, design.gains, -1, delay=d).spectral_radius
+        rho = rbf.robust_radius(design.spec, design.gains, -1, delay=d).spectral_radius
         assert np.all(rho < 1)
 
 
