@@ -92,9 +92,10 @@ def cache_root(cache_dir=None) -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "rbfanalysis"
 
 
-def compile_source(src: str, name: str, cache_dir=None, flags=CC_FLAGS) -> Path:
+def compile_source(src: str, name: str, cache_dir=None, flags=CC_FLAGS, libs=()) -> Path:
     """A shared library built by gcc from the C source ``src``, kept under the cache directory
-    as ``{name}_{hash}.so`` (hash of the source and the flags) and reused when present.
+    as ``{name}_{hash}.so`` (hash of the source, the flags and the libraries ``libs``, linked
+    after ``-lm``) and reused when present.
 
     Compiles to a temporary name and renames, so concurrent builders never load a partial file.
     Raises RuntimeError when gcc is missing or fails, OSError when the cache is not writable.
@@ -102,7 +103,7 @@ def compile_source(src: str, name: str, cache_dir=None, flags=CC_FLAGS) -> Path:
     gcc = shutil.which("gcc")
     if gcc is None:
         raise RuntimeError("gcc is not on the PATH")
-    digest = hashlib.sha256("\n".join([src, *flags]).encode()).hexdigest()[:20]
+    digest = hashlib.sha256("\n".join([src, *flags, *libs]).encode()).hexdigest()[:20]
     cache = cache_root(cache_dir)
     lib = cache / f"{name}_{digest}.so"
     if not lib.exists():
@@ -110,7 +111,7 @@ def compile_source(src: str, name: str, cache_dir=None, flags=CC_FLAGS) -> Path:
         with tempfile.TemporaryDirectory(dir=cache, prefix=".build-") as tmp:
             c_file, part = Path(tmp) / f"{name}.c", Path(tmp) / f"{name}.so"
             c_file.write_text(src, encoding="utf-8")
-            proc = subprocess.run([gcc, *flags, "-o", str(part), str(c_file), "-lm"],
+            proc = subprocess.run([gcc, *flags, "-o", str(part), str(c_file), "-lm", *libs],
                                   capture_output=True, text=True)
             if proc.returncode:
                 raise RuntimeError(f"gcc failed: {proc.stderr.strip()[-2000:]}")

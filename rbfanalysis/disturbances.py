@@ -237,11 +237,32 @@ class Disturbances:
             th = payload_theta(th, self.payload)
         return th * (1.0 + np.asarray(self.param_error))
 
-    def draw(self, rng: np.random.Generator, n_steps: int):
-        """Pre-drawn random sequences: measurement noise (n, 5) and body-frame slip (n, 2)."""
+    def draw(self, rng: np.random.Generator, n_steps: int, noise_out=None, slip_out=None):
+        """Pre-drawn random sequences: measurement noise (n, 5) and body-frame slip (n, 2).
+
+        The stream: one block of ``n x k`` standard normals (``rng.standard_normal((n, k))``) for
+        the k noise channels of ``[r_x, r_y, psi, v, w]`` whose standard deviation is not zero,
+        in that order, then one block ``n x j`` for the j non-zero slip channels
+        ``[longitudinal, lateral]``; channels with zero deviation draw nothing and are 0. With
+        every channel non-zero this is ``standard_normal((n, 5))`` then ``((n, 2))``.
+
+        ``noise_out`` (5, n) and ``slip_out`` (2, n), when given, receive the sequences
+        transposed (channel by channel) and are returned transposed, as views.
+        """
         nz, sl = self.noise, self.slip
-        std = np.array([nz.position, nz.position, nz.heading, nz.linear, nz.angular])
-        noise = np.clip(rng.standard_normal((n_steps, 5)), -nz.bound, nz.bound) * std
-        slip = np.clip(rng.standard_normal((n_steps, 2)), -sl.bound, sl.bound) \
-            * np.array([sl.std_longitudinal, sl.std_lateral])
-        return noise, slip
+        noise = np.zeros((5, n_steps)) if noise_out is None else noise_out
+        slip = np.zeros((2, n_steps)) if slip_out is None else slip_out
+        for out, std, bound in ((noise, (nz.position, nz.position, nz.heading, nz.linear,
+                                         nz.angular), nz.bound),
+                                (slip, (sl.std_longitudinal, sl.std_lateral), sl.bound)):
+            std = np.asarray(std, dtype=float)
+            active = np.flatnonzero(std > 0)
+            if active.size < std.size:
+                out[std == 0] = 0.0
+            if active.size:
+                z = rng.standard_normal((n_steps, active.size))
+                if math.isfinite(bound):
+                    np.clip(z, -bound, bound, out=z)
+                z *= std[active]
+                out[active] = z.T
+        return noise.T, slip.T

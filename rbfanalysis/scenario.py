@@ -28,7 +28,8 @@ from .params import PAPER_GAINS, PIONEER_2DX, Gains, RobotParams, robot_from_tab
 from .plant import Friction
 from .trajectories import Trajectory
 
-__all__ = ["Scenario", "scenario_from_dict", "scenario_to_dict", "load_scenario"]
+__all__ = ["Scenario", "scenario_from_dict", "scenario_to_dict", "load_scenario",
+           "batch_inputs"]
 
 
 @dataclass(frozen=True)
@@ -188,10 +189,9 @@ class Scenario:
         ref = self.trajectory.samples(N, T0)
         for j, name in enumerate(("ref0", "ref1", "ref2")):
             out[sl[name]] = ref[j:N + j].T
-        noise, slip = self.disturbances.draw(np.random.default_rng([self.seed, 0]), N)
-        out[sl["noise"]], out[sl["slip_body"]] = noise.T, slip.T
-        out[sl["on"]] = ((np.arange(N) * T0 >= self.t_on - SWITCH_TOL) if self.controller == "rbf"
-                         else 0.0)
+        self.disturbances.draw(np.random.default_rng([self.seed, 0]), N, out[sl["noise"]],
+                               out[sl["slip_body"]])
+        out[sl["on"]] = _switch_on(self, N)
         return out.T
 
     def initial_carry(self) -> np.ndarray:
@@ -207,6 +207,81 @@ class Scenario:
             "x": self.initial_state, "buf_cmd": [0.0] * (2 * st.delay),
             "buf_vN": [0.0] * (2 * st.delay), "k": 0.0, **pack_controller(cs), **acc}),
             dtype=float)
+
+
+def _switch_on(sc: Scenario, N: int):
+    """The compensator's switch-on flag per sample (0 for the stacks without it)."""
+    if sc.controller != "rbf":
+        return 0.0
+    return np.arange(N) * sc.robot.T0 >= sc.t_on - SWITCH_TOL
+
+
+def batch_inputs(scenarios, out: np.ndarray | None = None) -> np.ndarray:
+    """The inputs of many scenarios at once, ``(14, B, N)`` (channels of
+    :data:`rbfanalysis._layout.INPUTS`, scenario, sample), the same numbers as each scenario's
+    :meth:`Scenario.inputs`.
+
+    The reference is computed once per distinct trajectory and the switch-on flag once per
+    distinct switch-on time, each written to all its scenarios at once; the random sequences are
+    drawn per scenario from its own seed (``default_rng([seed, 0])``, the stream of
+    :meth:`rbfanalysis.Disturbances.draw`: only the channels whose standard deviation is not zero),
+    so any subset of a batch gets the same numbers as the whole.
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+        They share the number of samples N.
+    out : ndarray (14, B', N), optional
+        Written in its first B columns (C-contiguous float64; B' >= B).
+
+    Returns
+    -------
+    ndarray (14, B, N)
+        ``out[:, :B]`` when ``out`` is given.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import rbfanalysis as rbf
+    >>> scs = [rbf.paper_scenario(duration=5.0, seed=s) for s in (0, 1)]
+    >>> U = rbf.batch_inputs(scs)
+    >>> U.shape, bool(np.array_equal(U[:, 1].T, scs[1].inputs()))
+    ((14, 2, 50), True)
+    """
+    scenarios = list(scenarios)
+    if not scenarios:
+        raise ValueError("scenarios must not be empty")
+    B, N = len(scenarios), scenarios[0].n_steps
+    for j, s in enumerate(scenarios):
+        if not isinstance(s, Scenario):
+            raise ValueError(f"scenarios must be Scenario objects; got {type(s).__name__}")
+        if s.n_steps != N:
+            raise ValueError(f"scenario {j}: duration gives {s.n_steps} samples, scenario 0 {N}")
+    if out is None:
+        out = np.empty((INPUTS.size, B, N))
+    elif out.shape[0] != INPUTS.size or out.shape[1] < B or out.shape[2] != N:
+        raise ValueError(f"out must have the shape ({INPUTS.size}, >= {B}, {N}); got {out.shape}")
+    U = out[:, :B]
+    sl = INPUTS.slices
+    for key, members in _groups(scenarios, lambda s: (s.trajectory, s.robot.T0)).items():
+        ref = key[0].samples(N, key[1])
+        for j, name in enumerate(("ref0", "ref1", "ref2")):
+            U[sl[name], members] = ref[j:N + j].T[:, None, :]
+    for key, members in _groups(scenarios, lambda s: (s.controller == "rbf", s.t_on,
+                                                      s.robot.T0)).items():
+        U[sl["on"], members] = _switch_on(scenarios[members[0]], N)
+    for j, s in enumerate(scenarios):
+        s.disturbances.draw(np.random.default_rng([s.seed, 0]), N, U[sl["noise"], j],
+                            U[sl["slip_body"], j])
+    return U
+
+
+def _groups(items, key) -> dict:
+    """Indices of ``items`` grouped by ``key(item)``, in order of first appearance."""
+    out: dict = {}
+    for j, item in enumerate(items):
+        out.setdefault(key(item), []).append(j)
+    return out
 
 
 # --- TOML scenarios ------------------------------------------------------------------------------

@@ -25,12 +25,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _compiled
+from . import _compiled, _soa
+from ._checks import integer
 from ._compiled import CHUNK, CompileWarning, output_size
+from ._distributed import map_chunks
 from ._kernels import NUMPY
-from ._layout import ACCUMULATORS, LEAN_OUTPUTS, OUTPUTS, carry_layout, controller_state_layout
+from ._layout import ACCUMULATORS, INPUTS, OUTPUTS, carry_layout, controller_state_layout
 from ._loop import STATE_BOUND, loop_step, unpack_controller
-from .scenario import Scenario
+from .scenario import Scenario, batch_inputs
 
 __all__ = [
     "STATE_BOUND",
@@ -335,12 +337,13 @@ def _check_batch(scenarios):
     return scenarios, st, N
 
 
-def _library(st, N, outputs, compile, cache_dir):
-    """The compiled run library, or None (the VM) with a CompileWarning when it cannot be built."""
+def _kernel(st, outputs, compile, cache_dir):
+    """The batch kernel (:mod:`rbfanalysis._soa`), or None (the VM) with a CompileWarning when
+    it cannot be built."""
     if not compile:
         return None
     try:
-        return _compiled.run_library(st, N, outputs, cache_dir)
+        return _soa.soa_kernel(st, outputs, cache_dir=cache_dir)
     except (RuntimeError, OSError) as exc:
         warnings.warn(f"the C library of the batch could not be built ({exc}); running the "
                       f"batch in the CasADi virtual machine", CompileWarning, stacklevel=3)
@@ -348,17 +351,14 @@ def _library(st, N, outputs, compile, cache_dir):
 
 
 def _batch_inputs(scenarios, n_steps) -> np.ndarray:
-    """The input sequences of a batch side by side, (14, B N), column-major."""
-    from ._layout import INPUTS
-    U = np.empty((len(scenarios) * n_steps, INPUTS.size)).T
-    for j, s in enumerate(scenarios):
-        s.inputs(U[:, j * n_steps:(j + 1) * n_steps])
-    return U
+    """The input sequences of a batch side by side, (14, B N)."""
+    return batch_inputs(scenarios).reshape(INPUTS.size, len(scenarios) * n_steps)
 
 
-def _run_batch(st, N, outputs, library, n_threads, scenarios, acc_start=0):
-    """Final carries (nc, B) and outputs (ny, B N) of a batch, chunk by chunk; the inputs of the
-    next chunk are drawn while CasADi runs the current one (it releases the GIL)."""
+def _run_vm(st, N, outputs, n_threads, scenarios, acc_start=0):
+    """Final carries (nc, B) and outputs (ny, B, N) of a batch in the CasADi VM, a ``map`` per
+    chunk; the inputs of the next chunk are drawn while CasADi runs the current one (it releases
+    the GIL)."""
     B = len(scenarios)
     P = np.column_stack([s.parameters(acc_start) for s in scenarios])
     C0 = np.column_stack([s.initial_carry() for s in scenarios])
@@ -368,7 +368,7 @@ def _run_batch(st, N, outputs, library, n_threads, scenarios, acc_start=0):
         running = None
         for b0 in range(0, B, CHUNK):
             b1 = min(B, b0 + CHUNK)
-            F = _compiled.batch_function(st, N, b1 - b0, n_threads, outputs, library)
+            F = _compiled.batch_function(st, N, b1 - b0, n_threads, outputs)
             U = _batch_inputs(scenarios[b0:b1], N)
             outs = (C[:, b0:b1],) if outputs == "metrics" else (C[:, b0:b1],
                                                                  Y[:, b0 * N:b1 * N])
@@ -376,12 +376,47 @@ def _run_batch(st, N, outputs, library, n_threads, scenarios, acc_start=0):
                 running.result()
             running = pool.submit(_compiled.evaluate, F, (C0[:, b0:b1], U, P[:, b0:b1]), outs)
         running.result()
+    return C, (Y.reshape(ny, B, N) if ny else None)
+
+
+def _run(scenarios, outputs, n_threads, compile, cache_dir, acc_start=0):
+    """Final carries (nc, B) and outputs (ny, B, N) of a batch, in-process: the batch kernel
+    when ``compile`` (and it can be built), else the VM."""
+    scenarios, st, N = _check_batch(scenarios)
+    kernel = _kernel(st, outputs, compile, cache_dir)
+    if kernel is None:
+        return _run_vm(st, N, outputs, n_threads, scenarios, acc_start)
+    return _soa.run_batch(kernel, scenarios, acc_start, n_threads)
+
+
+def _run_chunk(task):
+    """One chunk of a distributed batch (runs on a worker; the kernel is built or loaded once
+    per worker process)."""
+    scenarios, outputs, compile, cache_dir, acc_start = task
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", CompileWarning)  # reported once, on the client
+        return _run(scenarios, outputs, 1, compile, cache_dir, acc_start)
+
+
+def _run_distributed(scenarios, outputs, n_threads, compile, cache_dir, acc_start, client,
+                     chunk):
+    """:func:`_run`, in chunks of ``chunk`` scenarios on a Dask cluster when ``client``."""
+    if client is None:
+        return _run(scenarios, outputs, n_threads, compile, cache_dir, acc_start)
+    chunk = integer("chunk", chunk, 1)
+    if compile:
+        _kernel(scenarios[0].structure, outputs, compile, cache_dir)  # warns here if need be
+    tasks = [(scenarios[b0:b0 + chunk], outputs, compile, cache_dir, acc_start)
+             for b0 in range(0, len(scenarios), chunk)]
+    parts = map_chunks(_run_chunk, tasks, client=client, progress=False, name="rbf-batch")
+    C = np.concatenate([c for c, _ in parts], axis=1)
+    Y = None if parts[0][1] is None else np.concatenate([y for _, y in parts], axis=1)
     return C, Y
 
 
 def simulate_batch(scenarios, n_threads: int = 2, lean: bool = False, compile: bool = False,
-                   cache_dir=None):
-    """Run many scenarios at once: one ``casadi`` ``map`` over the batch of a run function.
+                   cache_dir=None, client=None, chunk: int = 1000):
+    """Run many scenarios at once.
 
     All scenarios must share the structure (number of neurons M, t_a, t_b, delay, fidelity,
     substeps) and the number of samples; numeric settings (gains, disturbances, controller kind,
@@ -392,20 +427,27 @@ def simulate_batch(scenarios, n_threads: int = 2, lean: bool = False, compile: b
     scenarios : iterable of Scenario
         The runs.
     n_threads : int
-        Threads of the ``map`` (CasADi ``"thread"`` parallelisation).
+        Threads of the run (of the CasADi ``map`` in the VM, of the batch kernel compiled).
     lean : bool
         Return a :class:`BatchSummary` (distance, weight norm, saturation only) instead of full
         results.
     compile : bool
-        Run the batch as C: CasADi's code generator writes C for the run function
-        (``closed_loop_run``, the ``fold`` of ``closed_loop_step`` over the samples), the system
-        ``gcc`` compiles it once (about a second; ``-ffp-contract=off``, so the numbers are the
-        VM's), and ``casadi.external`` loads it for the same threaded ``map``. The library is kept
-        in ``cache_dir`` under the hash of its source. Without gcc, or when the build fails, the
-        batch runs in the VM with a :class:`CompileWarning`.
+        Run the batch kernel (:mod:`rbfanalysis._soa`): C written from the instruction list of
+        the traced step, scenarios side by side in SIMD vectors, compiled once by the system
+        ``gcc`` (a few seconds; ``-ffp-contract=off``, no fast-math) and kept in ``cache_dir``
+        under the hash of its source. Its sin, cos, exp and tanh come from glibc's vector math
+        library, so its numbers differ from the VM's by round-off (below 1e-9 on the paper's
+        experiment; see ``tests/test_soa.py``). Without gcc, or when the build fails, the batch
+        runs in the VM with a :class:`CompileWarning`.
     cache_dir : path, optional
         Where compiled libraries are kept (default ``$RBFANALYSIS_CACHE``, else
         ``$XDG_CACHE_HOME/rbfanalysis``, else ``~/.cache/rbfanalysis``).
+    client : distributed.Client or str, optional
+        Run on a Dask cluster (a client, or a scheduler address) in chunks of ``chunk``
+        scenarios, each worker with its own kernel (built once per worker); the numbers are the
+        same as in-process. None (default): in-process.
+    chunk : int
+        Scenarios per task on a cluster (>= 1).
 
     Returns
     -------
@@ -426,16 +468,15 @@ def simulate_batch(scenarios, n_threads: int = 2, lean: bool = False, compile: b
     """
     scenarios, st, N = _check_batch(scenarios)
     outputs = "lean" if lean else "full"
-    library = _library(st, N, outputs, compile, cache_dir)
-    C, Y = _run_batch(st, N, outputs, library, max(1, int(n_threads)), scenarios)
+    C, Y = _run_distributed(scenarios, outputs, max(1, int(n_threads)), compile, cache_dir, 0,
+                            client, chunk)
     if lean:
-        Yb = Y.reshape(LEAN_OUTPUTS.size, len(scenarios), N)
         for j, s in enumerate(scenarios):
-            _lean_check(s, Yb[:, j, :].T)
+            _lean_check(s, Y[:, j, :].T)
         return BatchSummary(scenarios=tuple(scenarios), t=np.arange(N) * scenarios[0].robot.T0,
-                            distance=Yb[0], weights_norm=Yb[1], saturated=Yb[2],
+                            distance=Y[0], weights_norm=Y[1], saturated=Y[2],
                             final_state=C[:5].T.copy())
-    return [_result(s, Y[:, j * N:(j + 1) * N].T, C[:, j]) for j, s in enumerate(scenarios)]
+    return [_result(s, Y[:, j, :].T, C[:, j]) for j, s in enumerate(scenarios)]
 
 
 @dataclass(frozen=True, eq=False)
@@ -533,7 +574,8 @@ class BatchMetrics:
 
 
 def simulate_metrics(scenarios, metrics_from: float = 0.0, n_threads: int = 2,
-                     compile: bool = True, cache_dir=None) -> BatchMetrics:
+                     compile: bool = True, cache_dir=None, client=None,
+                     chunk: int = 1000) -> BatchMetrics:
     """Run a batch and keep only the metrics accumulated during the runs (bounded memory).
 
     Parameters
@@ -549,6 +591,10 @@ def simulate_metrics(scenarios, metrics_from: float = 0.0, n_threads: int = 2,
         Run compiled C (default; see :func:`simulate_batch`).
     cache_dir : path, optional
         Where compiled libraries are kept.
+    client : distributed.Client or str, optional
+        Run on a Dask cluster in chunks of ``chunk`` scenarios (see :func:`simulate_batch`).
+    chunk : int
+        Scenarios per task on a cluster (>= 1).
 
     Returns
     -------
@@ -569,6 +615,6 @@ def simulate_metrics(scenarios, metrics_from: float = 0.0, n_threads: int = 2,
     if not 0 <= acc_start < N:
         raise ValueError(f"metrics_from must be in [0, {N * T0:g}) s (the run's length); "
                          f"got {metrics_from!r}")
-    library = _library(st, N, "metrics", compile, cache_dir)
-    C, _ = _run_batch(st, N, "metrics", library, max(1, int(n_threads)), scenarios, acc_start)
+    C, _ = _run_distributed(scenarios, "metrics", max(1, int(n_threads)), compile, cache_dir,
+                            acc_start, client, chunk)
     return BatchMetrics.from_carries(C, st, T0, metrics_from, acc_start)

@@ -72,9 +72,10 @@ def test_compiled_batch_equals_single(tmp_path):
         for name in ("state", "v_N", "command", "weights_norm"):
             np.testing.assert_allclose(getattr(full[j], name), getattr(single, name), rtol=0,
                                        atol=1e-9, err_msg=name)
-    # one library per run function (lean and full), named by the hash of the source; no leftovers
+    # one batch kernel per output mode (lean and full), named by the hash of the source; no
+    # leftovers
     libs = sorted(tmp_path.iterdir())
-    assert len(libs) == 2 and all(p.name.startswith("closed_loop_run_") for p in libs)
+    assert len(libs) == 2 and all(p.name.startswith("rbf_soa_") for p in libs)
     assert all(p.suffix == ".so" for p in libs)
 
 

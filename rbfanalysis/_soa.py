@@ -1,0 +1,424 @@
+"""The batch kernel: the closed-loop step laid out for many scenarios side by side, in C.
+
+CasADi's code generator writes one scenario at a time (``fold`` over the samples, ``map`` over the
+scenarios): every carry of a run is saved into a work buffer and the parameters are copied every
+step, and nothing is vectorised across scenarios. This module writes a batch driver from CasADi's
+own instruction list of the traced step (:func:`rbfanalysis._compiled.step_function`, the one
+implementation of the loop (1)-(2), (4)-(5), (7), (14)-(17), (19)-(26)): a block of scenarios side
+by side in one vector (structure of arrays: 8 lanes with AVX-512, 4 with AVX2, 2 with SSE2), each
+instruction of the step one vector statement (gcc's vector extensions), the transcendental
+functions from glibc's vector math library (``libmvec``) when ``vector_math``, the carry kept in
+place per lane across the samples of a time window, the inputs streamed from a ``(14, B, n)``
+array, the outputs written to ``(ny, B, n)``.
+
+Arithmetic is instruction for instruction the VM's (the same operations in the same order, no
+FMA contraction, no fast-math; comparisons, selections, fmin and fmax with the VM's values, NaN
+included), so with ``vector_math=False`` (glibc's scalar sin, cos, exp, tanh per lane) the numbers
+are the VM's bit for bit. With ``vector_math=True`` those four come from ``libmvec`` (within 4 ulp
+of the correctly rounded value, glibc's scalar functions within 1): the runs then differ from the
+VM's by that round-off as the loop carries it (measured in ``tests/test_soa.py``). A lane's
+numbers do not depend on its neighbours or on its place in the batch, so a scenario gives the
+same numbers in any batch, chunk or worker of the same instruction set.
+
+The library is built by :func:`rbfanalysis._compiled.compile_source` (cached on disk under the
+hash of the source and the flags) and loaded with ``ctypes`` once per process; ``ctypes``
+releases the GIL during the call, so threads of one process run lane ranges in parallel.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import math
+import threading
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from ._compiled import compile_source, step_function
+from ._layout import INPUTS, PARAMS, Structure, carry_layout
+
+__all__ = ["ISAS", "SOA_FLAGS", "CHUNK_LANES", "SoAKernel", "machine_isa", "soa_source",
+           "soa_kernel", "operation_count", "run_batch"]
+
+_TRANSCENDENTAL = ("sin", "cos", "exp", "tanh")
+"""The functions taken from the vector math library when ``vector_math``."""
+
+ISAS = {
+    # name: gcc flags, lanes (doubles per vector), libmvec prefix, sqrt intrinsic
+    "avx512": (("-mavx512f", "-mavx512dq", "-mavx512vl"), 8, "_ZGVeN8v_", "_mm512_sqrt_pd"),
+    "avx2": (("-mavx2",), 4, "_ZGVdN4v_", "_mm256_sqrt_pd"),
+    "sse2": ((), 2, "_ZGVbN2v_", "_mm_sqrt_pd"),
+}
+"""The vector instruction sets the kernel is written for (x86-64; glibc's libmvec variants)."""
+
+SOA_FLAGS = ("-O2", "-std=gnu99", "-ffp-contract=off", "-shared", "-fPIC")
+"""gcc flags of the kernel: no FMA contraction and no fast-math (the VM's arithmetic)."""
+
+
+def machine_isa() -> str:
+    """The widest of :data:`ISAS` this processor has (from ``/proc/cpuinfo``; ``"sse2"``, the
+    x86-64 baseline, when it cannot be read)."""
+    flags: set[str] = set()
+    try:
+        with open("/proc/cpuinfo", encoding="ascii", errors="replace") as fh:
+            for line in fh:
+                if line.startswith("flags"):
+                    flags = set(line.split(":", 1)[1].split())
+                    break
+    except OSError:
+        pass
+    if {"avx512f", "avx512dq", "avx512vl"} <= flags:
+        return "avx512"
+    if "avx2" in flags:
+        return "avx2"
+    return "sse2"
+
+
+def _ops():
+    """C expressions of CasADi's operations on vectors of lanes (``{0}``, ``{1}``: the operands),
+    with the values CasADi's own code generator and virtual machine compute per lane."""
+    import casadi as ca
+    # comparisons give lane masks (all bits set where true), turned into 1.0 / 0.0 by TRUTH;
+    # SEL(m, a, b) picks bit by bit; fmin/fmax pick the other operand where one is NaN (C99)
+    return {
+        ca.OP_ADD: "{0}+{1}", ca.OP_SUB: "{0}-{1}", ca.OP_MUL: "{0}*{1}", ca.OP_DIV: "{0}/{1}",
+        ca.OP_NEG: "-{0}", ca.OP_SQ: "{0}*{0}", ca.OP_TWICE: "2.*{0}",
+        ca.OP_SQRT: "VSQRT({0})", ca.OP_FABS: "(vd)((vl){0}&ABSMASK)",
+        ca.OP_SIN: "VSIN({0})", ca.OP_COS: "VCOS({0})", ca.OP_EXP: "VEXP({0})",
+        ca.OP_TANH: "VTANH({0})",
+        ca.OP_LE: "TRUTH({0}<={1})", ca.OP_LT: "TRUTH({0}<{1})", ca.OP_EQ: "TRUTH({0}=={1})",
+        ca.OP_NE: "TRUTH({0}!={1})", ca.OP_NOT: "TRUTH({0}==0.)",
+        ca.OP_AND: "TRUTH(({0}!=0.)&({1}!=0.))", ca.OP_OR: "TRUTH(({0}!=0.)|({1}!=0.))",
+        ca.OP_IF_ELSE_ZERO: "(vd)((vl){1}&({0}!=0.))",
+        ca.OP_FMIN: "SEL(({0}<{1})|({1}!={1}),{0},{1})",
+        ca.OP_FMAX: "SEL(({0}>{1})|({1}!={1}),{0},{1})",
+        ca.OP_SIGN: "SEL({0}<0.,MONE,SEL({0}>0.,ONE,{0}))",
+    }
+
+
+def _literal(value: float) -> str:
+    """An exact C literal of a double (hexadecimal floating point)."""
+    if math.isnan(value):
+        return "NAN"
+    if math.isinf(value):
+        return "INFINITY" if value > 0 else "(-INFINITY)"
+    return f"({float(value).hex()})"
+
+
+def operation_count(st: Structure, outputs: str = "metrics") -> dict:
+    """Operations of one closed-loop step: the instruction list of the CasADi step Function.
+
+    Returns
+    -------
+    dict
+        ``instructions`` (all), ``arithmetic`` (everything but loads, stores and constants),
+        ``transcendental`` (sin, cos, exp, tanh), ``sqrt``, ``loads``, ``stores`` and ``by_op``
+        (counts per CasADi operation name).
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> from rbfanalysis._soa import operation_count
+    >>> ops = operation_count(rbf.paper_scenario().structure)
+    >>> ops["transcendental"]
+    20
+    """
+    import casadi as ca
+    f = step_function(st, outputs)
+    names = {getattr(ca, n): n[3:].lower() for n in dir(ca) if n.startswith("OP_")}
+    by_op: dict[str, int] = {}
+    for k in range(f.n_instructions()):
+        name = names.get(f.instruction_id(k), str(f.instruction_id(k)))
+        by_op[name] = by_op.get(name, 0) + 1
+    moves = by_op.get("input", 0) + by_op.get("output", 0) + by_op.get("const", 0)
+    return {"instructions": f.n_instructions(), "arithmetic": f.n_instructions() - moves,
+            "transcendental": sum(by_op.get(n, 0) for n in _TRANSCENDENTAL),
+            "sqrt": by_op.get("sqrt", 0), "loads": by_op.get("input", 0),
+            "stores": by_op.get("output", 0), "by_op": dict(sorted(by_op.items()))}
+
+
+@functools.lru_cache(maxsize=16)
+def soa_source(st: Structure, outputs: str, isa: str = "avx2", vector_math: bool = True) -> str:
+    """C source of the batch driver of the step (see the module docstring).
+
+    One ``vd`` holds a block of lanes (the instruction set's doubles per vector); the exported
+    ``rbf_soa_run(b_lo, b_hi, B, n_steps, carry, u, us, p, y, ys)`` advances lanes
+    ``b_lo .. b_hi - 1`` (whole blocks) by ``n_steps`` samples: ``carry`` is ``(nc, B)`` and
+    ``p`` ``(np, B)`` row-major, ``u`` is ``(14, B, us)`` and ``y`` ``(ny, B, ys)``.
+    """
+    import casadi as ca
+    if isa not in ISAS:
+        raise ValueError(f"isa must be one of {tuple(ISAS)}; got {isa!r}")
+    _, W, mvec, vsqrt = ISAS[isa]
+    f = step_function(st, outputs)
+    ops = _ops()
+    nc, nu, npar = carry_layout(st).size, INPUTS.size, PARAMS.size
+    if (f.nnz_in(0), f.nnz_in(1), f.nnz_in(2)) != (nc, nu, npar):
+        raise RuntimeError("the step Function's inputs do not match the layouts")
+    ny = f.nnz_out(1) if f.n_out() > 1 else 0
+    names = {getattr(ca, n): n for n in dir(ca) if n.startswith("OP_")}
+    body, used = [], set()
+    for k in range(f.n_instructions()):
+        op = f.instruction_id(k)
+        out, arg = f.instruction_output(k), f.instruction_input(k)
+        if op == ca.OP_INPUT:
+            src = ("c", "u", "p")[arg[0]]
+            used.add((src, arg[1]))
+            body.append(f"w{out[0]}={src}{arg[1]};")
+        elif op == ca.OP_OUTPUT:
+            # the carry is written back after the whole step (a later load may still read it)
+            body.append(f"n{out[1]}=w{arg[0]};" if out[0] == 0 else
+                        f"STORE_Y({out[1]},w{arg[0]});")
+        elif op == ca.OP_CONST:
+            body.append(f"w{out[0]}=SPLAT({_literal(f.instruction_constant(k))});")
+        elif op in ops:
+            body.append(f"w{out[0]}=" + ops[op].format(*[f"w{a}" for a in arg]) + ";")
+        else:
+            raise RuntimeError(f"operation {names.get(op, op)} of the step has no C form here")
+    loads = []
+    for src, n in sorted(used):
+        if src == "u":
+            loads.append(f"vd u{n}; for (int l = 0; l < W; ++l) u{n}[l] = "
+                         f"u[((ll){n}*B+b0+l)*us+k];")
+        else:
+            arr = "carry" if src == "c" else "p"
+            loads.append(f"const vd {src}{n}=*(const vdu*)({arr}+(ll){n}*B+b0);")
+    stores = [f"*(vdu*)(carry+(ll){j}*B+b0)=n{j};" for j in range(nc)]
+    if vector_math:
+        # libmvec's variants, called directly (glibc declares them for the vectoriser only under
+        # -ffast-math, which would also change the arithmetic)
+        math_decl = [f"extern vd {mvec}{fn}(vd);" for fn in _TRANSCENDENTAL] \
+            + [f"#define V{fn.upper()}(x) {mvec}{fn}(x)" for fn in _TRANSCENDENTAL]
+    else:
+        math_decl = [f"static inline vd v{fn}(vd x) {{ vd r; for (int l = 0; l < W; ++l) "
+                     f"r[l] = {fn}(x[l]); return r; }}\n#define V{fn.upper()}(x) v{fn}(x)"
+                     for fn in _TRANSCENDENTAL]
+    nl = "\n"
+    return f"""/* rbfanalysis batch kernel (generated from the CasADi step Function; do not edit)
+   isa={isa}, lanes={W}, outputs={outputs}, ny={ny}, vector_math={int(vector_math)},
+   structure={tuple(st)}, instructions={f.n_instructions()} */
+#include <math.h>
+#include <immintrin.h>
+#define W {W}
+typedef long long int ll;
+typedef double vd __attribute__((vector_size(8 * W)));
+typedef double vdu __attribute__((vector_size(8 * W), aligned(8)));
+typedef long long vl __attribute__((vector_size(8 * W)));
+#define SPLAT(x) ((vd){{0}} + (x))
+#define ONE SPLAT(1.0)
+#define MONE SPLAT(-1.0)
+#define ABSMASK ((vl){{0}} + 0x7fffffffffffffffLL)
+#define TRUTH(m) ((vd)((m) & (vl)ONE))
+#define SEL(m, a, b) ((vd)(((vl)(a) & (m)) | ((vl)(b) & ~(m))))
+#define VSQRT(x) ((vd){vsqrt}(x))
+#define STORE_Y(j, v) do {{ for (int l = 0; l < W; ++l) y[((ll)(j)*B+b0+l)*ys+k] = (v)[l]; }} \\
+  while (0)
+{nl.join(math_decl)}
+
+int rbf_soa_run(ll b_lo, ll b_hi, ll B, ll n_steps, double* restrict carry,
+                const double* restrict u, ll us, const double* restrict p,
+                double* restrict y, ll ys) {{
+  if ((b_lo % W) || (b_hi - b_lo) % W || b_hi > B) return 1;
+  for (ll b0 = b_lo; b0 < b_hi; b0 += W) {{
+    for (ll k = 0; k < n_steps; ++k) {{
+      vd {",".join(f"w{i}" for i in range(max(f.sz_w(), 1)))};
+      vd {",".join(f"n{j}" for j in range(nc))};
+{nl.join("      " + s for s in loads)}
+{nl.join("      " + s for s in body)}
+{nl.join("      " + s for s in stores)}
+    }}
+  }}
+  return 0;
+}}
+"""
+
+
+class SoAKernel:
+    """A loaded batch kernel (see the module docstring); get one with :func:`soa_kernel`.
+
+    Attributes
+    ----------
+    structure : Structure
+    outputs : str
+    isa : str
+    lanes : int
+        Scenarios per vector: a batch is padded to a multiple of it.
+    vector_math : bool
+    n_outputs : int
+        Outputs per sample (0 for ``"metrics"``).
+    path : str
+        The shared library.
+    """
+
+    def __init__(self, st: Structure, outputs: str, isa: str, vector_math: bool, path: str):
+        self.structure, self.outputs, self.isa = st, outputs, isa
+        self.lanes, self.vector_math, self.path = ISAS[isa][1], vector_math, path
+        f = step_function(st, outputs)
+        self.n_outputs = f.nnz_out(1) if f.n_out() > 1 else 0
+        self.n_carry = carry_layout(st).size
+        lib = ctypes.CDLL(path)
+        fn = lib.rbf_soa_run
+        ll, dp = ctypes.c_longlong, ctypes.POINTER(ctypes.c_double)
+        fn.argtypes = [ll, ll, ll, ll, dp, dp, ll, dp, dp, ll]
+        fn.restype = ctypes.c_int
+        self._fn, self._lib = fn, lib
+
+    def run(self, carry: np.ndarray, u: np.ndarray, p: np.ndarray, y: np.ndarray | None = None,
+            n_threads: int = 1) -> None:
+        """Advance every lane by ``u.shape[2]`` samples, in place.
+
+        Parameters
+        ----------
+        carry : ndarray (nc, B), C-contiguous float64
+            The carries, updated in place (B a multiple of ``lanes``).
+        u : ndarray (14, B, n), C-contiguous float64
+            The inputs of the samples.
+        p : ndarray (np, B), C-contiguous float64
+        y : ndarray (ny, B, n), C-contiguous float64, optional
+            Where the outputs go (required unless ``outputs == "metrics"``).
+        n_threads : int
+            Threads over the lane blocks (``ctypes`` releases the GIL during each call).
+        """
+        nc, B = carry.shape
+        n = u.shape[2]
+        if nc != self.n_carry or B % self.lanes or u.shape[:2] != (INPUTS.size, B) \
+                or p.shape != (PARAMS.size, B):
+            raise ValueError(f"carry ({nc}, {B}), u {u.shape}, p {p.shape} do not fit the kernel "
+                             f"(carry {self.n_carry}, B a multiple of {self.lanes})")
+        arrays = [("carry", carry), ("u", u), ("p", p)]
+        if self.n_outputs:
+            if y is None or y.shape != (self.n_outputs, B, n):
+                raise ValueError(f"y must have the shape ({self.n_outputs}, {B}, {n})")
+            arrays.append(("y", y))
+        for name, a in arrays:
+            if a.dtype != np.float64 or not a.flags.c_contiguous:
+                raise ValueError(f"{name} must be a C-contiguous float64 array")
+        if n == 0:
+            return
+        dp = ctypes.POINTER(ctypes.c_double)
+        c_ptr, u_ptr, p_ptr = (a.ctypes.data_as(dp) for a in (carry, u, p))
+        y_ptr = y.ctypes.data_as(dp) if self.n_outputs else ctypes.cast(None, dp)
+        blocks = B // self.lanes
+        n_threads = max(1, min(int(n_threads), blocks))
+        cuts = [self.lanes * (blocks * i // n_threads) for i in range(n_threads + 1)]
+
+        def call(lo, hi):
+            if self._fn(lo, hi, B, n, c_ptr, u_ptr, n, p_ptr, y_ptr, n):
+                raise RuntimeError("the batch kernel refused its lane range")
+        if n_threads == 1:
+            call(0, B)
+            return
+        with ThreadPoolExecutor(n_threads) as pool:
+            for fut in [pool.submit(call, lo, hi) for lo, hi in zip(cuts, cuts[1:])]:
+                fut.result()
+
+
+_LOCK = threading.Lock()
+
+
+@functools.lru_cache(maxsize=32)
+def _load(st, outputs, isa, vector_math, cache_dir):
+    src = soa_source(st, outputs, isa, vector_math)
+    path = compile_source(src, "rbf_soa", cache_dir, flags=SOA_FLAGS + ISAS[isa][0],
+                          libs=("-lmvec",) if vector_math else ())
+    return SoAKernel(st, outputs, isa, vector_math, str(path))
+
+
+def soa_kernel(st: Structure, outputs: str = "metrics", vector_math: bool = True,
+               isa: str | None = None, cache_dir=None) -> SoAKernel:
+    """The batch kernel of a structure and output mode, loaded once per process (and built once
+    per machine: :func:`rbfanalysis._compiled.compile_source`).
+
+    Parameters
+    ----------
+    st : Structure
+    outputs : str
+        ``"full"``, ``"lean"`` or ``"metrics"``.
+    vector_math : bool
+        sin, cos, exp, tanh from libmvec (fast) or glibc's scalar functions (the VM's numbers).
+    isa : str, optional
+        One of :data:`ISAS` (default: :func:`machine_isa`).
+    cache_dir : path, optional
+        Where the library is kept (see :func:`rbfanalysis._compiled.cache_root`).
+
+    Raises
+    ------
+    RuntimeError
+        When gcc is missing or fails.
+    OSError
+        When the cache is not writable.
+    """
+    if outputs not in ("full", "lean", "metrics"):
+        raise ValueError(f"outputs must be 'full', 'lean' or 'metrics'; got {outputs!r}")
+    isa = machine_isa() if isa is None else isa
+    if isa not in ISAS:
+        raise ValueError(f"isa must be one of {tuple(ISAS)}; got {isa!r}")
+    with _LOCK:
+        return _load(st, outputs, isa, bool(vector_math),
+                     None if cache_dir is None else str(cache_dir))
+
+
+CHUNK_LANES = 64
+"""Scenarios per unit of work of :func:`run_batch`: a thread builds their inputs (``(14, 64, N)``,
+1.3 MB per 1,000 samples) and runs them, so memory grows with the threads and this chunk, not
+with the batch."""
+
+
+def _padded(a: np.ndarray, width: int) -> np.ndarray:
+    """``a`` (rows, b) widened to ``width`` columns by repeating its first column (the padding
+    lanes compute a copy of a real scenario, so they never produce exceptions of their own)."""
+    if a.shape[1] == width:
+        return np.ascontiguousarray(a)
+    out = np.empty((a.shape[0], width))
+    out[:, :a.shape[1]] = a
+    out[:, a.shape[1]:] = a[:, :1]
+    return out
+
+
+def run_batch(kernel: SoAKernel, scenarios, acc_start: int = 0, n_threads: int = 1,
+              chunk: int = CHUNK_LANES):
+    """Run scenarios (sharing the kernel's structure and the number of samples N) through the
+    kernel, ``chunk`` at a time on ``n_threads`` threads (each builds its chunk's inputs, mostly
+    in numpy's random generator, which releases the GIL, then runs the kernel on it).
+
+    Returns
+    -------
+    C : ndarray (nc, B)
+        The final carries.
+    Y : ndarray (ny, B, N) or None
+        The outputs per sample (None for ``"metrics"``).
+    """
+    from .scenario import batch_inputs
+    scenarios = list(scenarios)
+    B, N = len(scenarios), scenarios[0].n_steps
+    W = kernel.lanes
+    chunk = max(W, int(chunk) // W * W)
+    C = np.empty((kernel.n_carry, B))
+    Y = np.empty((kernel.n_outputs, B, N)) if kernel.n_outputs else None
+
+    def work(b0):
+        part = scenarios[b0:b0 + chunk]
+        b = len(part)
+        width = -(-b // W) * W
+        U = np.empty((INPUTS.size, width, N))
+        batch_inputs(part, out=U)
+        U[:, b:] = U[:, :1]
+        P = _padded(np.column_stack([s.parameters(acc_start) for s in part]), width)
+        carry = _padded(np.column_stack([s.initial_carry() for s in part]), width)
+        y = np.empty((kernel.n_outputs, width, N)) if kernel.n_outputs else None
+        kernel.run(carry, U, P, y)
+        C[:, b0:b0 + b] = carry[:, :b]
+        if y is not None:
+            Y[:, b0:b0 + b] = y[:, :b]
+
+    starts = range(0, B, chunk)
+    n_threads = max(1, min(int(n_threads), len(starts)))
+    if n_threads == 1:
+        for b0 in starts:
+            work(b0)
+    else:
+        with ThreadPoolExecutor(n_threads) as pool:
+            for fut in [pool.submit(work, b0) for b0 in starts]:
+                fut.result()
+    return C, Y
