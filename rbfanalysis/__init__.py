@@ -21,6 +21,7 @@ from .robustness import *  # noqa: F401,F403
 from .synthesis import *  # noqa: F401,F403
 from .falsification import *  # noqa: F401,F403
 from .validate import *  # noqa: F401,F403
+from .campaign import *  # noqa: F401,F403
 from .paper import *  # noqa: F401,F403
 from .plots import *  # noqa: F401,F403
 
@@ -28,7 +29,7 @@ __version__ = "0.2.0"
 
 PUBLIC_MODULES = ("params", "disturbances", "plant", "trajectories", "compensator", "controllers",
                   "scenario", "simulate", "experiment", "linear", "robustness", "synthesis",
-                  "falsification", "validate", "paper", "plots")
+                  "falsification", "validate", "campaign", "paper", "plots")
 """The modules whose ``__all__`` make up the package's API (the names above, star-imported)."""
 
 __all__ = ["symbolic", "PUBLIC_MODULES", "__version__"] + [

@@ -389,7 +389,7 @@ def run_batch(kernel: SoAKernel, scenarios, acc_start: int = 0, n_threads: int =
     Y : ndarray (ny, B, N) or None
         The outputs per sample (None for ``"metrics"``).
     """
-    from .scenario import batch_inputs
+    from .scenario import batch_initial_carries, batch_inputs, batch_parameters
     scenarios = list(scenarios)
     B, N = len(scenarios), scenarios[0].n_steps
     W = kernel.lanes
@@ -404,8 +404,8 @@ def run_batch(kernel: SoAKernel, scenarios, acc_start: int = 0, n_threads: int =
         U = np.empty((INPUTS.size, width, N))
         batch_inputs(part, out=U)
         U[:, b:] = U[:, :1]
-        P = _padded(np.column_stack([s.parameters(acc_start) for s in part]), width)
-        carry = _padded(np.column_stack([s.initial_carry() for s in part]), width)
+        P = _padded(batch_parameters(part, acc_start), width)
+        carry = _padded(batch_initial_carries(part), width)
         y = np.empty((kernel.n_outputs, width, N)) if kernel.n_outputs else None
         kernel.run(carry, U, P, y)
         C[:, b0:b0 + b] = carry[:, :b]

@@ -29,7 +29,7 @@ from .plant import Friction
 from .trajectories import Trajectory
 
 __all__ = ["Scenario", "scenario_from_dict", "scenario_to_dict", "load_scenario",
-           "batch_inputs"]
+           "batch_inputs", "batch_parameters", "batch_initial_carries"]
 
 
 @dataclass(frozen=True)
@@ -274,6 +274,70 @@ def batch_inputs(scenarios, out: np.ndarray | None = None) -> np.ndarray:
         s.disturbances.draw(np.random.default_rng([s.seed, 0]), N, U[sl["noise"], j],
                             U[sl["slip_body"], j])
     return U
+
+
+def _seedless(sc: Scenario) -> tuple:
+    """Everything of a scenario but its seed (scenarios that differ only in the seed share
+    their parameters and all of their initial carry but the network)."""
+    return tuple(getattr(sc, f.name) for f in fields(Scenario) if f.name != "seed")
+
+
+def batch_parameters(scenarios, acc_start: int = 0) -> np.ndarray:
+    """The parameters of many scenarios, ``(np, B)``: column j is ``scenarios[j].parameters(
+    acc_start)``, computed once per group of scenarios that differ only in the seed.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import rbfanalysis as rbf
+    >>> scs = [rbf.paper_scenario(seed=s) for s in range(3)]
+    >>> bool(np.array_equal(rbf.batch_parameters(scs)[:, 2], scs[2].parameters()))
+    True
+    """
+    scenarios = list(scenarios)
+    out = np.empty((PARAMS.size, len(scenarios)))
+    known: dict = {}
+    for j, s in enumerate(scenarios):
+        key = _seedless(s)
+        if key not in known:
+            known[key] = s.parameters(acc_start)
+        out[:, j] = known[key]
+    return out
+
+
+def batch_initial_carries(scenarios) -> np.ndarray:
+    """The initial carries of many scenarios, ``(nc, B)``: column j is ``scenarios[j].
+    initial_carry()``; per group of scenarios that differ only in the seed, only the network
+    (weights and centres from ``default_rng([seed, 1])``) is drawn again.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import rbfanalysis as rbf
+    >>> scs = [rbf.paper_scenario(seed=s) for s in range(3)]
+    >>> bool(np.array_equal(rbf.batch_initial_carries(scs)[:, 2], scs[2].initial_carry()))
+    True
+    """
+    scenarios = list(scenarios)
+    if not scenarios:
+        raise ValueError("scenarios must not be empty")
+    sl = carry_layout(scenarios[0].structure).slices
+    out = np.empty((carry_layout(scenarios[0].structure).size, len(scenarios)))
+    known: dict = {}
+    for j, s in enumerate(scenarios):
+        key = _seedless(s)
+        if key not in known:
+            known[key] = (s.initial_carry(), s.controller_parameters()["weight_bound"])
+            out[:, j] = known[key][0]
+            continue
+        template, bound = known[key]
+        out[:, j] = template
+        W, C = init_rbf(s.gains, [s.seed, 1], s.weight_scale, s.centre_spread)
+        if not all(math.isinf(b) for b in bound):
+            W = np.array(project_weights(NUMPY, W.tolist(), bound), dtype=float)
+        out[sl["W"], j] = W.ravel()
+        out[sl["C"], j] = C.ravel()
+    return out
 
 
 def _groups(items, key) -> dict:

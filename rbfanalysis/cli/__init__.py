@@ -11,12 +11,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import analyze, audit, design, reproduce, validate
+from . import analyze, audit, campaign, design, reproduce, validate
 from ._common import EXIT_BAD_INPUT, BadInput
 
 __all__ = ["main", "build_parser"]
 
-COMMANDS = (audit, reproduce, design, validate, analyze)
+COMMANDS = (audit, reproduce, design, validate, analyze, campaign)
 """The subcommand modules, in the order of the help text."""
 
 

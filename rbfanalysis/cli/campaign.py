@@ -1,0 +1,75 @@
+"""``rbfanalysis campaign``: a large Monte Carlo of a design, in-process or on a Dask cluster."""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+
+from ._common import (EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_common, emit_json, json_text,
+                      out_dir, write_text_atomic)
+
+__all__ = ["add_parser", "run"]
+
+
+def _client(args):
+    """The Dask client of ``--scheduler`` / ``--workers`` (a context), or None."""
+    from .._distributed import local_client, require_distributed
+    if args.scheduler is not None and args.workers is not None:
+        raise BadInput("--scheduler and --workers exclude each other")
+    if args.scheduler is None and args.workers is None:
+        return contextlib.nullcontext(None)
+    try:
+        require_distributed()
+    except ImportError as exc:
+        raise BadInput(str(exc)) from None
+    if args.workers is not None:
+        if args.workers < 1:
+            raise BadInput(f"--workers must be >= 1; got {args.workers}")
+        return local_client(args.workers)
+    return contextlib.nullcontext(args.scheduler)
+
+
+def run(args) -> int:
+    from ..campaign import campaign
+    from ..synthesis import DEFAULT_SPEC, load_spec
+
+    if args.runs < 1:
+        raise BadInput(f"--runs must be >= 1; got {args.runs}")
+    if args.chunk < 1:
+        raise BadInput(f"--chunk must be >= 1; got {args.chunk}")
+    if args.seed < 0:
+        raise BadInput(f"--seed must be >= 0; got {args.seed}")
+    spec = load_spec(args.spec) if args.spec is not None else DEFAULT_SPEC
+    out = out_dir(args)
+    with _client(args) as client:
+        result = campaign(spec, args.runs, chunk=args.chunk, seed=args.seed, out=out,
+                          client=client, progress=not args.json)
+    payload = result.to_dict()
+    payload["spec"] = args.spec
+    if out is not None:
+        write_text_atomic(out / "campaign.json", json_text(payload))
+    if args.json:
+        emit_json(payload)
+    else:
+        sys.stdout.write(f"{result.violations} violations in {result.runs} runs "
+                         f"({result.diverged} diverged): violation probability below "
+                         f"{result.violation_probability_upper:.3g} (95 %); {result.chunks} "
+                         f"chunks, {result.chunks_resumed} resumed, {result.seconds:.1f} s\n")
+    return EXIT_OK if result.violations == 0 else EXIT_CHECK_FAILED
+
+
+def add_parser(sub) -> None:
+    """Register the subcommand with the parser's subparsers."""
+    p = sub.add_parser("campaign", help="a large Monte Carlo of a design (in-process or Dask)")
+    p.add_argument("spec", nargs="?", metavar="SPEC.toml",
+                   help="design spec (default: the built-in one)")
+    add_common(p)
+    p.add_argument("--runs", type=int, default=10_000, metavar="N", help="number of runs")
+    p.add_argument("--chunk", type=int, default=1000, metavar="C", help="runs per chunk")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="run i is seeded [S, i]")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, metavar="N",
+                       help="start a local Dask cluster of N worker processes")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="use a running Dask scheduler (tcp://host:8786)")
+    p.set_defaults(func=run)

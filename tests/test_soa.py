@@ -1,0 +1,107 @@
+"""The batch kernel (rbfanalysis._soa) against the CasADi VM and the numpy backend."""
+
+import shutil
+
+import numpy as np
+import pytest
+
+import rbfanalysis as rbf
+from rbfanalysis import _soa
+
+pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="no gcc")
+
+SHORT = rbf.paper_scenario(duration=30.0).replace(t_on=8.0)
+MIXED = [SHORT, SHORT.replace(seed=5), SHORT.replace(controller="kinematic"),
+         SHORT.replace(controller="inverse_dynamics"), SHORT.replace(update_law="printed"),
+         SHORT.replace(update_law="projection",
+                       gains=SHORT.gains.__class__(**{**SHORT.gains.__dict__,
+                                                      "weight_bound": (0.05, 0.05)})),
+         SHORT.replace(disturbances=rbf.Disturbances(saturation=False)),
+         SHORT.replace(tanh_sign=-1, seed=2)]
+
+
+def _run(kernel, scenarios, acc_start=0):
+    return _soa.run_batch(kernel, scenarios, acc_start)
+
+
+@pytest.mark.parametrize("outputs", ["metrics", "lean", "full"])
+def test_scalar_math_kernel_is_the_vm_bit_for_bit(tmp_path, outputs):
+    # the same instructions in the same order, glibc's scalar sin/cos/exp/tanh: equal bits
+    k = _soa.soa_kernel(SHORT.structure, outputs, vector_math=False, cache_dir=tmp_path)
+    C, Y = _run(k, MIXED, acc_start=50)
+    from rbfanalysis.simulate import _run_vm  # the VM path of the package, as the reference
+    Cv, Yv = _run_vm(SHORT.structure, SHORT.n_steps, outputs, 1, MIXED, 50)
+    np.testing.assert_array_equal(C, Cv)
+    if outputs != "metrics":
+        np.testing.assert_array_equal(Y, Yv)
+
+
+def test_vector_math_kernel_agrees_with_the_numpy_backend(tmp_path):
+    # libmvec rounds sin/cos/exp/tanh within 4 ulp; over 300 samples of the closed loop that
+    # stays below 1e-12 m on the state (measured 1e-14): 1e-10 leaves margin, and is far below
+    # anything a metric resolves (the distances are millimetres)
+    k = _soa.soa_kernel(SHORT.structure, "full", vector_math=True, cache_dir=tmp_path)
+    _, Y = _run(k, MIXED[:3])
+    for j, sc in enumerate(MIXED[:3]):
+        ref = rbf.simulate(sc, backend="numpy")
+        np.testing.assert_allclose(Y[:5, j].T, ref.state, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(Y[-1, j], ref.distance, rtol=0, atol=1e-10)
+
+
+def test_a_lane_does_not_depend_on_its_neighbours(tmp_path):
+    k = _soa.soa_kernel(SHORT.structure, "metrics", cache_dir=tmp_path)
+    C_all, _ = _run(k, MIXED)
+    for j in (0, 3, 7):
+        C_one, _ = _run(k, [MIXED[j]])
+        np.testing.assert_array_equal(C_one[:, 0], C_all[:, j])
+    # another position in another chunk: the same bits
+    C_rev, _ = _soa.run_batch(k, MIXED[::-1], chunk=k.lanes)
+    np.testing.assert_array_equal(C_rev[:, ::-1], C_all)
+
+
+def test_divergence_is_flagged_like_the_vm(tmp_path):
+    # tanh sign +1 with one sample of delay diverges: NaN and infinity go through fmin, fmax,
+    # comparisons and selections, which must keep the VM's semantics
+    sc = rbf.Scenario(controller="kinematic", fidelity="kinematic", duration=60.0,
+                      disturbances=rbf.Disturbances(delay=1, saturation=False),
+                      initial_state=(0.0, 0.7, 0.0, 0.0, 0.0))
+    scs = [sc, sc.replace(tanh_sign=-1)]
+    vm = rbf.simulate_metrics(scs, compile=False)
+    exact = _soa.soa_kernel(sc.structure, "metrics", vector_math=False, cache_dir=tmp_path)
+    C, _ = _run(exact, scs)
+    np.testing.assert_array_equal(C, _run_vm_carries(scs))
+    m = rbf.simulate_metrics(scs, compile=True, cache_dir=tmp_path)
+    # with libmvec the unstable run departs from the VM's by round-off that grows by about 1.2
+    # per sample (chaotic once the heading spins), so it leaves the sane range a few samples
+    # apart; the stable run agrees to round-off
+    assert vm.first_bad[0] > 0 and m.first_bad[0] > 0 and abs(m.first_bad[0]
+                                                               - vm.first_bad[0]) <= 5
+    assert m.first_bad[1] == vm.first_bad[1] == -1
+    np.testing.assert_allclose(m.distance_max[1], vm.distance_max[1], rtol=1e-12)
+
+
+def _run_vm_carries(scs):
+    from rbfanalysis.simulate import _run_vm
+    return _run_vm(scs[0].structure, scs[0].n_steps, "metrics", 1, scs)[0]
+
+
+def test_operation_count_is_the_instruction_list():
+    ops = _soa.operation_count(SHORT.structure)
+    assert sum(ops["by_op"].values()) == ops["instructions"]
+    assert ops["arithmetic"] + ops["loads"] + ops["stores"] + ops["by_op"]["const"] \
+        == ops["instructions"]
+    # every scalar of the carry is stored once per step
+    from rbfanalysis._layout import carry_layout
+    assert ops["stores"] == carry_layout(SHORT.structure).size
+
+
+def test_bad_arrays_are_refused(tmp_path):
+    k = _soa.soa_kernel(SHORT.structure, "metrics", cache_dir=tmp_path)
+    C = np.zeros((k.n_carry, k.lanes))
+    U = np.zeros((14, k.lanes, 3))
+    with pytest.raises(ValueError, match="p"):
+        k.run(C, U, np.zeros((3, k.lanes)))
+    with pytest.raises(ValueError, match="multiple"):
+        k.run(np.zeros((k.n_carry, k.lanes + 1)), U, np.zeros((35, k.lanes + 1)))
+    with pytest.raises(ValueError, match="isa"):
+        _soa.soa_kernel(SHORT.structure, isa="neon")
