@@ -136,7 +136,7 @@ def map_chunks(func: Callable, tasks: Iterable, client=None, progress: bool = Fa
             index = {key: i for i, key in enumerate(keys)}
             futures = cl.map(func, tasks, key=keys, retries=int(retries), pure=False)
             done = [False] * len(tasks)
-            for fut, res in distributed.as_completed(futures, with_results=True):
+            for fut, res in distributed.as_completed(futures, loop=cl.loop, with_results=True):
                 i = index[fut.key]
                 if done[i]:  # never expected: one future per key; counted once regardless
                     continue

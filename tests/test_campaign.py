@@ -1,0 +1,167 @@
+"""Campaigns: the bound, the counts, resumption, and the same numbers on a Dask cluster.
+
+The Monte Carlo of a design (what is drawn, what is a violation) belongs to
+``rbfanalysis.validate``; these tests use a stand-in (a test fixture, not the package's): payload
+and theta errors drawn on a short paper scenario, a violation when the largest distance error
+after the transient exceeds a threshold.
+"""
+
+import os
+import signal
+import threading
+import time
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from scipy import stats
+
+import rbfanalysis as rbf
+from rbfanalysis.campaign import MonteCarlo
+
+BASE = rbf.paper_scenario(duration=12.0).replace(t_on=4.0)
+THRESHOLD = 0.02
+"""m: a distance error the short runs exceed in some draws (so violations are counted)."""
+
+
+def standin_scenarios(design, indices, seed):
+    """Stand-in of validate.monte_carlo_scenarios: run i from default_rng([seed, i])."""
+    out = []
+    for i in indices:
+        rng = np.random.default_rng([seed, i])
+        dist = replace(BASE.disturbances,
+                       payload=rbf.Payload(mass=float(rng.uniform(0.0, 12.0)), offset=0.05),
+                       param_error=tuple(rng.uniform(-0.3, 0.3, 6)))
+        out.append(BASE.replace(disturbances=dist, seed=int(rng.integers(2**31)),
+                                gains=design))
+    return out
+
+
+def standin_violations(design, metrics):
+    """Stand-in of validate.violations."""
+    return metrics.distance_max > THRESHOLD
+
+
+def slow_standin_scenarios(design, indices, seed):
+    """The stand-in, slowed down so that a campaign is still running when a worker is killed."""
+    time.sleep(0.25)
+    return standin_scenarios(design, indices, seed)
+
+
+MC = MonteCarlo(standin_scenarios, standin_violations, metrics_from=2.0)
+DESIGN = rbf.PAPER_GAINS  # the stand-in's "design" is a set of gains
+
+
+def _direct(runs, seed):
+    scs = standin_scenarios(DESIGN, range(runs), seed)
+    return rbf.simulate_metrics(scs, metrics_from=2.0)
+
+
+def test_upper_bound_is_clopper_pearson():
+    # k = 0: the closed form, close to the rule of three (-ln 0.05 = 2.996) for large N
+    assert rbf.violation_upper_bound(0, 1_000_000) == pytest.approx(2.995732e-6, rel=1e-5)
+    # k > 0: the bound p is where seeing <= k violations has probability 5 % (binomial CDF)
+    for k, n in ((1, 100), (3, 1000), (40, 5000)):
+        p = rbf.violation_upper_bound(k, n)
+        assert stats.binom.cdf(k, n, p) == pytest.approx(0.05, abs=1e-9)
+    with pytest.raises(ValueError, match="violations"):
+        rbf.violation_upper_bound(5, 4)
+    with pytest.raises(ValueError, match="runs"):
+        rbf.violation_upper_bound(0, 0)
+
+
+def test_campaign_counts_the_runs_of_a_direct_batch(tmp_path):
+    res = rbf.campaign(DESIGN, runs=20, chunk=6, seed=3, monte_carlo=MC)
+    direct = _direct(20, 3)
+    expected = direct.distance_max > THRESHOLD
+    assert 0 < expected.sum() < 20  # the threshold separates the draws: a count that can fail
+    np.testing.assert_array_equal(res.violated, expected)
+    assert res.violations == int(expected.sum()) and res.runs == 20 and res.chunks == 4
+    assert res.violation_probability_upper == rbf.violation_upper_bound(res.violations, 20)
+    # the compiled kernel against the VM, on the metric that decides
+    vm = rbf.simulate_metrics(standin_scenarios(DESIGN, range(20), 3), metrics_from=2.0,
+                              compile=False)
+    np.testing.assert_allclose(res.distance_max, vm.distance_max, rtol=0, atol=1e-10)
+    d = res.to_dict()
+    assert {"runs", "violations", "violation_probability_upper"} <= set(d)
+
+
+def test_campaign_resumes_and_refuses_another_campaign(tmp_path):
+    out = tmp_path / "c"
+    first = rbf.campaign(DESIGN, runs=14, chunk=5, seed=1, out=out, monte_carlo=MC)
+    files = sorted(p.name for p in out.glob("chunk_*.npz"))
+    assert files == ["chunk_00000.npz", "chunk_00001.npz", "chunk_00002.npz"]
+    (out / "chunk_00001.npz").unlink()
+    again = rbf.campaign(DESIGN, runs=14, chunk=5, seed=1, out=out, monte_carlo=MC)
+    assert again.chunks_resumed == 2
+    np.testing.assert_array_equal(again.violated, first.violated)
+    np.testing.assert_array_equal(again.distance_max, first.distance_max)
+    assert not list(out.glob("*.part"))
+    with pytest.raises(ValueError, match="another campaign.*seed"):
+        rbf.campaign(DESIGN, runs=14, chunk=5, seed=2, out=out, monte_carlo=MC)
+
+
+@pytest.mark.parametrize("kw, name", [({"runs": 0}, "runs"), ({"runs": 5, "chunk": 0}, "chunk"),
+                                      ({"runs": 5, "seed": -1}, "seed")])
+def test_bad_campaign_parameters(kw, name):
+    with pytest.raises(ValueError, match=name):
+        rbf.campaign(DESIGN, monte_carlo=MC, **kw)
+
+
+# --- Dask ---------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("distributed", reason="the [distributed] extra is not "
+                                                            "installed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cl, \
+            distributed.Client(cl, set_as_default=False) as client:
+        yield cl, client
+
+
+def test_campaign_on_a_cluster_is_the_same_bit_for_bit(cluster):
+    _, client = cluster
+    # the workers import this package (not another checkout of it)
+    assert set(client.run(lambda: rbf.__file__).values()) == {rbf.__file__}
+    here = rbf.campaign(DESIGN, runs=24, chunk=6, seed=5, monte_carlo=MC)
+    there = rbf.campaign(DESIGN, runs=24, chunk=6, seed=5, monte_carlo=MC, client=client)
+    np.testing.assert_array_equal(there.violated, here.violated)
+    np.testing.assert_array_equal(there.distance_max, here.distance_max)
+    # simulate_metrics and simulate_batch with a client: the same numbers as in-process
+    scs = standin_scenarios(DESIGN, range(10), 0)
+    a = rbf.simulate_metrics(scs, metrics_from=2.0)
+    b = rbf.simulate_metrics(scs, metrics_from=2.0, client=client, chunk=3)
+    np.testing.assert_array_equal(a.iae, b.iae)
+    np.testing.assert_array_equal(a.final_state, b.final_state)
+    la = rbf.simulate_batch(scs[:4], lean=True, compile=True)
+    lb = rbf.simulate_batch(scs[:4], lean=True, compile=True, client=client, chunk=3)
+    np.testing.assert_array_equal(la.distance, lb.distance)
+
+
+def test_campaign_survives_a_killed_worker(cluster, tmp_path):
+    cl, client = cluster
+    out = tmp_path / "killed"
+    pids = list(client.run(os.getpid).values())
+    done_at_kill = []
+
+    def kill_after_first_chunk():
+        t_end = time.monotonic() + 60
+        while time.monotonic() < t_end and not list(out.glob("chunk_*.npz")):
+            time.sleep(0.02)
+        os.kill(pids[0], signal.SIGKILL)  # a worker this test's cluster started
+        done_at_kill.append(len(list(out.glob("chunk_*.npz"))))
+
+    killer = threading.Thread(target=kill_after_first_chunk)
+    killer.start()
+    slow = MC._replace(scenarios=slow_standin_scenarios)
+    res = rbf.campaign(DESIGN, runs=48, chunk=4, seed=9, out=out, monte_carlo=slow,
+                       client=client)
+    killer.join()
+    assert done_at_kill and done_at_kill[0] < 12  # killed mid-campaign
+    assert res.chunks == 12 and res.runs == 48
+    assert len(list(out.glob("chunk_*.npz"))) == 12
+    here = rbf.campaign(DESIGN, runs=48, chunk=4, seed=9, monte_carlo=MC)
+    np.testing.assert_array_equal(res.violated, here.violated)
+    np.testing.assert_array_equal(res.distance_max, here.distance_max)
+    client.wait_for_workers(2, timeout=60)  # the nanny restarts the killed worker
