@@ -74,7 +74,9 @@ def default_monte_carlo() -> MonteCarlo:
     NotImplementedError
         When this version's :mod:`rbfanalysis.validate` does not provide them.
     """
-    from . import validate
+    import importlib
+    # the module (``rbfanalysis.validate`` as an attribute of the package is the function)
+    validate = importlib.import_module(f"{__package__}.validate")
     draw = getattr(validate, "monte_carlo_scenarios", None)
     judge = getattr(validate, "violations", None)
     if draw is None or judge is None:
@@ -165,13 +167,25 @@ def _as_design(design):
     return design
 
 
+def _design_text(design) -> str:
+    """What of a design decides the runs: its spec, its gains and (where it has one) its
+    scenario, as reprs (frozen dataclasses print every field, floats exactly); not the solver's
+    statistics, which differ between two syntheses of the same design."""
+    if hasattr(design, "gains"):
+        parts = [repr(getattr(design, "spec", None)), repr(design.gains)]
+        if callable(getattr(design, "scenario", None)):
+            parts.append(repr(design.scenario()))
+        return "\n".join(parts)
+    return repr(design)
+
+
 def _token(design, mc: MonteCarlo, runs, chunk, seed) -> dict:
-    """The campaign's parameters as written to its manifest (the design by a hash of its
-    repr: frozen dataclasses print every field, floats exactly)."""
+    """The campaign's parameters as written to its manifest (the design by a hash)."""
     name = (lambda f: f"{getattr(f, '__module__', '?')}.{getattr(f, '__qualname__', repr(f))}")
     return {"runs": runs, "chunk": chunk, "seed": seed, "metrics_from": mc.metrics_from,
             "scenarios": name(mc.scenarios), "violations": name(mc.violations),
-            "design": hashlib.sha256(repr(design).encode()).hexdigest()[:32], "format": 1}
+            "design": hashlib.sha256(_design_text(design).encode()).hexdigest()[:32],
+            "format": 1}
 
 
 def _chunk_task(task) -> dict:

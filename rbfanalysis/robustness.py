@@ -17,6 +17,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ._distributed import map_chunks
 from .disturbances import Disturbances, Payload
 from ._cascade import (
     STABILITY_TOL, evaluate, fixed_points, functions, is_stable, jacobians, loop_params,
@@ -68,11 +69,45 @@ class UncertaintyResult:
                 "all_stable": bool(np.all(self.spectral_radius < 1 - STABILITY_TOL))}
 
 
+def _radii(task) -> np.ndarray:
+    """Spectral radii of a batch of loops at their fixed points, NaN where none was found (one
+    chunk of a sweep: runs here or on a Dask worker)."""
+    op, params, n = task
+    z, ok = fixed_points(op, params, n)
+    rho = spectral_radius(jacobians(op, z, params)[0])
+    rho[~ok] = np.nan
+    return rho
+
+
+def _radii_chunked(op, params: dict, n: int, client, chunk: int | None) -> np.ndarray:
+    """:func:`_radii` over the n loops of ``params``, in chunks of ``chunk`` loops (on a Dask
+    cluster when ``client``). Newton's method iterates a batch until all of it has converged,
+    so the last bits of a radius depend on its chunk: the same ``chunk`` gives the same bits,
+    in-process or on any cluster."""
+    if chunk is None:
+        if client is None:
+            return _radii((op, params, n))
+        chunk = 2500
+    chunk = max(1, int(chunk))
+    tasks = []
+    for a in range(0, n, chunk):
+        b = min(n, a + chunk)
+        sub = {k: (v[a:b] if np.ndim(v) and np.shape(v)[0] == n else v)
+               for k, v in params.items()}
+        tasks.append((op, sub, b - a))
+    return np.concatenate(map_chunks(_radii, tasks, client=client, name="rbf-radii"))
+
+
 def uncertainty_sweep(op: OperatingPoint, masses=(0.0, 3.0, 6.0, 9.0, 12.0),
                       rel_error: float | tuple = 0.1, n_random: int = 200, seed: int = 0,
-                      payload: Payload | None = None) -> UncertaintyResult:
+                      payload: Payload | None = None, client=None,
+                      chunk: int | None = None) -> UncertaintyResult:
     """The spectral radius over payload masses x (vertices, centre and seeded random points of the
     box ``|param_error_i| <= rel_error_i``); worst case and where it occurs.
+
+    ``client`` (a ``distributed.Client`` or a scheduler address) spreads the samples over a Dask
+    cluster in chunks of ``chunk`` (default 2,500); in-process with the same ``chunk`` gives the
+    same bits (default: one batch).
 
     Examples
     --------
@@ -99,9 +134,7 @@ def uncertainty_sweep(op: OperatingPoint, masses=(0.0, 3.0, 6.0, 9.0, 12.0),
     theta = np.repeat(base, box.shape[0], axis=0) * (1.0 + errs)
     over = {f"theta{i + 1}": theta[:, i] for i in range(6)}
     params = loop_params(op.replace(disturbances=Disturbances()), **over)
-    z, ok = fixed_points(op, params, mm.size)
-    rho = spectral_radius(jacobians(op, z, params)[0])
-    rho[~ok] = np.nan
+    rho = _radii_chunked(op, params, mm.size, client, chunk)
     worst = int(np.nanargmax(np.where(np.isnan(rho), np.inf, rho)))
     return UncertaintyResult(op=op, payload=payload, masses=mm, param_errors=errs,
                              spectral_radius=rho, worst_index=worst)
@@ -178,9 +211,13 @@ def _certified(grid: dict, gains: Gains, tanh_sign: int) -> tuple[np.ndarray, np
 
 def stability_map(op: OperatingPoint, x_name: str = "k_x", y_name: str = "k_v",
                   x_values=None, y_values=None, n: int = 50,
-                  coupled: bool = True) -> StabilityMap:
+                  coupled: bool = True, client=None, chunk: int | None = None) -> StabilityMap:
     """The spectral radius of the cascade over a grid of two gains (batched fixed points and
     eigenvalues), with the regions the Lyapunov conditions certify.
+
+    ``client`` (a ``distributed.Client`` or a scheduler address) spreads the grid over a Dask
+    cluster in chunks of ``chunk`` points (default 2,500); in-process with the same ``chunk``
+    gives the same bits (default: one batch).
 
     The grid may leave the range that :class:`~rbfanalysis.Gains` accepts (default: (0, 1.6)),
     so that the boundary of the true stability region shows.
@@ -202,9 +239,7 @@ def stability_map(op: OperatingPoint, x_name: str = "k_x", y_name: str = "k_v",
     X, Y = np.meshgrid(xs, ys)
     grid = _gain_grid(op, {x_name: X.ravel(), y_name: Y.ravel()}, coupled)
     params = loop_params(op, **grid)
-    z, ok = fixed_points(op, params, X.size)
-    rho = spectral_radius(jacobians(op, z, params)[0])
-    rho[~ok] = np.nan
+    rho = _radii_chunked(op, params, X.size, client, chunk)
     paper, derived = _certified(grid, op.gains, op.tanh_sign)
     shape = X.shape
     return StabilityMap(op=op, x_name=x_name, y_name=y_name, x_values=xs, y_values=ys,

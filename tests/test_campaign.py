@@ -33,7 +33,7 @@ def standin_scenarios(design, indices, seed):
                        payload=rbf.Payload(mass=float(rng.uniform(0.0, 12.0)), offset=0.05),
                        param_error=tuple(rng.uniform(-0.3, 0.3, 6)))
         out.append(BASE.replace(disturbances=dist, seed=int(rng.integers(2**31)),
-                                gains=design))
+                                gains=getattr(design, "gains", design)))
     return out
 
 
@@ -165,3 +165,55 @@ def test_campaign_survives_a_killed_worker(cluster, tmp_path):
     np.testing.assert_array_equal(res.violated, here.violated)
     np.testing.assert_array_equal(res.distance_max, here.distance_max)
     client.wait_for_workers(2, timeout=60)  # the nanny restarts the killed worker
+
+
+def test_stability_map_and_sweep_on_a_cluster(cluster):
+    _, client = cluster
+    op = rbf.OperatingPoint()
+    whole = rbf.stability_map(op, n=6)
+    here = rbf.stability_map(op, n=6, chunk=10)
+    there = rbf.stability_map(op, n=6, client=client, chunk=10)
+    np.testing.assert_array_equal(there.spectral_radius, here.spectral_radius)
+    # Newton's method iterates a chunk until all of it converged: chunks change last bits only
+    np.testing.assert_allclose(here.spectral_radius, whole.spectral_radius, rtol=1e-12)
+    sweep_here = rbf.uncertainty_sweep(op, masses=(0.0, 6.0), n_random=4, chunk=30)
+    sweep_there = rbf.uncertainty_sweep(op, masses=(0.0, 6.0), n_random=4, chunk=30,
+                                        client=client)
+    np.testing.assert_array_equal(sweep_there.spectral_radius, sweep_here.spectral_radius)
+    assert sweep_there.worst == sweep_here.worst
+
+
+def test_command_line_campaign_resumes(tmp_path, monkeypatch, capsys):
+    import importlib
+    import json
+
+    from rbfanalysis.cli import main
+    # the stand-in Monte Carlo in place of validate's (restored after the test)
+    validate = importlib.import_module("rbfanalysis.validate")
+    monkeypatch.setattr(validate, "monte_carlo_scenarios", standin_scenarios, raising=False)
+    monkeypatch.setattr(validate, "violations", standin_violations, raising=False)
+    monkeypatch.setattr(validate, "SETTLE_TIME", 2.0)
+    out = tmp_path / "cli"
+    args = ["campaign", "--runs", "12", "--chunk", "5", "--seed", "4", "--out", str(out),
+            "--json"]
+    status = main(args)
+    first = json.loads(capsys.readouterr().out)
+    assert status == (0 if first["violations"] == 0 else 1)
+    assert first["runs"] == 12 and first["chunks"] == 3 and first["chunks_resumed"] == 0
+    assert first["violation_probability_upper"] == rbf.violation_upper_bound(
+        first["violations"], 12)
+    assert (out / "campaign.json").exists() and (out / "manifest.json").exists()
+    main(args)
+    again = json.loads(capsys.readouterr().out)
+    assert again["chunks_resumed"] == 3 and again["violations"] == first["violations"]
+    assert main(["campaign", "--runs", "12", "--chunk", "5", "--seed", "5", "--out", str(out),
+                 "--json"]) == 2
+    assert "another campaign" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("extra", [["--runs", "0"], ["--chunk", "0"], ["--workers", "0"],
+                                   ["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"]])
+def test_command_line_bad_input(extra, capsys):
+    from rbfanalysis.cli import main
+    assert main(["campaign", "--json", *extra]) == 2
+    assert capsys.readouterr().out == ""

@@ -39,11 +39,17 @@ def run(args) -> int:
         raise BadInput(f"--chunk must be >= 1; got {args.chunk}")
     if args.seed < 0:
         raise BadInput(f"--seed must be >= 0; got {args.seed}")
+    if args.workers is not None and args.workers < 1:
+        raise BadInput(f"--workers must be >= 1; got {args.workers}")
     spec = load_spec(args.spec) if args.spec is not None else DEFAULT_SPEC
     out = out_dir(args)
-    with _client(args) as client:
-        result = campaign(spec, args.runs, chunk=args.chunk, seed=args.seed, out=out,
-                          client=client, progress=not args.json)
+    client_context = _client(args)
+    with client_context as client:
+        try:
+            result = campaign(spec, args.runs, chunk=args.chunk, seed=args.seed, out=out,
+                              client=client, progress=not args.json)
+        except NotImplementedError as exc:
+            raise BadInput(str(exc)) from None
     payload = result.to_dict()
     payload["spec"] = args.spec
     if out is not None:
