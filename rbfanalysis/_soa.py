@@ -397,11 +397,22 @@ def run_batch(kernel: SoAKernel, scenarios, acc_start: int = 0, n_threads: int =
     C = np.empty((kernel.n_carry, B))
     Y = np.empty((kernel.n_outputs, B, N)) if kernel.n_outputs else None
 
+    local = threading.local()
+
+    def buffer(name, shape):
+        # one input buffer per thread, reused chunk after chunk: a fresh 20 MB array would
+        # cost its page faults every time
+        buf = getattr(local, name, None)
+        if buf is None or buf.shape != shape:
+            buf = np.empty(shape)
+            setattr(local, name, buf)
+        return buf
+
     def work(b0):
         part = scenarios[b0:b0 + chunk]
         b = len(part)
         width = -(-b // W) * W
-        U = np.empty((INPUTS.size, width, N))
+        U = buffer("u", (INPUTS.size, width, N))
         batch_inputs(part, out=U)
         U[:, b:] = U[:, :1]
         P = _padded(batch_parameters(part, acc_start), width)

@@ -190,12 +190,13 @@ def _token(design, mc: MonteCarlo, runs, chunk, seed) -> dict:
 
 def _chunk_task(task) -> dict:
     """Run one chunk (on a worker or here): its scenarios, metrics and violations."""
-    design, mc, start, stop, seed, cache_dir = task
+    design, mc, start, stop, seed, n_threads, cache_dir = task
     scenarios = mc.scenarios(design, range(start, stop), seed)
     if len(scenarios) != stop - start:
         raise RuntimeError(f"monte carlo gave {len(scenarios)} scenarios for "
                            f"{stop - start} indices")
-    metrics = simulate_metrics(scenarios, mc.metrics_from, n_threads=1, cache_dir=cache_dir)
+    metrics = simulate_metrics(scenarios, mc.metrics_from, n_threads=n_threads,
+                               cache_dir=cache_dir)
     violated = np.asarray(mc.violations(design, metrics), dtype=bool)
     if violated.shape != (stop - start,):
         raise RuntimeError(f"violations gave shape {violated.shape} for {stop - start} runs")
@@ -254,7 +255,7 @@ def _open_out(out, token: dict) -> Path | None:
 
 def campaign(design, runs: int, chunk: int = 1000, seed: int = 0, out=None, client=None,
              progress: bool = False, monte_carlo: MonteCarlo | None = None,
-             cache_dir=None) -> CampaignResult:
+             n_threads: int = 2, cache_dir=None) -> CampaignResult:
     """Run a Monte Carlo campaign of a design and bound its violation probability.
 
     Parameters
@@ -275,6 +276,8 @@ def campaign(design, runs: int, chunk: int = 1000, seed: int = 0, out=None, clie
         A progress bar on stderr (when it is a terminal).
     monte_carlo : MonteCarlo, optional
         What is drawn and judged (default :func:`default_monte_carlo`).
+    n_threads : int
+        Threads per chunk in-process (on a cluster each worker runs one chunk per thread).
     cache_dir : path, optional
         Where the compiled kernel is kept (on each worker's machine).
 
@@ -314,7 +317,8 @@ def campaign(design, runs: int, chunk: int = 1000, seed: int = 0, out=None, clie
         if folder is not None:
             _write_npz(folder / f"chunk_{i:05d}.npz", result)
 
-    tasks = [(design, mc, *bounds[i], seed, cache_dir) for i in todo]
+    threads = max(1, int(n_threads)) if client is None else 1
+    tasks = [(design, mc, *bounds[i], seed, threads, cache_dir) for i in todo]
     map_chunks(_chunk_task, tasks, client=client, progress=progress,
                name=f"rbf-campaign-{token['design'][:12]}-{seed}-{chunk}", on_result=store)
     violated = np.concatenate([p["violated"] for p in parts])

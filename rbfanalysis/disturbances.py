@@ -263,6 +263,8 @@ class Disturbances:
                 z = rng.standard_normal((n_steps, active.size))
                 if math.isfinite(bound):
                     np.clip(z, -bound, bound, out=z)
-                z *= std[active]
-                out[active] = z.T
+                if active.size == std.size:  # scaled and transposed in one pass
+                    np.multiply(z.T, std[:, None], out=out)
+                else:
+                    out[active] = z.T * std[active][:, None]
         return noise.T, slip.T

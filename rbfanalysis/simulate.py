@@ -46,6 +46,9 @@ __all__ = [
     "simulate_metrics",
 ]
 
+TIME_CHUNK = 2500
+"""Samples per CasADi call of a single run (:func:`simulate`): memory per window, not per run."""
+
 WINDOW_TOL = 1e-9
 """Tolerance, s, of a statistics window's ends against the sample times."""
 
@@ -255,9 +258,18 @@ def simulate(scenario: Scenario, backend: str = "casadi") -> SimulationResult:
     st = scenario.structure
     U, p, c0 = scenario.inputs(), scenario.parameters(), scenario.initial_carry()
     if backend == "casadi":
-        F = _compiled.run_function(st, scenario.n_steps, "full")
-        C, Y = F(c0, U.T, p)
-        return _result(scenario, np.asarray(Y).T, np.asarray(C)[:, 0])
+        # in windows of TIME_CHUNK samples: the fold's work memory grows with its length (it
+        # keeps every carry), the window's does not; the same steps in the same order
+        N = scenario.n_steps
+        Y = np.empty((N, OUTPUTS.size))
+        carry = c0
+        for k0 in range(0, N, TIME_CHUNK):
+            k1 = min(N, k0 + TIME_CHUNK)
+            F = _compiled.run_function(st, k1 - k0, "full")
+            C, Yk = F(carry, U[k0:k1].T, p)
+            carry = np.asarray(C)[:, 0]
+            Y[k0:k1] = np.asarray(Yk).T
+        return _result(scenario, Y, carry)
     carry, p_list, rows = list(c0), list(p), []
     with np.errstate(all="ignore"):
         for u in U:

@@ -1,0 +1,171 @@
+"""Benchmark: the batch kernel against its limit, threads and workers, and a large campaign.
+
+Prints, on the paper's experiment (2,500 samples, every disturbance on):
+
+(a) the operations of one closed-loop step (the CasADi step Function's instruction list) and the
+    kernel alone on inputs built beforehand (the limit of this step on this machine: what a batch
+    would cost if inputs, parameters and carries were free), per scenario-step;
+(b) scenario-steps per second of ``simulate_metrics`` (inputs drawn, kernel, metrics) for 1,000
+    and 100,000 runs: in-process with 1 and 2 threads and on a LocalCluster of 2 worker
+    processes; the ratio to the limit, the speed-up from 1 to 2 workers, the CasADi VM's
+    ``map`` for comparison (1,000 runs);
+(c) the python-control build of one run (benchmarks/bench_simulate.py) against the 1,000-run
+    compiled batch (``simulate_batch(lean=True, compile=True)``);
+(d) a campaign of 100,000 runs of 150 s (payload and theta draws; a stand-in Monte Carlo: the
+    package's own is validate's) on the local cluster of 2 workers, with the peak resident
+    memory of the process tree (this process and the workers, sampled with psutil every 0.2 s).
+
+Times are wall-clock on a shared machine; every ratio is of two numbers measured in this run.
+Run on demand: ``python benchmarks/bench_campaign.py [--large 100000] [--campaign 100000]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import threading
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+import rbfanalysis as rbf
+from rbfanalysis import _soa
+from rbfanalysis.campaign import MonteCarlo
+
+HERE = Path(__file__).parent
+
+
+def mc_scenarios(design, indices, seed):
+    """Stand-in Monte Carlo: payload 0-12 kg and theta errors of 10 % on the paper's set-up."""
+    base = rbf.paper_scenario(duration=150.0, gains=design)
+    out = []
+    for i in indices:
+        rng = np.random.default_rng([seed, i])
+        dist = replace(base.disturbances,
+                       payload=rbf.Payload(mass=float(rng.uniform(0, 12)), offset=0.05),
+                       param_error=tuple(rng.uniform(-0.1, 0.1, 6)))
+        out.append(base.replace(disturbances=dist, seed=int(rng.integers(2**31))))
+    return out
+
+
+def mc_violations(design, metrics):
+    """A violation: the distance error after the transient above 5 cm."""
+    return metrics.distance_max > 0.05
+
+
+def timed(fn, *args, **kw):
+    t0 = time.perf_counter()
+    out = fn(*args, **kw)
+    return time.perf_counter() - t0, out
+
+
+class PeakMemory:
+    """Peak of the summed resident memory of this process and its children (psutil)."""
+
+    def __init__(self):
+        import psutil
+        self._proc, self.peak, self._stop = psutil.Process(), 0, threading.Event()
+        self._thread = threading.Thread(target=self._watch, daemon=True)
+
+    def _watch(self):
+        import psutil
+        while not self._stop.is_set():
+            total = 0
+            for p in [self._proc] + self._proc.children(recursive=True):
+                try:
+                    total += p.memory_info().rss
+                except psutil.Error:
+                    pass
+            self.peak = max(self.peak, total)
+            self._stop.wait(0.2)
+
+    def __enter__(self):
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join()
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--large", type=int, default=100_000, help="runs of the large batch")
+    ap.add_argument("--campaign", type=int, default=100_000, help="runs of the campaign")
+    ap.add_argument("--skip-python-control", action="store_true")
+    args = ap.parse_args(argv)
+
+    sc = rbf.paper_scenario()
+    st, N = sc.structure, sc.n_steps
+    rbf.simulate_metrics([sc], compile=True)          # build (or load) the kernel
+    kernel = _soa.soa_kernel(st, "metrics")
+
+    # (a) operations and the kernel alone
+    ops = _soa.operation_count(st)
+    B = 1000
+    batch = [sc.replace(seed=i) for i in range(B)]
+    U = rbf.batch_inputs(batch)
+    P = np.ascontiguousarray(rbf.batch_parameters(batch))
+    C0 = np.ascontiguousarray(rbf.batch_initial_carries(batch))
+    t_kernel = min(timed(kernel.run, C0.copy(), U, P)[0] for _ in range(2))
+    limit = t_kernel / (B * N)
+    del U
+    print(f"(a) one step: {ops['instructions']} instructions, {ops['arithmetic']} arithmetic "
+          f"({ops['transcendental']} sin/cos/exp/tanh, {ops['sqrt']} sqrt, "
+          f"{ops['by_op'].get('div', 0)} div), {ops['loads']} loads, {ops['stores']} stores")
+    print(f"    kernel alone ({kernel.isa}, {kernel.lanes} lanes, libmvec): "
+          f"{limit * 1e9:.0f} ns per scenario-step, one core "
+          f"({limit * 1e9 / ops['arithmetic'] * kernel.lanes:.2f} ns per vector operation)")
+
+    # (b) simulate_metrics: in-process 1 and 2 threads, LocalCluster of 2 workers
+    from rbfanalysis._distributed import local_client
+    rows = {}
+    t_vm, _ = timed(rbf.simulate_metrics, batch, compile=False, n_threads=1)
+    with local_client(2) as client:
+        rbf.simulate_metrics(batch[:16], client=client, chunk=8)   # workers build the kernel
+        for runs in (B, args.large):
+            scs = batch if runs == B else [sc.replace(seed=i) for i in range(runs)]
+            for label, kw in (("1 thread", {"n_threads": 1}), ("2 threads", {"n_threads": 2}),
+                              ("cluster, 2 workers", {"client": client, "chunk": 500})):
+                t, _ = timed(rbf.simulate_metrics, scs, **kw)
+                rows[runs, label] = t
+                per = t / (runs * N)
+                cores = 1 if label == "1 thread" else 2
+                print(f"(b) {runs:>7} runs, {label:18s}: {runs * N / t:10.3e} scenario-steps/s, "
+                      f"{per * 1e9:6.0f} ns per scenario-step ({per * cores * 1e9:.0f} per "
+                      f"core), {per / limit:.2f} x the kernel alone")
+            print(f"    {runs} runs: 2 threads / 1 thread = "
+                  f"{rows[runs, '1 thread'] / rows[runs, '2 threads']:.2f}, 2 workers / 1 "
+                  f"thread = {rows[runs, '1 thread'] / rows[runs, 'cluster, 2 workers']:.2f}")
+        print(f"    CasADi VM map, {B} runs, 1 thread: {t_vm / (B * N) * 1e9:.0f} ns per "
+              f"scenario-step ({t_vm / rows[B, '1 thread']:.1f} x the compiled batch)")
+
+        # (d) the campaign on the cluster
+        mc = MonteCarlo(mc_scenarios, mc_violations, metrics_from=20.0)
+        with PeakMemory() as mem:
+            t_c, res = timed(rbf.campaign, rbf.PAPER_GAINS, args.campaign, chunk=1000,
+                             client=client, monte_carlo=mc)
+        print(f"(d) campaign of {res.runs} runs of 150 s on 2 workers: {t_c:.1f} s "
+              f"({res.runs * 1500 / t_c:.3e} scenario-steps/s), {res.violations} violations, "
+              f"bound {res.violation_probability_upper:.3g}; peak memory of the process tree "
+              f"{mem.peak / 2**30:.2f} GB (target < 2)")
+
+    # (c) python-control against the 1,000-run batch
+    if not args.skip_python_control:
+        spec = importlib.util.spec_from_file_location("bench_simulate", HERE / "bench_simulate.py")
+        bench = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(bench)
+        import control as ct
+        loop, x0 = bench.python_control_loop(sc)
+        t = np.arange(N) * sc.robot.T0
+        t_pc, _ = timed(ct.input_output_response, loop, t, sc.inputs().T, x0)
+        t_b, _ = timed(rbf.simulate_batch, batch, lean=True, compile=True)
+        print(f"(c) python-control, one run: {t_pc:.2f} s; the 1,000-run compiled batch "
+              f"(lean): {t_b:.2f} s; ratio {t_pc / t_b:.2f} (target >= 3)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
