@@ -119,28 +119,35 @@ def main(argv=None):
           f"{limit * 1e9:.0f} ns per scenario-step, one core "
           f"({limit * 1e9 / ops['arithmetic'] * kernel.lanes:.2f} ns per vector operation)")
 
-    # (b) simulate_metrics: in-process 1 and 2 threads, LocalCluster of 2 workers
+    # (b) simulate_metrics: in-process 1 and 2 threads, then a LocalCluster of 2 workers (started
+    # after the in-process runs, so that its idle processes do not share their cores)
     from rbfanalysis._distributed import local_client
     rows = {}
+    sizes = {B: batch, args.large: [sc.replace(seed=i) for i in range(args.large)]}
+
+    def report(runs, label, t):
+        rows[runs, label] = t
+        per = t / (runs * N)
+        cores = 1 if label == "1 thread" else 2
+        print(f"(b) {runs:>7} runs, {label:18s}: {runs * N / t:10.3e} scenario-steps/s, "
+              f"{per * 1e9:6.0f} ns per scenario-step ({per * cores * 1e9:.0f} per core), "
+              f"{per / limit:.2f} x the kernel alone", flush=True)
+
+    for runs, scs in sizes.items():
+        for label, threads in (("1 thread", 1), ("2 threads", 2)):
+            report(runs, label, timed(rbf.simulate_metrics, scs, n_threads=threads)[0])
     t_vm, _ = timed(rbf.simulate_metrics, batch, compile=False, n_threads=1)
+    print(f"    CasADi VM map, {B} runs, 1 thread: {t_vm / (B * N) * 1e9:.0f} ns per "
+          f"scenario-step ({t_vm / rows[B, '1 thread']:.1f} x the compiled batch)")
     with local_client(2) as client:
         rbf.simulate_metrics(batch[:16], client=client, chunk=8)   # workers build the kernel
-        for runs in (B, args.large):
-            scs = batch if runs == B else [sc.replace(seed=i) for i in range(runs)]
-            for label, kw in (("1 thread", {"n_threads": 1}), ("2 threads", {"n_threads": 2}),
-                              ("cluster, 2 workers", {"client": client, "chunk": 500})):
-                t, _ = timed(rbf.simulate_metrics, scs, **kw)
-                rows[runs, label] = t
-                per = t / (runs * N)
-                cores = 1 if label == "1 thread" else 2
-                print(f"(b) {runs:>7} runs, {label:18s}: {runs * N / t:10.3e} scenario-steps/s, "
-                      f"{per * 1e9:6.0f} ns per scenario-step ({per * cores * 1e9:.0f} per "
-                      f"core), {per / limit:.2f} x the kernel alone")
+        for runs, scs in sizes.items():
+            report(runs, "cluster, 2 workers",
+                   timed(rbf.simulate_metrics, scs, client=client, chunk=500)[0])
             print(f"    {runs} runs: 2 threads / 1 thread = "
                   f"{rows[runs, '1 thread'] / rows[runs, '2 threads']:.2f}, 2 workers / 1 "
                   f"thread = {rows[runs, '1 thread'] / rows[runs, 'cluster, 2 workers']:.2f}")
-        print(f"    CasADi VM map, {B} runs, 1 thread: {t_vm / (B * N) * 1e9:.0f} ns per "
-              f"scenario-step ({t_vm / rows[B, '1 thread']:.1f} x the compiled batch)")
+        del sizes
 
         # (d) the campaign on the cluster
         mc = MonteCarlo(mc_scenarios, mc_violations, metrics_from=20.0)

@@ -58,7 +58,7 @@ def local_client(n_workers: int, threads_per_worker: int = 1):
     distributed = require_distributed()
     with distributed.LocalCluster(n_workers=int(n_workers),
                                   threads_per_worker=int(threads_per_worker), processes=True,
-                                  dashboard_address=None) as cluster, \
+                                  dashboard_address=":0") as cluster, \
             distributed.Client(cluster, set_as_default=False) as client:
         yield client
 

@@ -361,7 +361,7 @@ def soa_kernel(st: Structure, outputs: str = "metrics", vector_math: bool = True
 
 CHUNK_LANES = 64
 """Scenarios per unit of work of :func:`run_batch`: a thread builds their inputs (``(14, 64, N)``,
-1.3 MB per 1,000 samples) and runs them, so memory grows with the threads and this chunk, not
+7 MB per 1,000 samples) and runs them, so memory grows with the threads and this chunk, not
 with the batch."""
 
 

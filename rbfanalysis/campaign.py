@@ -32,7 +32,7 @@ import numpy as np
 
 from ._checks import integer, nonnegative
 from ._distributed import map_chunks
-from .simulate import BatchMetrics, simulate_metrics
+from .simulate import simulate_metrics
 
 __all__ = ["MonteCarlo", "CampaignResult", "violation_upper_bound", "default_monte_carlo",
            "campaign"]

@@ -3,8 +3,10 @@
 The loop per sample is :func:`rbfanalysis._loop.loop_step` (Fig. 2 of the paper: measure, the
 controller stack of :mod:`rbfanalysis.controllers`, saturation, command delay, the plant of
 :mod:`rbfanalysis.plant` with the disturbances of :mod:`rbfanalysis.disturbances`). It is traced
-once into a ``casadi.Function``; a run is its ``fold`` over the samples, a batch a ``map`` of that
-over scenarios, in CasADi's virtual machine or compiled to C (:mod:`rbfanalysis._compiled`).
+once into a ``casadi.Function``; a run is its ``fold`` over the samples (in windows of
+:data:`TIME_CHUNK`), a batch a ``map`` of that over scenarios in CasADi's virtual machine, or the
+batch kernel compiled from the step's instruction list (:mod:`rbfanalysis._soa`), in-process or
+on a Dask cluster in chunks (:mod:`rbfanalysis._batch`).
 ``backend="numpy"`` runs the same step in a Python loop on floats (the reference for the tests).
 The scenario and its TOML form are in :mod:`rbfanalysis.scenario`.
 
@@ -19,20 +21,16 @@ A run that diverges (a non-finite value, or a state beyond :data:`STATE_BOUND`) 
 
 from __future__ import annotations
 
-import warnings
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
-from . import _compiled, _soa
-from ._checks import integer
-from ._compiled import CHUNK, CompileWarning, output_size
-from ._distributed import map_chunks
+from . import _batch, _compiled
+from ._compiled import CompileWarning
 from ._kernels import NUMPY
-from ._layout import ACCUMULATORS, INPUTS, OUTPUTS, carry_layout, controller_state_layout
+from ._layout import ACCUMULATORS, OUTPUTS, carry_layout, controller_state_layout
 from ._loop import STATE_BOUND, loop_step, unpack_controller
-from .scenario import Scenario, batch_inputs
+from .scenario import Scenario
 
 __all__ = [
     "STATE_BOUND",
@@ -329,103 +327,6 @@ def _lean_check(scenario, Y):
                               f"{STATE_BOUND['weights']:g} (seed={scenario.seed})")
 
 
-def _check_batch(scenarios):
-    """The scenarios as a list, checked to share the structure and the number of samples."""
-    scenarios = list(scenarios)
-    if not scenarios:
-        raise ValueError("scenarios must not be empty")
-    for s in scenarios:
-        if not isinstance(s, Scenario):
-            raise ValueError(f"scenarios must be Scenario objects; got {type(s).__name__}")
-    st, N = scenarios[0].structure, scenarios[0].n_steps
-    for j, s in enumerate(scenarios):
-        for name, a, b in zip(st._fields, st, s.structure):
-            if a != b:
-                raise ValueError(f"scenario {j}: {name} differs from scenario 0 ({b!r} vs "
-                                 f"{a!r}); a batch shares the structure")
-        if s.n_steps != N:
-            raise ValueError(f"scenario {j}: duration gives {s.n_steps} samples, scenario 0 "
-                             f"{N}; a batch shares the number of samples")
-    return scenarios, st, N
-
-
-def _kernel(st, outputs, compile, cache_dir):
-    """The batch kernel (:mod:`rbfanalysis._soa`), or None (the VM) with a CompileWarning when
-    it cannot be built."""
-    if not compile:
-        return None
-    try:
-        return _soa.soa_kernel(st, outputs, cache_dir=cache_dir)
-    except (RuntimeError, OSError) as exc:
-        warnings.warn(f"the C library of the batch could not be built ({exc}); running the "
-                      f"batch in the CasADi virtual machine", CompileWarning, stacklevel=3)
-        return None
-
-
-def _batch_inputs(scenarios, n_steps) -> np.ndarray:
-    """The input sequences of a batch side by side, (14, B N)."""
-    return batch_inputs(scenarios).reshape(INPUTS.size, len(scenarios) * n_steps)
-
-
-def _run_vm(st, N, outputs, n_threads, scenarios, acc_start=0):
-    """Final carries (nc, B) and outputs (ny, B, N) of a batch in the CasADi VM, a ``map`` per
-    chunk; the inputs of the next chunk are drawn while CasADi runs the current one (it releases
-    the GIL)."""
-    B = len(scenarios)
-    P = np.column_stack([s.parameters(acc_start) for s in scenarios])
-    C0 = np.column_stack([s.initial_carry() for s in scenarios])
-    ny = output_size(outputs)
-    C, Y = np.empty((B, C0.shape[0])).T, np.empty((B * N, ny)).T
-    with ThreadPoolExecutor(1) as pool:
-        running = None
-        for b0 in range(0, B, CHUNK):
-            b1 = min(B, b0 + CHUNK)
-            F = _compiled.batch_function(st, N, b1 - b0, n_threads, outputs)
-            U = _batch_inputs(scenarios[b0:b1], N)
-            outs = (C[:, b0:b1],) if outputs == "metrics" else (C[:, b0:b1],
-                                                                 Y[:, b0 * N:b1 * N])
-            if running is not None:
-                running.result()
-            running = pool.submit(_compiled.evaluate, F, (C0[:, b0:b1], U, P[:, b0:b1]), outs)
-        running.result()
-    return C, (Y.reshape(ny, B, N) if ny else None)
-
-
-def _run(scenarios, outputs, n_threads, compile, cache_dir, acc_start=0):
-    """Final carries (nc, B) and outputs (ny, B, N) of a batch, in-process: the batch kernel
-    when ``compile`` (and it can be built), else the VM."""
-    scenarios, st, N = _check_batch(scenarios)
-    kernel = _kernel(st, outputs, compile, cache_dir)
-    if kernel is None:
-        return _run_vm(st, N, outputs, n_threads, scenarios, acc_start)
-    return _soa.run_batch(kernel, scenarios, acc_start, n_threads)
-
-
-def _run_chunk(task):
-    """One chunk of a distributed batch (runs on a worker; the kernel is built or loaded once
-    per worker process)."""
-    scenarios, outputs, compile, cache_dir, acc_start = task
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", CompileWarning)  # reported once, on the client
-        return _run(scenarios, outputs, 1, compile, cache_dir, acc_start)
-
-
-def _run_distributed(scenarios, outputs, n_threads, compile, cache_dir, acc_start, client,
-                     chunk):
-    """:func:`_run`, in chunks of ``chunk`` scenarios on a Dask cluster when ``client``."""
-    if client is None:
-        return _run(scenarios, outputs, n_threads, compile, cache_dir, acc_start)
-    chunk = integer("chunk", chunk, 1)
-    if compile:
-        _kernel(scenarios[0].structure, outputs, compile, cache_dir)  # warns here if need be
-    tasks = [(scenarios[b0:b0 + chunk], outputs, compile, cache_dir, acc_start)
-             for b0 in range(0, len(scenarios), chunk)]
-    parts = map_chunks(_run_chunk, tasks, client=client, progress=False, name="rbf-batch")
-    C = np.concatenate([c for c, _ in parts], axis=1)
-    Y = None if parts[0][1] is None else np.concatenate([y for _, y in parts], axis=1)
-    return C, Y
-
-
 def simulate_batch(scenarios, n_threads: int = 2, lean: bool = False, compile: bool = False,
                    cache_dir=None, client=None, chunk: int = 1000):
     """Run many scenarios at once.
@@ -478,9 +379,9 @@ def simulate_batch(scenarios, n_threads: int = 2, lean: bool = False, compile: b
     >>> len(runs)
     2
     """
-    scenarios, st, N = _check_batch(scenarios)
+    scenarios, st, N = _batch.check_batch(scenarios)
     outputs = "lean" if lean else "full"
-    C, Y = _run_distributed(scenarios, outputs, max(1, int(n_threads)), compile, cache_dir, 0,
+    C, Y = _batch.run_distributed(scenarios, outputs, max(1, int(n_threads)), compile, cache_dir, 0,
                             client, chunk)
     if lean:
         for j, s in enumerate(scenarios):
@@ -621,12 +522,12 @@ def simulate_metrics(scenarios, metrics_from: float = 0.0, n_threads: int = 2,
     >>> m.n_runs, m.n_samples, bool(m.diverged.any())
     (2, 30, False)
     """
-    scenarios, st, N = _check_batch(scenarios)
+    scenarios, st, N = _batch.check_batch(scenarios)
     T0 = scenarios[0].robot.T0
     acc_start = int(np.ceil(float(metrics_from) / T0 - WINDOW_TOL)) if metrics_from > 0 else 0
     if not 0 <= acc_start < N:
         raise ValueError(f"metrics_from must be in [0, {N * T0:g}) s (the run's length); "
                          f"got {metrics_from!r}")
-    C, _ = _run_distributed(scenarios, "metrics", max(1, int(n_threads)), compile, cache_dir,
+    C, _ = _batch.run_distributed(scenarios, "metrics", max(1, int(n_threads)), compile, cache_dir,
                             acc_start, client, chunk)
     return BatchMetrics.from_carries(C, st, T0, metrics_from, acc_start)

@@ -115,7 +115,7 @@ def cluster():
     distributed = pytest.importorskip("distributed", reason="the [distributed] extra is not "
                                                             "installed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cl, \
+                                  dashboard_address=":0") as cl, \
             distributed.Client(cl, set_as_default=False) as client:
         yield cl, client
 

@@ -29,8 +29,8 @@ def test_scalar_math_kernel_is_the_vm_bit_for_bit(tmp_path, outputs):
     # the same instructions in the same order, glibc's scalar sin/cos/exp/tanh: equal bits
     k = _soa.soa_kernel(SHORT.structure, outputs, vector_math=False, cache_dir=tmp_path)
     C, Y = _run(k, MIXED, acc_start=50)
-    from rbfanalysis.simulate import _run_vm  # the VM path of the package, as the reference
-    Cv, Yv = _run_vm(SHORT.structure, SHORT.n_steps, outputs, 1, MIXED, 50)
+    from rbfanalysis._batch import run_vm  # the VM path of the package, as the reference
+    Cv, Yv = run_vm(SHORT.structure, SHORT.n_steps, outputs, 1, MIXED, 50)
     np.testing.assert_array_equal(C, Cv)
     if outputs != "metrics":
         np.testing.assert_array_equal(Y, Yv)
@@ -81,8 +81,8 @@ def test_divergence_is_flagged_like_the_vm(tmp_path):
 
 
 def _run_vm_carries(scs):
-    from rbfanalysis.simulate import _run_vm
-    return _run_vm(scs[0].structure, scs[0].n_steps, "metrics", 1, scs)[0]
+    from rbfanalysis._batch import run_vm
+    return run_vm(scs[0].structure, scs[0].n_steps, "metrics", 1, scs)[0]
 
 
 def test_operation_count_is_the_instruction_list():
