@@ -7,9 +7,11 @@ own instruction list of the traced step (:func:`rbfanalysis._compiled.step_funct
 implementation of the loop (1)-(2), (4)-(5), (7), (14)-(17), (19)-(26)): a block of scenarios side
 by side in one vector (structure of arrays: 8 lanes with AVX-512, 4 with AVX2, 2 with SSE2), each
 instruction of the step one vector statement (gcc's vector extensions), the transcendental
-functions from glibc's vector math library (``libmvec``) when ``vector_math``, the carry kept in
-place per lane across the samples of a time window, the inputs streamed from a ``(14, B, n)``
-array, the outputs written to ``(ny, B, n)``.
+functions from glibc's vector math library (``libmvec``) when ``vector_math``. A block's carry
+and parameters are copied into contiguous local vectors while it runs all its samples (in the
+``(nc, B)`` arrays their rows lie B doubles apart and fall into a few cache sets: that conflict
+cost 1.6 times the arithmetic), the inputs are streamed from a ``(14, B, n)`` array and the
+outputs to ``(ny, B, n)`` in tiles of 64 samples.
 
 Arithmetic is instruction for instruction the VM's (the same operations in the same order, no
 FMA contraction, no fast-math; comparisons, selections, fmin and fmax with the VM's values, NaN
@@ -179,12 +181,10 @@ def soa_source(st: Structure, outputs: str, isa: str = "avx2", vector_math: bool
     loads = []
     for src, n in sorted(used):
         if src == "u":
-            loads.append(f"vd u{n}; for (int l = 0; l < W; ++l) u{n}[l] = "
-                         f"u[((ll){n}*B+b0+l)*us+k];")
+            loads.append(f"const vd u{n}=*(const vd*)ub[t][{n}];")
         else:
-            arr = "carry" if src == "c" else "p"
-            loads.append(f"const vd {src}{n}=*(const vdu*)({arr}+(ll){n}*B+b0);")
-    stores = [f"*(vdu*)(carry+(ll){j}*B+b0)=n{j};" for j in range(nc)]
+            loads.append(f"const vd {src}{n}={src}b[{n}];")
+    stores = [f"cb[{j}]=n{j};" for j in range(nc)]
     if vector_math:
         # libmvec's variants, called directly (glibc declares them for the vectoriser only under
         # -ffast-math, which would also change the arithmetic)
@@ -201,6 +201,7 @@ def soa_source(st: Structure, outputs: str, isa: str = "avx2", vector_math: bool
 #include <math.h>
 #include <immintrin.h>
 #define W {W}
+#define TILE 64
 typedef long long int ll;
 typedef double vd __attribute__((vector_size(8 * W)));
 typedef double vdu __attribute__((vector_size(8 * W), aligned(8)));
@@ -212,22 +213,44 @@ typedef long long vl __attribute__((vector_size(8 * W)));
 #define TRUTH(m) ((vd)((m) & (vl)ONE))
 #define SEL(m, a, b) ((vd)(((vl)(a) & (m)) | ((vl)(b) & ~(m))))
 #define VSQRT(x) ((vd){vsqrt}(x))
-#define STORE_Y(j, v) do {{ for (int l = 0; l < W; ++l) y[((ll)(j)*B+b0+l)*ys+k] = (v)[l]; }} \\
-  while (0)
+#define STORE_Y(j, v) (*(vd*)yb[t][j] = (v))
 {nl.join(math_decl)}
 
 int rbf_soa_run(ll b_lo, ll b_hi, ll B, ll n_steps, double* restrict carry,
                 const double* restrict u, ll us, const double* restrict p,
                 double* restrict y, ll ys) {{
   if ((b_lo % W) || (b_hi - b_lo) % W || b_hi > B) return 1;
+  /* the inputs of a tile of samples, lanes side by side: each lane's row of u is read in runs
+     of TILE samples (a few cache lines), not 14 W scattered doubles per sample */
+  double ub[TILE][{nu}][W] __attribute__((aligned(64)));
+  /* a block's carry and parameters, contiguous while it runs: rows B doubles apart in the
+     arrays would fall into a few cache sets and evict each other */
+  vd cb[{nc}], pb[{npar}];
+  double yb[TILE][{max(ny, 1)}][W] __attribute__((aligned(64)));
   for (ll b0 = b_lo; b0 < b_hi; b0 += W) {{
-    for (ll k = 0; k < n_steps; ++k) {{
+    for (int n = 0; n < {nc}; ++n) cb[n] = *(const vdu*)(carry + (ll)n*B + b0);
+    for (int n = 0; n < {npar}; ++n) pb[n] = *(const vdu*)(p + (ll)n*B + b0);
+    for (ll k0 = 0; k0 < n_steps; k0 += TILE) {{
+      const ll kt = n_steps - k0 < TILE ? n_steps - k0 : TILE;
+      for (int i = 0; i < {nu}; ++i)
+        for (int l = 0; l < W; ++l) {{
+          const double* src = u + ((ll)i*B+b0+l)*us + k0;
+          for (ll t = 0; t < kt; ++t) ub[t][i][l] = src[t];
+        }}
+      for (ll t = 0; t < kt; ++t) {{
       vd {",".join(f"w{i}" for i in range(max(f.sz_w(), 1)))};
       vd {",".join(f"n{j}" for j in range(nc))};
 {nl.join("      " + s for s in loads)}
 {nl.join("      " + s for s in body)}
 {nl.join("      " + s for s in stores)}
+      }}
+      for (int j = 0; j < {ny}; ++j)
+        for (int l = 0; l < W; ++l) {{
+          double* dst = y + ((ll)j*B+b0+l)*ys + k0;
+          for (ll t = 0; t < kt; ++t) dst[t] = yb[t][j][l];
+        }}
     }}
+    for (int n = 0; n < {nc}; ++n) *(vdu*)(carry + (ll)n*B + b0) = cb[n];
   }}
   return 0;
 }}
