@@ -106,12 +106,12 @@ def main(argv=None):
     ops = _soa.operation_count(st)
     B = 1000
     batch = [sc.replace(seed=i) for i in range(B)]
-    U = rbf.batch_inputs(batch)
-    P = np.ascontiguousarray(rbf.batch_parameters(batch))
-    C0 = np.ascontiguousarray(rbf.batch_initial_carries(batch))
-    t_kernel = min(timed(kernel.run, C0.copy(), U, P)[0] for _ in range(2))
+    streams = rbf.input_streams(batch)
+    P = rbf.batch_parameters(batch)
+    C0 = rbf.batch_initial_carries(batch)
+    t_kernel = min(timed(kernel.run, C0.copy(), streams, P, N)[0] for _ in range(2))
     limit = t_kernel / (B * N)
-    del U
+    del streams
     print(f"(a) one step: {ops['instructions']} instructions, {ops['arithmetic']} arithmetic "
           f"({ops['transcendental']} sin/cos/exp/tanh, {ops['sqrt']} sqrt, "
           f"{ops['by_op'].get('div', 0)} div), {ops['loads']} loads, {ops['stores']} stores")

@@ -145,9 +145,11 @@ def soa_source(st: Structure, outputs: str, isa: str = "avx2", vector_math: bool
     """C source of the batch driver of the step (see the module docstring).
 
     One ``vd`` holds a block of lanes (the instruction set's doubles per vector); the exported
-    ``rbf_soa_run(b_lo, b_hi, B, n_steps, carry, u, us, p, y, ys)`` advances lanes
-    ``b_lo .. b_hi - 1`` (whole blocks) by ``n_steps`` samples: ``carry`` is ``(nc, B)`` and
-    ``p`` ``(np, B)`` row-major, ``u`` is ``(14, B, us)`` and ``y`` ``(ny, B, ys)``.
+    ``rbf_soa_run(b_lo, b_hi, B, n_steps, carry, pool, off, str, scl, bnd, p, y, ys)`` advances
+    lanes ``b_lo .. b_hi - 1`` (whole blocks) by ``n_steps`` samples: ``carry`` is ``(nc, B)``
+    and ``p`` ``(np, B)`` row-major, the inputs are the streams of
+    :class:`rbfanalysis.InputStreams` (``off``, ``str``, ``scl``, ``bnd`` each ``(14, B)``) and
+    ``y`` is ``(ny, B, ys)``.
     """
     import casadi as ca
     if isa not in ISAS:
@@ -217,7 +219,9 @@ typedef long long vl __attribute__((vector_size(8 * W)));
 {nl.join(math_decl)}
 
 int rbf_soa_run(ll b_lo, ll b_hi, ll B, ll n_steps, double* restrict carry,
-                const double* restrict u, ll us, const double* restrict p,
+                const double* restrict pool, const ll* restrict off, const ll* restrict str,
+                const double* restrict scl, const double* restrict bnd,
+                const double* restrict p,
                 double* restrict y, ll ys) {{
   if ((b_lo % W) || (b_hi - b_lo) % W || b_hi > B) return 1;
   /* the inputs of a tile of samples, lanes side by side: each lane's row of u is read in runs
@@ -234,8 +238,17 @@ int rbf_soa_run(ll b_lo, ll b_hi, ll B, ll n_steps, double* restrict carry,
       const ll kt = n_steps - k0 < TILE ? n_steps - k0 : TILE;
       for (int i = 0; i < {nu}; ++i)
         for (int l = 0; l < W; ++l) {{
-          const double* src = u + ((ll)i*B+b0+l)*us + k0;
-          for (ll t = 0; t < kt; ++t) ub[t][i][l] = src[t];
+          /* the input streams (rbfanalysis.InputStreams): clipped, then scaled, as numpy's
+             clip and multiply do */
+          const ll c = (ll)i*B + b0 + l, s = str[c];
+          const double sc = scl[c], bd = bnd[c];
+          const double* src = pool + off[c] + k0*s;
+          for (ll t = 0; t < kt; ++t) {{
+            double z = src[t*s];
+            z = z < -bd ? -bd : z;
+            z = z > bd ? bd : z;
+            ub[t][i][l] = z * sc;
+          }}
         }}
       for (ll t = 0; t < kt; ++t) {{
       vd {",".join(f"w{i}" for i in range(max(f.sz_w(), 1)))};
@@ -283,57 +296,71 @@ class SoAKernel:
         lib = ctypes.CDLL(path)
         fn = lib.rbf_soa_run
         ll, dp = ctypes.c_longlong, ctypes.POINTER(ctypes.c_double)
-        fn.argtypes = [ll, ll, ll, ll, dp, dp, ll, dp, dp, ll]
+        lp = ctypes.POINTER(ctypes.c_longlong)
+        fn.argtypes = [ll, ll, ll, ll, dp, dp, lp, lp, dp, dp, dp, dp, ll]
         fn.restype = ctypes.c_int
         self._fn, self._lib = fn, lib
 
-    def run(self, carry: np.ndarray, u: np.ndarray, p: np.ndarray, y: np.ndarray | None = None,
-            n_threads: int = 1) -> None:
-        """Advance every lane by ``u.shape[2]`` samples, in place.
+    def run(self, carry: np.ndarray, streams, p: np.ndarray, n_steps: int,
+            y: np.ndarray | None = None, n_threads: int = 1) -> None:
+        """Advance every lane by ``n_steps`` samples, in place.
 
         Parameters
         ----------
         carry : ndarray (nc, B), C-contiguous float64
             The carries, updated in place (B a multiple of ``lanes``).
-        u : ndarray (14, B, n), C-contiguous float64
-            The inputs of the samples.
+        streams : InputStreams
+            The inputs (:func:`rbfanalysis.input_streams`), each table ``(14, B)``; they must
+            cover ``n_steps`` samples.
         p : ndarray (np, B), C-contiguous float64
-        y : ndarray (ny, B, n), C-contiguous float64, optional
+        n_steps : int
+        y : ndarray (ny, B, n_steps), C-contiguous float64, optional
             Where the outputs go (required unless ``outputs == "metrics"``).
         n_threads : int
             Threads over the lane blocks (``ctypes`` releases the GIL during each call).
         """
         nc, B = carry.shape
-        n = u.shape[2]
-        if nc != self.n_carry or B % self.lanes or u.shape[:2] != (INPUTS.size, B) \
-                or p.shape != (PARAMS.size, B):
-            raise ValueError(f"carry ({nc}, {B}), u {u.shape}, p {p.shape} do not fit the kernel "
+        n = int(n_steps)
+        pool, off, stride, scale, bound = streams
+        if nc != self.n_carry or B % self.lanes or p.shape != (PARAMS.size, B):
+            raise ValueError(f"carry ({nc}, {B}) and p {p.shape} do not fit the kernel "
                              f"(carry {self.n_carry}, B a multiple of {self.lanes})")
-        arrays = [("carry", carry), ("u", u), ("p", p)]
+        arrays = [("carry", carry, np.float64), ("p", p, np.float64),
+                  ("pool", pool, np.float64), ("offset", off, np.int64),
+                  ("stride", stride, np.int64), ("scale", scale, np.float64),
+                  ("bound", bound, np.float64)]
         if self.n_outputs:
             if y is None or y.shape != (self.n_outputs, B, n):
                 raise ValueError(f"y must have the shape ({self.n_outputs}, {B}, {n})")
-            arrays.append(("y", y))
-        for name, a in arrays:
-            if a.dtype != np.float64 or not a.flags.c_contiguous:
-                raise ValueError(f"{name} must be a C-contiguous float64 array")
+            arrays.append(("y", y, np.float64))
+        for name, a, dtype in arrays:
+            if a.dtype != dtype or not a.flags.c_contiguous:
+                raise ValueError(f"{name} must be a C-contiguous {np.dtype(dtype).name} array")
+        for name, a in (("offset", off), ("stride", stride), ("scale", scale), ("bound", bound)):
+            if a.shape != (INPUTS.size, B):
+                raise ValueError(f"{name} must have the shape ({INPUTS.size}, {B})")
+        if n < 0 or np.any(off < 0) or np.any(stride < 0) \
+                or np.any(off + max(n - 1, 0) * stride >= pool.size):
+            raise ValueError(f"the input streams do not cover {n} samples")
         if n == 0:
             return
-        dp = ctypes.POINTER(ctypes.c_double)
-        c_ptr, u_ptr, p_ptr = (a.ctypes.data_as(dp) for a in (carry, u, p))
+        dp, lp = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_longlong)
+        ptrs = [carry.ctypes.data_as(dp), pool.ctypes.data_as(dp), off.ctypes.data_as(lp),
+                stride.ctypes.data_as(lp), scale.ctypes.data_as(dp), bound.ctypes.data_as(dp),
+                p.ctypes.data_as(dp)]
         y_ptr = y.ctypes.data_as(dp) if self.n_outputs else ctypes.cast(None, dp)
         blocks = B // self.lanes
         n_threads = max(1, min(int(n_threads), blocks))
         cuts = [self.lanes * (blocks * i // n_threads) for i in range(n_threads + 1)]
 
         def call(lo, hi):
-            if self._fn(lo, hi, B, n, c_ptr, u_ptr, n, p_ptr, y_ptr, n):
+            if self._fn(lo, hi, B, n, *ptrs, y_ptr, n):
                 raise RuntimeError("the batch kernel refused its lane range")
         if n_threads == 1:
             call(0, B)
             return
-        with ThreadPoolExecutor(n_threads) as pool:
-            for fut in [pool.submit(call, lo, hi) for lo, hi in zip(cuts, cuts[1:])]:
+        with ThreadPoolExecutor(n_threads) as pool_:
+            for fut in [pool_.submit(call, lo, hi) for lo, hi in zip(cuts, cuts[1:])]:
                 fut.result()
 
 
@@ -383,9 +410,9 @@ def soa_kernel(st: Structure, outputs: str = "metrics", vector_math: bool = True
 
 
 CHUNK_LANES = 64
-"""Scenarios per unit of work of :func:`run_batch`: a thread builds their inputs (``(14, 64, N)``,
-7 MB per 1,000 samples) and runs them, so memory grows with the threads and this chunk, not
-with the batch."""
+"""Scenarios per unit of work of :func:`run_batch`: a thread draws their input streams (about
+7 doubles per sample and scenario: 3.6 MB per 1,000 samples) and runs them, so memory grows
+with the threads and this chunk, not with the batch."""
 
 
 def _padded(a: np.ndarray, width: int) -> np.ndarray:
@@ -393,7 +420,7 @@ def _padded(a: np.ndarray, width: int) -> np.ndarray:
     lanes compute a copy of a real scenario, so they never produce exceptions of their own)."""
     if a.shape[1] == width:
         return np.ascontiguousarray(a)
-    out = np.empty((a.shape[0], width))
+    out = np.empty((a.shape[0], width), dtype=a.dtype)
     out[:, :a.shape[1]] = a
     out[:, a.shape[1]:] = a[:, :1]
     return out
@@ -402,8 +429,8 @@ def _padded(a: np.ndarray, width: int) -> np.ndarray:
 def run_batch(kernel: SoAKernel, scenarios, acc_start: int = 0, n_threads: int = 1,
               chunk: int = CHUNK_LANES):
     """Run scenarios (sharing the kernel's structure and the number of samples N) through the
-    kernel, ``chunk`` at a time on ``n_threads`` threads (each builds its chunk's inputs, mostly
-    in numpy's random generator, which releases the GIL, then runs the kernel on it).
+    kernel, ``chunk`` at a time on ``n_threads`` threads (each draws its chunk's input streams,
+    mostly in numpy's random generator, which releases the GIL, then runs the kernel on them).
 
     Returns
     -------
@@ -412,7 +439,7 @@ def run_batch(kernel: SoAKernel, scenarios, acc_start: int = 0, n_threads: int =
     Y : ndarray (ny, B, N) or None
         The outputs per sample (None for ``"metrics"``).
     """
-    from .scenario import batch_initial_carries, batch_inputs, batch_parameters
+    from .scenario import InputStreams, batch_initial_carries, batch_parameters, input_streams
     scenarios = list(scenarios)
     B, N = len(scenarios), scenarios[0].n_steps
     W = kernel.lanes
@@ -420,28 +447,16 @@ def run_batch(kernel: SoAKernel, scenarios, acc_start: int = 0, n_threads: int =
     C = np.empty((kernel.n_carry, B))
     Y = np.empty((kernel.n_outputs, B, N)) if kernel.n_outputs else None
 
-    local = threading.local()
-
-    def buffer(name, shape):
-        # one input buffer per thread, reused chunk after chunk: a fresh 20 MB array would
-        # cost its page faults every time
-        buf = getattr(local, name, None)
-        if buf is None or buf.shape != shape:
-            buf = np.empty(shape)
-            setattr(local, name, buf)
-        return buf
-
     def work(b0):
         part = scenarios[b0:b0 + chunk]
         b = len(part)
         width = -(-b // W) * W
-        U = buffer("u", (INPUTS.size, width, N))
-        batch_inputs(part, out=U)
-        U[:, b:] = U[:, :1]
+        st = input_streams(part)
+        streams = InputStreams(st.pool, *(_padded(a, width) for a in st[1:]))
         P = _padded(batch_parameters(part, acc_start), width)
         carry = _padded(batch_initial_carries(part), width)
         y = np.empty((kernel.n_outputs, width, N)) if kernel.n_outputs else None
-        kernel.run(carry, U, P, y)
+        kernel.run(carry, streams, P, N, y)
         C[:, b0:b0 + b] = carry[:, :b]
         if y is not None:
             Y[:, b0:b0 + b] = y[:, :b]

@@ -36,7 +36,7 @@ import numpy as np
 from ._checks import nonnegative
 from .params import Gains
 
-__all__ = ["UPDATE_LAWS", "init_rbf", "RBFCompensator"]
+__all__ = ["UPDATE_LAWS", "init_rbf", "draw_network", "RBFCompensator"]
 
 UPDATE_LAWS = ("gradient", "printed", "projection")
 """The learning laws of the compensator (see the module docstring)."""
@@ -146,10 +146,26 @@ def init_rbf(gains: Gains, seed=0, weight_scale: float = 1e-3, centre_spread=(0.
     spread = np.asarray(centre_spread, dtype=float)
     if spread.shape != (2,) or not np.all(np.isfinite(spread)) or np.any(spread < 0):
         raise ValueError(f"centre_spread must be 2 finite numbers >= 0; got {centre_spread!r}")
-    rng = np.random.default_rng(seed)
     P = gains.pattern_size
-    W = weight_scale * rng.standard_normal((gains.M, 2))
-    C = np.tile(spread, P // 2) * rng.uniform(-1.0, 1.0, (gains.M, P))
+    return draw_network(np.random.default_rng(seed), gains.M, weight_scale,
+                        np.tile(spread, P // 2))
+
+
+def draw_network(rng: np.random.Generator, M: int, weight_scale: float, spread_row):
+    """The draws of :func:`init_rbf` from ``rng``: weights ``weight_scale * N(0, 1)`` (M, 2),
+    then centres ``spread_row * U(-1, 1)`` (M, P), ``spread_row`` the half-range per pattern
+    entry (P,). Unchecked: for callers that drew many networks of checked settings.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import rbfanalysis as rbf
+    >>> W, C = rbf.draw_network(np.random.default_rng(1), 10, 1e-3, np.tile([0.2, 0.5], 4))
+    >>> bool(np.array_equal(W, rbf.init_rbf(rbf.PAPER_GAINS, seed=1)[0]))
+    True
+    """
+    W = weight_scale * rng.standard_normal((M, 2))
+    C = spread_row * rng.uniform(-1.0, 1.0, (M, len(spread_row)))
     return W, C
 
 

@@ -237,6 +237,16 @@ class Disturbances:
             th = payload_theta(th, self.payload)
         return th * (1.0 + np.asarray(self.param_error))
 
+    def random_channels(self):
+        """Standard deviations and clipping levels (in standard deviations) of the random
+        inputs, in the order they are drawn: ``(std (5,), bound)`` of the noise on
+        ``[r_x, r_y, psi, v, w]`` and ``(std (2,), bound)`` of the slip ``[longitudinal,
+        lateral]``."""
+        nz, sl = self.noise, self.slip
+        return ((np.array([nz.position, nz.position, nz.heading, nz.linear, nz.angular]),
+                 nz.bound),
+                (np.array([sl.std_longitudinal, sl.std_lateral]), sl.bound))
+
     def draw(self, rng: np.random.Generator, n_steps: int, noise_out=None, slip_out=None):
         """Pre-drawn random sequences: measurement noise (n, 5) and body-frame slip (n, 2).
 
@@ -249,13 +259,9 @@ class Disturbances:
         ``noise_out`` (5, n) and ``slip_out`` (2, n), when given, receive the sequences
         transposed (channel by channel) and are returned transposed, as views.
         """
-        nz, sl = self.noise, self.slip
         noise = np.zeros((5, n_steps)) if noise_out is None else noise_out
         slip = np.zeros((2, n_steps)) if slip_out is None else slip_out
-        for out, std, bound in ((noise, (nz.position, nz.position, nz.heading, nz.linear,
-                                         nz.angular), nz.bound),
-                                (slip, (sl.std_longitudinal, sl.std_lateral), sl.bound)):
-            std = np.asarray(std, dtype=float)
+        for out, (std, bound) in zip((noise, slip), self.random_channels()):
             active = np.flatnonzero(std > 0)
             if active.size < std.size:
                 out[std == 0] = 0.0

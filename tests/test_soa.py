@@ -95,13 +95,35 @@ def test_operation_count_is_the_instruction_list():
     assert ops["stores"] == carry_layout(SHORT.structure).size
 
 
+def test_input_streams_are_the_batch_inputs():
+    # the kernel's compact inputs against the (14, B, N) array the VM reads, bit for bit, with
+    # channels switched off (no draws) and clipped
+    dist = rbf.Disturbances(noise=rbf.Noise(position=1e-3, angular=2e-3, bound=1.5),
+                            slip=rbf.Slip(std_lateral=1e-3))
+    scs = MIXED + [SHORT.replace(disturbances=dist, seed=11)]
+    U = rbf.batch_inputs(scs)
+    pool, off, stride, scale, bound = rbf.input_streams(scs)
+    k = np.arange(SHORT.n_steps)
+    for i in range(U.shape[0]):
+        for j in range(len(scs)):
+            v = np.clip(pool[off[i, j] + k * stride[i, j]], -bound[i, j], bound[i, j]) \
+                * scale[i, j]
+            np.testing.assert_array_equal(v, U[i, j], err_msg=f"input {i}, scenario {j}")
+    # heading and linear-velocity noise are off; the position noise is clipped at 1.5 std
+    assert np.all(U[8:10, -1] == 0.0) and np.max(np.abs(U[6, -1])) == 1.5 * 1e-3
+
+
 def test_bad_arrays_are_refused(tmp_path):
     k = _soa.soa_kernel(SHORT.structure, "metrics", cache_dir=tmp_path)
-    C = np.zeros((k.n_carry, k.lanes))
-    U = np.zeros((14, k.lanes, 3))
+    scs = [SHORT] * k.lanes
+    streams = rbf.input_streams(scs)
+    C = rbf.batch_initial_carries(scs)
+    P = rbf.batch_parameters(scs)
     with pytest.raises(ValueError, match="p"):
-        k.run(C, U, np.zeros((3, k.lanes)))
+        k.run(C, streams, P[:3], 5)
     with pytest.raises(ValueError, match="multiple"):
-        k.run(np.zeros((k.n_carry, k.lanes + 1)), U, np.zeros((35, k.lanes + 1)))
+        k.run(C[:, :-1], streams, P[:, :-1], 5)
+    with pytest.raises(ValueError, match="cover"):
+        k.run(C, streams, P, SHORT.n_steps + 10)
     with pytest.raises(ValueError, match="isa"):
         _soa.soa_kernel(SHORT.structure, isa="neon")
