@@ -10,8 +10,9 @@ instruction of the step one vector statement (gcc's vector extensions), the tran
 functions from glibc's vector math library (``libmvec``) when ``vector_math``. A block's carry
 and parameters are copied into contiguous local vectors while it runs all its samples (in the
 ``(nc, B)`` arrays their rows lie B doubles apart and fall into a few cache sets: that conflict
-cost 1.6 times the arithmetic), the inputs are streamed from a ``(14, B, n)`` array and the
-outputs to ``(ny, B, n)`` in tiles of 64 samples.
+cost 1.6 times the arithmetic); the inputs are read from their streams
+(:func:`rbfanalysis.input_streams`: each reference once, each scenario's normals as drawn,
+clipped and scaled here) and the outputs written to ``(ny, B, n)``, in tiles of 64 samples.
 
 Arithmetic is instruction for instruction the VM's (the same operations in the same order, no
 FMA contraction, no fast-math; comparisons, selections, fmin and fmax with the VM's values, NaN
