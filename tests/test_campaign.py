@@ -121,7 +121,7 @@ def cluster():
 
 
 def test_campaign_on_a_cluster_is_the_same_bit_for_bit(cluster):
-    _, client = cluster
+    cl, client = cluster
     # the workers import this package (not another checkout of it)
     assert set(client.run(lambda: rbf.__file__).values()) == {rbf.__file__}
     here = rbf.campaign(DESIGN, runs=24, chunk=6, seed=5, monte_carlo=MC)
@@ -134,6 +134,9 @@ def test_campaign_on_a_cluster_is_the_same_bit_for_bit(cluster):
     b = rbf.simulate_metrics(scs, metrics_from=2.0, client=client, chunk=3)
     np.testing.assert_array_equal(a.iae, b.iae)
     np.testing.assert_array_equal(a.final_state, b.final_state)
+    # a scheduler address instead of a client (what --scheduler passes)
+    c = rbf.simulate_metrics(scs, metrics_from=2.0, client=cl.scheduler_address, chunk=4)
+    np.testing.assert_array_equal(a.distance_max, c.distance_max)
     la = rbf.simulate_batch(scs[:4], lean=True, compile=True)
     lb = rbf.simulate_batch(scs[:4], lean=True, compile=True, client=client, chunk=3)
     np.testing.assert_array_equal(la.distance, lb.distance)
@@ -206,6 +209,12 @@ def test_command_line_campaign_resumes(tmp_path, monkeypatch, capsys):
     main(args)
     again = json.loads(capsys.readouterr().out)
     assert again["chunks_resumed"] == 3 and again["violations"] == first["violations"]
+    # the same campaign on a local cluster the command starts (--workers)
+    pytest.importorskip("distributed", reason="the [distributed] extra is not installed")
+    main(args[:-3] + ["--workers", "2", "--json"])
+    cluster = json.loads(capsys.readouterr().out)
+    assert cluster["violations"] == first["violations"] and cluster["chunks_resumed"] == 0
+    assert cluster["worst"] == first["worst"]
     assert main(["campaign", "--runs", "12", "--chunk", "5", "--seed", "5", "--out", str(out),
                  "--json"]) == 2
     assert "another campaign" in capsys.readouterr().err
