@@ -14,6 +14,7 @@ from .trajectories import *  # noqa: F401,F403
 from .compensator import *  # noqa: F401,F403
 from .controllers import *  # noqa: F401,F403
 from .scenario import *  # noqa: F401,F403
+from .batching import *  # noqa: F401,F403
 from .simulate import *  # noqa: F401,F403
 from .experiment import *  # noqa: F401,F403
 from .linear import *  # noqa: F401,F403
@@ -28,8 +29,8 @@ from .plots import *  # noqa: F401,F403
 __version__ = "0.2.0"
 
 PUBLIC_MODULES = ("params", "disturbances", "plant", "trajectories", "compensator", "controllers",
-                  "scenario", "simulate", "experiment", "linear", "robustness", "synthesis",
-                  "falsification", "validate", "campaign", "paper", "plots")
+                  "scenario", "batching", "simulate", "experiment", "linear", "robustness",
+                  "synthesis", "falsification", "validate", "campaign", "paper", "plots")
 """The modules whose ``__all__`` make up the package's API (the names above, star-imported)."""
 
 __all__ = ["symbolic", "PUBLIC_MODULES", "__version__"] + [

@@ -21,7 +21,8 @@ from ._checks import integer
 from ._compiled import CHUNK, CompileWarning, output_size
 from ._distributed import map_chunks
 from ._layout import INPUTS
-from .scenario import Scenario, batch_inputs
+from .batching import batch_inputs
+from .scenario import Scenario
 
 __all__ = ["check_batch", "batch_kernel", "vm_inputs", "run_vm", "run", "run_chunk",
            "run_distributed"]

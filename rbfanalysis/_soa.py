@@ -440,7 +440,7 @@ def run_batch(kernel: SoAKernel, scenarios, acc_start: int = 0, n_threads: int =
     Y : ndarray (ny, B, N) or None
         The outputs per sample (None for ``"metrics"``).
     """
-    from .scenario import InputStreams, batch_initial_carries, batch_parameters, input_streams
+    from .batching import InputStreams, batch_initial_carries, batch_parameters, input_streams
     scenarios = list(scenarios)
     B, N = len(scenarios), scenarios[0].n_steps
     W = kernel.lanes

@@ -14,7 +14,6 @@ import math
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 
@@ -22,16 +21,14 @@ from ._checks import integer, nonnegative, positive
 from ._kernels import FIDELITIES, NUMPY
 from ._layout import INPUTS, PARAMS, Structure, carry_layout
 from ._loop import initial_accumulators, pack_controller
-from .compensator import UPDATE_LAWS, draw_network, init_rbf, project_weights
+from .compensator import UPDATE_LAWS, init_rbf, project_weights
 from .controllers import CONTROLLER_KINDS, SWITCH_TOL, controller_params
 from .disturbances import Disturbances, Noise, Payload, Slip
 from .params import PAPER_GAINS, PIONEER_2DX, Gains, RobotParams, robot_from_table
 from .plant import Friction
 from .trajectories import Trajectory
 
-__all__ = ["Scenario", "scenario_from_dict", "scenario_to_dict", "load_scenario",
-           "batch_inputs", "InputStreams", "input_streams", "batch_parameters",
-           "batch_initial_carries"]
+__all__ = ["Scenario", "scenario_from_dict", "scenario_to_dict", "load_scenario"]
 
 
 @dataclass(frozen=True)
@@ -193,8 +190,14 @@ class Scenario:
             out[sl[name]] = ref[j:N + j].T
         self.disturbances.draw(np.random.default_rng([self.seed, 0]), N, out[sl["noise"]],
                                out[sl["slip_body"]])
-        out[sl["on"]] = _switch_on(self, N)
+        out[sl["on"]] = self.switch_on(N)
         return out.T
+
+    def switch_on(self, n_steps: int):
+        """The compensator's switch-on flag per sample (0 for the stacks without it)."""
+        if self.controller != "rbf":
+            return 0.0
+        return np.arange(n_steps) * self.robot.T0 >= self.t_on - SWITCH_TOL
 
     def initial_carry(self) -> np.ndarray:
         """The carried state at k = 0 (:func:`rbfanalysis._layout.carry_layout`)."""
@@ -209,228 +212,6 @@ class Scenario:
             "x": self.initial_state, "buf_cmd": [0.0] * (2 * st.delay),
             "buf_vN": [0.0] * (2 * st.delay), "k": 0.0, **pack_controller(cs), **acc}),
             dtype=float)
-
-
-def _switch_on(sc: Scenario, N: int):
-    """The compensator's switch-on flag per sample (0 for the stacks without it)."""
-    if sc.controller != "rbf":
-        return 0.0
-    return np.arange(N) * sc.robot.T0 >= sc.t_on - SWITCH_TOL
-
-
-def batch_inputs(scenarios, out: np.ndarray | None = None) -> np.ndarray:
-    """The inputs of many scenarios at once, ``(14, B, N)`` (channels of
-    :data:`rbfanalysis._layout.INPUTS`, scenario, sample), the same numbers as each scenario's
-    :meth:`Scenario.inputs`.
-
-    The reference is computed once per distinct trajectory and the switch-on flag once per
-    distinct switch-on time, each written to all its scenarios at once; the random sequences are
-    drawn per scenario from its own seed (``default_rng([seed, 0])``, the stream of
-    :meth:`rbfanalysis.Disturbances.draw`: only the channels whose standard deviation is not zero),
-    so any subset of a batch gets the same numbers as the whole.
-
-    Parameters
-    ----------
-    scenarios : sequence of Scenario
-        They share the number of samples N.
-    out : ndarray (14, B', N), optional
-        Written in its first B columns (C-contiguous float64; B' >= B).
-
-    Returns
-    -------
-    ndarray (14, B, N)
-        ``out[:, :B]`` when ``out`` is given.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> import rbfanalysis as rbf
-    >>> scs = [rbf.paper_scenario(duration=5.0, seed=s) for s in (0, 1)]
-    >>> U = rbf.batch_inputs(scs)
-    >>> U.shape, bool(np.array_equal(U[:, 1].T, scs[1].inputs()))
-    ((14, 2, 50), True)
-    """
-    scenarios = list(scenarios)
-    if not scenarios:
-        raise ValueError("scenarios must not be empty")
-    B, N = len(scenarios), scenarios[0].n_steps
-    for j, s in enumerate(scenarios):
-        if not isinstance(s, Scenario):
-            raise ValueError(f"scenarios must be Scenario objects; got {type(s).__name__}")
-        if s.n_steps != N:
-            raise ValueError(f"scenario {j}: duration gives {s.n_steps} samples, scenario 0 {N}")
-    if out is None:
-        out = np.empty((INPUTS.size, B, N))
-    elif out.shape[0] != INPUTS.size or out.shape[1] < B or out.shape[2] != N:
-        raise ValueError(f"out must have the shape ({INPUTS.size}, >= {B}, {N}); got {out.shape}")
-    U = out[:, :B]
-    sl = INPUTS.slices
-    for key, members in _groups(scenarios, lambda s: (s.trajectory, s.robot.T0)).items():
-        ref = key[0].samples(N, key[1])
-        for j, name in enumerate(("ref0", "ref1", "ref2")):
-            U[sl[name], members] = ref[j:N + j].T[:, None, :]
-    for key, members in _groups(scenarios, lambda s: (s.controller == "rbf", s.t_on,
-                                                      s.robot.T0)).items():
-        U[sl["on"], members] = _switch_on(scenarios[members[0]], N)
-    for j, s in enumerate(scenarios):
-        s.disturbances.draw(np.random.default_rng([s.seed, 0]), N, U[sl["noise"], j],
-                            U[sl["slip_body"], j])
-    return U
-
-
-class InputStreams(NamedTuple):
-    """The inputs of a batch without copies (:func:`input_streams`): input i of scenario j at
-    sample k is ``clip(pool[offset[i, j] + k * stride[i, j]], -bound[i, j], bound[i, j]) *
-    scale[i, j]``, the number :func:`batch_inputs` writes at ``[i, j, k]``."""
-
-    pool: np.ndarray
-    offset: np.ndarray
-    stride: np.ndarray
-    scale: np.ndarray
-    bound: np.ndarray
-
-
-def input_streams(scenarios) -> InputStreams:
-    """The inputs of many scenarios as streams into one pool (:class:`InputStreams`): each
-    distinct reference and switch-on sequence once, each scenario's standard normals as drawn
-    (the stream of :meth:`rbfanalysis.Disturbances.draw`, from ``default_rng([seed, 0])``), with
-    the clipping level and the standard deviation per channel; channels without randomness
-    point at a shared zero. About 7 doubles per sample and scenario instead of 14, and nothing
-    written twice; the batch kernel reads it directly.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> import rbfanalysis as rbf
-    >>> scs = [rbf.paper_scenario(duration=5.0, seed=s) for s in (0, 1)]
-    >>> st = rbf.input_streams(scs)
-    >>> k = np.arange(50)
-    >>> v = np.clip(st.pool[st.offset[6, 1] + k * st.stride[6, 1]], -st.bound[6, 1],
-    ...             st.bound[6, 1]) * st.scale[6, 1]
-    >>> bool(np.array_equal(v, rbf.batch_inputs(scs)[6, 1]))
-    True
-    """
-    scenarios = list(scenarios)
-    if not scenarios:
-        raise ValueError("scenarios must not be empty")
-    B, N = len(scenarios), scenarios[0].n_steps
-    for j, s in enumerate(scenarios):
-        if s.n_steps != N:
-            raise ValueError(f"scenario {j}: duration gives {s.n_steps} samples, scenario 0 {N}")
-    sl = INPUTS.slices
-    refs = _groups(scenarios, lambda s: (s.trajectory, s.robot.T0))
-    ons = _groups(scenarios, lambda s: (s.controller == "rbf", s.t_on, s.robot.T0))
-    channels = [s.disturbances.random_channels() for s in scenarios]
-    n_random = sum(int(np.count_nonzero(std > 0)) for ch in channels for std, _ in ch)
-    pool = np.empty(1 + 2 * (N + 3) * len(refs) + N * len(ons) + N * n_random)
-    pool[0] = 0.0
-    offset = np.zeros((INPUTS.size, B), dtype=np.int64)
-    stride = np.zeros((INPUTS.size, B), dtype=np.int64)
-    scale = np.ones((INPUTS.size, B))
-    bound = np.full((INPUTS.size, B), math.inf)
-    pos = 1
-    for (traj, T0), members in refs.items():
-        pool[pos:pos + 2 * (N + 3)] = traj.samples(N, T0).ravel()
-        for j, name in enumerate(("ref0", "ref1", "ref2")):
-            for c in range(2):
-                offset[sl[name].start + c, members] = pos + 2 * j + c
-                stride[sl[name].start + c, members] = 2
-        pos += 2 * (N + 3)
-    for _, members in ons.items():
-        pool[pos:pos + N] = _switch_on(scenarios[members[0]], N)
-        offset[sl["on"], members], stride[sl["on"], members] = pos, 1
-        pos += N
-    for j, s in enumerate(scenarios):
-        rng = np.random.default_rng([s.seed, 0])
-        for first, (std, clip) in zip((sl["noise"].start, sl["slip_body"].start), channels[j]):
-            active = np.flatnonzero(std > 0)
-            if not active.size:
-                continue
-            rng.standard_normal(out=pool[pos:pos + N * active.size].reshape(N, active.size))
-            for a, ch in enumerate(active):
-                row = first + ch
-                offset[row, j], stride[row, j] = pos + a, active.size
-                scale[row, j], bound[row, j] = std[ch], clip
-            pos += N * active.size
-    return InputStreams(pool, offset, stride, scale, bound)
-
-
-def _seedless(sc: Scenario) -> tuple:
-    """Everything of a scenario but its seed (scenarios that differ only in the seed share
-    their parameters and all of their initial carry but the network)."""
-    return tuple(getattr(sc, f.name) for f in fields(Scenario) if f.name != "seed")
-
-
-def batch_parameters(scenarios, acc_start: int = 0) -> np.ndarray:
-    """The parameters of many scenarios, ``(np, B)``: column j is ``scenarios[j].parameters(
-    acc_start)``, computed once per group of scenarios that differ only in the seed.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> import rbfanalysis as rbf
-    >>> scs = [rbf.paper_scenario(seed=s) for s in range(3)]
-    >>> bool(np.array_equal(rbf.batch_parameters(scs)[:, 2], scs[2].parameters()))
-    True
-    """
-    scenarios = list(scenarios)
-    out = np.empty((PARAMS.size, len(scenarios)))
-    known: dict = {}
-    for j, s in enumerate(scenarios):
-        key = _seedless(s)
-        if key not in known:
-            known[key] = s.parameters(acc_start)
-        out[:, j] = known[key]
-    return out
-
-
-def batch_initial_carries(scenarios) -> np.ndarray:
-    """The initial carries of many scenarios, ``(nc, B)``: column j is ``scenarios[j].
-    initial_carry()``; per group of scenarios that differ only in the seed and the disturbances
-    (which the initial carry does not depend on), only the network (weights and centres from
-    ``default_rng([seed, 1])``) is drawn again.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> import rbfanalysis as rbf
-    >>> scs = [rbf.paper_scenario(seed=s) for s in range(3)]
-    >>> bool(np.array_equal(rbf.batch_initial_carries(scs)[:, 2], scs[2].initial_carry()))
-    True
-    """
-    scenarios = list(scenarios)
-    if not scenarios:
-        raise ValueError("scenarios must not be empty")
-    sl = carry_layout(scenarios[0].structure).slices
-    out = np.empty((carry_layout(scenarios[0].structure).size, len(scenarios)))
-    known: dict = {}
-    for j, s in enumerate(scenarios):
-        # what the initial carry depends on besides the seed (not the disturbances)
-        key = (s.structure, s.gains, s.update_law, s.controller, s.initial_state,
-               s.weight_scale, s.centre_spread)
-        if key not in known:
-            known[key] = (s.initial_carry(), s.controller_parameters()["weight_bound"],
-                          np.tile(np.asarray(s.centre_spread, dtype=float),
-                                  s.gains.pattern_size // 2))
-            out[:, j] = known[key][0]
-            continue
-        template, bound, spread_row = known[key]
-        out[:, j] = template
-        W, C = draw_network(np.random.default_rng([s.seed, 1]), s.gains.M, s.weight_scale,
-                            spread_row)
-        if not all(math.isinf(b) for b in bound):
-            W = np.array(project_weights(NUMPY, W.tolist(), bound), dtype=float)
-        out[sl["W"], j] = W.ravel()
-        out[sl["C"], j] = C.ravel()
-    return out
-
-
-def _groups(items, key) -> dict:
-    """Indices of ``items`` grouped by ``key(item)``, in order of first appearance."""
-    out: dict = {}
-    for j, item in enumerate(items):
-        out.setdefault(key(item), []).append(j)
-    return out
 
 
 # --- TOML scenarios ------------------------------------------------------------------------------

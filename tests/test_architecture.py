@@ -7,7 +7,9 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "rbfanalysis"
-NUMERIC = ["plant", "controllers", "trajectories", "disturbances", "simulate", "experiment"]
+NUMERIC = ["plant", "controllers", "trajectories", "disturbances", "simulate", "experiment",
+           "compensator", "scenario", "batching", "_soa", "_batch", "_distributed", "_compiled",
+           "_kernels", "_loop", "_layout"]
 SYMBOLIC = sorted(p.stem for p in (PACKAGE / "symbolic").glob("*.py"))
 
 
