@@ -6,14 +6,15 @@ Prints, on the paper's experiment (2,500 samples, every disturbance on):
     kernel alone on inputs built beforehand (the limit of this step on this machine: what a batch
     would cost if inputs, parameters and carries were free), per scenario-step;
 (b) scenario-steps per second of ``simulate_metrics`` (inputs drawn, kernel, metrics) for 1,000
-    and 100,000 runs: in-process with 1 and 2 threads and on a LocalCluster of 2 worker
-    processes; the ratio to the limit, the speed-up from 1 to 2 workers, the CasADi VM's
-    ``map`` for comparison (1,000 runs);
+    and 100,000 runs in-process with 1 and 2 threads, and for 1,000 on a LocalCluster of 2 worker
+    processes (scenarios sent from here); the ratio to the limit, the CasADi VM's ``map`` for
+    comparison (1,000 runs);
 (c) the python-control build of one run (benchmarks/bench_simulate.py) against the 1,000-run
     compiled batch (``simulate_batch(lean=True, compile=True)``);
 (d) a campaign of 100,000 runs of 150 s (payload and theta draws; a stand-in Monte Carlo: the
-    package's own is validate's) on the local cluster of 2 workers, with the peak resident
-    memory of the process tree (this process and the workers, sampled with psutil every 0.2 s).
+    package's own is validate's) on a local cluster of 1 and of 2 workers (the speed-up from 1
+    to 2 workers), with the peak resident memory of the process tree (this process and the
+    workers, sampled with psutil every 0.2 s).
 
 Times are wall-clock on a shared machine; every ratio is of two numbers measured in this run.
 Run on demand: ``python benchmarks/bench_campaign.py [--large 100000] [--campaign 100000]``.
@@ -53,6 +54,29 @@ def mc_scenarios(design, indices, seed):
 def mc_violations(design, metrics):
     """A violation: the distance error after the transient above 5 cm."""
     return metrics.distance_max > 0.05
+
+
+def _busy(n):
+    s = 0
+    for i in range(n):
+        s += i
+    return s
+
+
+def parallel_ceiling(n=10_000_000) -> float:
+    """How much faster two independent busy processes finish than one after the other: the
+    ceiling of any 2-worker speed-up on this shared machine at this moment (2.0 when both
+    cores are free)."""
+    import multiprocessing as mp
+    t0 = time.perf_counter()
+    _busy(n)
+    _busy(n)
+    serial = time.perf_counter() - t0
+    with mp.get_context("spawn").Pool(2) as pool:
+        pool.map(_busy, [1000, 1000])          # start-up not timed
+        t0 = time.perf_counter()
+        pool.map(_busy, [n, n])
+        return serial / (time.perf_counter() - t0)
 
 
 def timed(fn, *args, **kw):
@@ -97,6 +121,8 @@ def main(argv=None):
     ap.add_argument("--skip-python-control", action="store_true")
     args = ap.parse_args(argv)
 
+    print(f"machine: two busy processes run {parallel_ceiling():.2f} times as fast as one "
+          "(the ceiling of a 2-worker speed-up now; 2.0 with both cores free)", flush=True)
     sc = rbf.paper_scenario()
     st, N = sc.structure, sc.n_steps
     rbf.simulate_metrics([sc], compile=True)          # build (or load) the kernel
@@ -139,25 +165,36 @@ def main(argv=None):
     t_vm, _ = timed(rbf.simulate_metrics, batch, compile=False, n_threads=1)
     print(f"    CasADi VM map, {B} runs, 1 thread: {t_vm / (B * N) * 1e9:.0f} ns per "
           f"scenario-step ({t_vm / rows[B, '1 thread']:.1f} x the compiled batch)")
+    del sizes
     with local_client(2) as client:
         rbf.simulate_metrics(batch[:16], client=client, chunk=8)   # workers build the kernel
-        for runs, scs in sizes.items():
-            report(runs, "cluster, 2 workers",
-                   timed(rbf.simulate_metrics, scs, client=client, chunk=500)[0])
-            print(f"    {runs} runs: 2 threads / 1 thread = "
-                  f"{rows[runs, '1 thread'] / rows[runs, '2 threads']:.2f}, 2 workers / 1 "
-                  f"thread = {rows[runs, '1 thread'] / rows[runs, 'cluster, 2 workers']:.2f}")
-        del sizes
+        # the scenarios travel pickled from here to the workers: for large batches let the
+        # workers make them (as the campaign below does)
+        report(B, "cluster, 2 workers", timed(rbf.simulate_metrics, batch, client=client,
+                                              chunk=125)[0])
+        print(f"    {B} runs: 2 threads / 1 thread = "
+              f"{rows[B, '1 thread'] / rows[B, '2 threads']:.2f}, 2 workers / 1 "
+              f"thread = {rows[B, '1 thread'] / rows[B, 'cluster, 2 workers']:.2f}")
+    print(f"    {args.large} runs: 2 threads / 1 thread = "
+          f"{rows[args.large, '1 thread'] / rows[args.large, '2 threads']:.2f}")
 
-        # (d) the campaign on the cluster
-        mc = MonteCarlo(mc_scenarios, mc_violations, metrics_from=20.0)
-        with PeakMemory() as mem:
-            t_c, res = timed(rbf.campaign, rbf.PAPER_GAINS, args.campaign, chunk=1000,
-                             client=client, monte_carlo=mc)
-        print(f"(d) campaign of {res.runs} runs of 150 s on 2 workers: {t_c:.1f} s "
-              f"({res.runs * 1500 / t_c:.3e} scenario-steps/s), {res.violations} violations, "
-              f"bound {res.violation_probability_upper:.3g}; peak memory of the process tree "
-              f"{mem.peak / 2**30:.2f} GB (target < 2)")
+    # (d) the campaign on a local cluster of 1, then 2 workers (scenarios made on the workers)
+    mc = MonteCarlo(mc_scenarios, mc_violations, metrics_from=20.0)
+    times = {}
+    for workers in (1, 2):
+        with local_client(workers) as client:
+            rbf.simulate_metrics(batch[:16], client=client, chunk=8)   # build / load the kernel
+            with PeakMemory() as mem:
+                t_c, res = timed(rbf.campaign, rbf.PAPER_GAINS, args.campaign, chunk=1000,
+                                 client=client, monte_carlo=mc)
+        times[workers] = t_c
+        print(f"(d) campaign of {res.runs} runs of 150 s on {workers} worker(s): {t_c:.1f} s "
+              f"({res.runs * 1500 / t_c:.3e} scenario-steps/s, "
+              f"{t_c * workers / (res.runs * 1500) * 1e9:.0f} ns per scenario-step per core), "
+              f"{res.violations} violations, bound {res.violation_probability_upper:.3g}; peak "
+              f"memory of the process tree {mem.peak / 2**30:.2f} GB (target < 2)", flush=True)
+    print(f"    2 workers / 1 worker = {times[1] / times[2]:.2f} (target >= 1.8; two busy "
+          f"processes now: {parallel_ceiling():.2f})")
 
     # (c) python-control against the 1,000-run batch
     if not args.skip_python_control:

@@ -3,9 +3,9 @@
 :func:`map_chunks` runs ``func(task)`` for each task and returns the results in task order. With
 ``client=None`` it runs them here, one after the other. With a ``distributed.Client`` (or a
 scheduler address, for which a client is opened and closed again) each task is one Dask task
-with a deterministic key (``name``-index): a worker that dies mid-task has its tasks rescheduled
-by the scheduler on another worker (and ``retries`` re-runs a task that raised), and the results
-are gathered by key, so every chunk is counted once. ``func`` must be a module-level function
+with its own key (``name``, a token of the call, the index): a worker that dies mid-task has its
+tasks rescheduled by the scheduler on another worker (and ``retries`` re-runs a task that
+raised), and the results are gathered by key, so every chunk is counted once. ``func`` must be a module-level function
 (pickled by reference) and deterministic in its task: the numbers are then the same, bit for
 bit, whichever worker runs a chunk (workers of one instruction set: see :mod:`rbfanalysis._soa`).
 
@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import contextlib
 import sys
+import uuid
 from collections.abc import Callable, Iterable
 
 __all__ = ["require_distributed", "open_client", "local_client", "map_chunks", "progress_bar"]
@@ -100,8 +101,8 @@ def map_chunks(func: Callable, tasks: Iterable, client=None, progress: bool = Fa
     progress : bool
         A progress bar on stderr (when it is a terminal).
     name : str
-        Prefix of the Dask keys (``name-0``, ``name-1``, ...); tasks of one call must not share
-        it with tasks of another call running at the same time on the same cluster.
+        Prefix of the Dask keys (``name-TOKEN-0``, ``name-TOKEN-1``, ..., the token new for
+        each call), as the dashboard shows them.
     on_result : callable, optional
         ``on_result(index, result)`` as each task finishes (in the order they finish; on the
         client's side), for example to write each chunk to disk.
@@ -132,7 +133,8 @@ def map_chunks(func: Callable, tasks: Iterable, client=None, progress: bool = Fa
                     bar.update(1)
                 return results
             distributed = require_distributed()
-            keys = [f"{name}-{i}" for i in range(len(tasks))]
+            call = uuid.uuid4().hex[:12]  # two calls never share keys (nor results)
+            keys = [f"{name}-{call}-{i}" for i in range(len(tasks))]
             index = {key: i for i, key in enumerate(keys)}
             futures = cl.map(func, tasks, key=keys, retries=int(retries), pure=False)
             done = [False] * len(tasks)
