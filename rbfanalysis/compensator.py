@@ -36,7 +36,7 @@ import numpy as np
 from ._checks import nonnegative
 from .params import Gains
 
-__all__ = ["UPDATE_LAWS", "init_rbf", "draw_network", "RBFCompensator"]
+__all__ = ["UPDATE_LAWS", "init_rbf", "check_network", "draw_network", "RBFCompensator"]
 
 UPDATE_LAWS = ("gradient", "printed", "projection")
 """The learning laws of the compensator (see the module docstring)."""
@@ -142,13 +142,20 @@ def init_rbf(gains: Gains, seed=0, weight_scale: float = 1e-3, centre_spread=(0.
     >>> W.shape, C.shape
     ((10, 2), (10, 8))
     """
+    weight_scale, spread = check_network(weight_scale, centre_spread)
+    P = gains.pattern_size
+    return draw_network(np.random.default_rng(seed), gains.M, weight_scale,
+                        np.tile(spread, P // 2))
+
+
+def check_network(weight_scale, centre_spread) -> tuple[float, np.ndarray]:
+    """``weight_scale`` (>= 0) and ``centre_spread`` (2 finite numbers >= 0) of
+    :func:`init_rbf`, checked; raises ValueError naming the one out of range."""
     weight_scale = nonnegative("weight_scale", weight_scale)
     spread = np.asarray(centre_spread, dtype=float)
     if spread.shape != (2,) or not np.all(np.isfinite(spread)) or np.any(spread < 0):
         raise ValueError(f"centre_spread must be 2 finite numbers >= 0; got {centre_spread!r}")
-    P = gains.pattern_size
-    return draw_network(np.random.default_rng(seed), gains.M, weight_scale,
-                        np.tile(spread, P // 2))
+    return weight_scale, spread
 
 
 def draw_network(rng: np.random.Generator, M: int, weight_scale: float, spread_row):

@@ -21,7 +21,7 @@ from ._checks import integer, nonnegative, positive
 from ._kernels import FIDELITIES, NUMPY
 from ._layout import INPUTS, PARAMS, Structure, carry_layout
 from ._loop import initial_accumulators, pack_controller
-from .compensator import UPDATE_LAWS, init_rbf, project_weights
+from .compensator import UPDATE_LAWS, check_network, init_rbf, project_weights
 from .controllers import CONTROLLER_KINDS, SWITCH_TOL, controller_params
 from .disturbances import Disturbances, Noise, Payload, Slip
 from .params import PAPER_GAINS, PIONEER_2DX, Gains, RobotParams, robot_from_table
@@ -135,7 +135,7 @@ class Scenario:
         # the controller settings are validated where the controller's parameters are made
         controller_params(self.robot, self.gains, self.controller, self.tanh_sign,
                           self.update_law, self.centre_rate, self.sign_dv, self.centre_bound)
-        init_rbf(self.gains, 0, self.weight_scale, self.centre_spread)
+        check_network(self.weight_scale, self.centre_spread)
 
     @property
     def n_steps(self) -> int:
