@@ -130,14 +130,35 @@ def input_streams(scenarios) -> InputStreams:
     sl = INPUTS.slices
     refs = _groups(scenarios, lambda s: (s.trajectory, s.robot.T0))
     ons = _groups(scenarios, lambda s: (s.controller == "rbf", s.t_on, s.robot.T0))
-    channels = [s.disturbances.random_channels() for s in scenarios]
-    n_random = sum(int(np.count_nonzero(std > 0)) for ch in channels for std, _ in ch)
-    pool = np.empty(1 + 2 * (N + 3) * len(refs) + N * len(ons) + N * n_random)
+    # the random channels of every scenario: standard deviations (B, 7) and clipping levels,
+    # noise [r_x, r_y, psi, v, w] then slip [longitudinal, lateral], each block drawn (n, k)
+    std, clip, seen = np.empty((B, 7)), np.empty((B, 7)), {}
+    for j, s in enumerate(scenarios):
+        d = s.disturbances
+        if id(d) not in seen:
+            (sn, bn), (ss, bs) = d.random_channels()
+            seen[id(d)] = (np.concatenate([sn, ss]), [bn] * 5 + [bs] * 2, d)
+        std[j], clip[j] = seen[id(d)][:2]
+    active = std > 0
+    k_noise, k_slip = active[:, :5].sum(axis=1), active[:, 5:].sum(axis=1)
+    pos = 1 + 2 * (N + 3) * len(refs) + N * len(ons)
+    start = pos + N * np.concatenate([[0], np.cumsum(k_noise + k_slip)[:-1]])
+    pool = np.empty(pos + N * int(np.sum(k_noise + k_slip)))
     pool[0] = 0.0
     offset = np.zeros((INPUTS.size, B), dtype=np.int64)
     stride = np.zeros((INPUTS.size, B), dtype=np.int64)
     scale = np.ones((INPUTS.size, B))
     bound = np.full((INPUTS.size, B), math.inf)
+    rank = np.cumsum(active, axis=1) - 1           # place of a channel within its block
+    rank[:, 5:] -= rank[:, 4:5] + 1
+    first = np.column_stack([start[:, None].repeat(5, 1),
+                             (start + N * k_noise)[:, None].repeat(2, 1)])
+    width = np.column_stack([k_noise[:, None].repeat(5, 1), k_slip[:, None].repeat(2, 1)])
+    rows = slice(sl["noise"].start, sl["slip_body"].stop)
+    offset[rows] = np.where(active, first + rank, 0).T
+    stride[rows] = np.where(active, width, 0).T
+    scale[rows] = np.where(active, std, 1.0).T
+    bound[rows] = np.where(active, clip, math.inf).T
     pos = 1
     for (traj, T0), members in refs.items():
         pool[pos:pos + 2 * (N + 3)] = traj.samples(N, T0).ravel()
@@ -152,16 +173,11 @@ def input_streams(scenarios) -> InputStreams:
         pos += N
     for j, s in enumerate(scenarios):
         rng = np.random.default_rng([s.seed, 0])
-        for first, (std, clip) in zip((sl["noise"].start, sl["slip_body"].start), channels[j]):
-            active = np.flatnonzero(std > 0)
-            if not active.size:
-                continue
-            rng.standard_normal(out=pool[pos:pos + N * active.size].reshape(N, active.size))
-            for a, ch in enumerate(active):
-                row = first + ch
-                offset[row, j], stride[row, j] = pos + a, active.size
-                scale[row, j], bound[row, j] = std[ch], clip
-            pos += N * active.size
+        at = int(start[j])
+        for k in (int(k_noise[j]), int(k_slip[j])):
+            if k:
+                rng.standard_normal(out=pool[at:at + N * k].reshape(N, k))
+                at += N * k
     return InputStreams(pool, offset, stride, scale, bound)
 
 
