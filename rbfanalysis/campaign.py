@@ -14,7 +14,8 @@ with the metrics accumulated during the run (:func:`rbfanalysis.simulate_metrics
 series, memory per chunk), in-process or on a Dask cluster (``client``), and each finished chunk
 is written atomically to ``out`` (``chunk_00000.npz``, ... next to a ``manifest.json`` of the
 campaign's parameters): a campaign started again with the same parameters skips the chunks it
-finds, and a folder holding another campaign is refused.
+finds, and a folder holding another campaign is refused. Full time series are kept only for
+the runs asked for (:func:`campaign_runs`, which draws them again from their seeds).
 """
 
 from __future__ import annotations
@@ -32,10 +33,10 @@ import numpy as np
 
 from ._checks import integer, nonnegative
 from ._distributed import map_chunks
-from .simulate import simulate_metrics
+from .simulate import simulate_batch, simulate_metrics
 
 __all__ = ["MonteCarlo", "CampaignResult", "violation_upper_bound", "default_monte_carlo",
-           "campaign"]
+           "campaign", "campaign_runs"]
 
 CONFIDENCE = 0.95
 """Confidence of the upper bound on the violation probability."""
@@ -333,3 +334,31 @@ def campaign(design, runs: int, chunk: int = 1000, seed: int = 0, out=None, clie
         seconds=time.perf_counter() - t0, seed=seed, chunk=chunk,
         worst={"distance_max": float(dmax[iw]), "run": iw},
         out=None if folder is None else str(folder), violated=violated, distance_max=dmax)
+
+
+def campaign_runs(design, indices, seed: int = 0, monte_carlo: MonteCarlo | None = None):
+    """The full time series of chosen runs of a campaign (a campaign keeps only metrics): run i
+    is drawn again from ``[seed, i]`` and simulated with every signal.
+
+    Parameters
+    ----------
+    design : GainDesign or DesignSpec
+        The campaign's design.
+    indices : sequence of int
+        The runs (for example ``[result.worst["run"]]``).
+    seed : int
+        The campaign's seed.
+    monte_carlo : MonteCarlo, optional
+        The campaign's Monte Carlo (default :func:`default_monte_carlo`).
+
+    Returns
+    -------
+    list of SimulationResult
+    """
+    indices = [integer("indices", i, 0) for i in indices]
+    if not indices:
+        raise ValueError("indices must name at least one run")
+    mc = default_monte_carlo() if monte_carlo is None else monte_carlo
+    design = _as_design(design)
+    scenarios = [mc.scenarios(design, [i], integer("seed", seed, 0))[0] for i in indices]
+    return simulate_batch(scenarios)

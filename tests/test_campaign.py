@@ -86,6 +86,17 @@ def test_campaign_counts_the_runs_of_a_direct_batch(tmp_path):
     assert {"runs", "violations", "violation_probability_upper"} <= set(d)
 
 
+def test_full_series_of_chosen_runs(tmp_path):
+    res = rbf.campaign(DESIGN, runs=10, chunk=4, seed=2, monte_carlo=MC)
+    worst = res.worst["run"]
+    (run,) = rbf.campaign_runs(DESIGN, [worst], seed=2, monte_carlo=MC)
+    # the campaign's metric (compiled kernel, from 2 s on) against the run's own series (VM)
+    d = run.distance[run.t >= 2.0 - 1e-9]
+    assert res.worst["distance_max"] == pytest.approx(float(d.max()), rel=0, abs=1e-10)
+    with pytest.raises(ValueError, match="indices"):
+        rbf.campaign_runs(DESIGN, [], monte_carlo=MC)
+
+
 def test_campaign_resumes_and_refuses_another_campaign(tmp_path):
     out = tmp_path / "c"
     first = rbf.campaign(DESIGN, runs=14, chunk=5, seed=1, out=out, monte_carlo=MC)
