@@ -14,7 +14,6 @@ seed, so any subset of a batch gets the same numbers as the whole.
 from __future__ import annotations
 
 import math
-from dataclasses import fields
 from typing import NamedTuple
 
 import numpy as np
@@ -181,32 +180,43 @@ def input_streams(scenarios) -> InputStreams:
     return InputStreams(pool, offset, stride, scale, bound)
 
 
-def _seedless(sc: Scenario) -> tuple:
-    """Everything of a scenario but its seed (scenarios that differ only in the seed share
-    their parameters and all of their initial carry but the network)."""
-    return tuple(getattr(sc, f.name) for f in fields(Scenario) if f.name != "seed")
-
-
 def batch_parameters(scenarios, acc_start: int = 0) -> np.ndarray:
     """The parameters of many scenarios, ``(np, B)``: column j is ``scenarios[j].parameters(
-    acc_start)``, computed once per group of scenarios that differ only in the seed.
+    acc_start)``. The controller's part is computed once per group of scenarios sharing the
+    robot, the gains and the controller settings (the same objects, as scenarios made from one
+    base share them); per scenario only the plant's part (true theta, friction, slip, limits).
 
     Examples
     --------
     >>> import numpy as np
     >>> import rbfanalysis as rbf
-    >>> scs = [rbf.paper_scenario(seed=s) for s in range(3)]
+    >>> base = rbf.paper_scenario()
+    >>> scs = [base.replace(seed=s, disturbances=rbf.Disturbances(
+    ...     payload=rbf.Payload(mass=float(s)))) for s in range(3)]
     >>> bool(np.array_equal(rbf.batch_parameters(scs)[:, 2], scs[2].parameters()))
     True
     """
     scenarios = list(scenarios)
     out = np.empty((PARAMS.size, len(scenarios)))
+    sl = PARAMS.slices
     known: dict = {}
     for j, s in enumerate(scenarios):
-        key = _seedless(s)
-        if key not in known:
-            known[key] = s.parameters(acc_start)
-        out[:, j] = known[key]
+        # by identity (kept alive in the entry): hashing the robot and the gains would cost
+        # more than it saves
+        key = (id(s.robot), id(s.gains), s.controller, s.tanh_sign, s.update_law,
+               s.centre_rate, s.sign_dv, s.centre_bound)
+        entry = known.get(key)
+        if entry is None:
+            known[key] = (s.parameters(acc_start), s.robot, s.gains)
+            out[:, j] = known[key][0]
+            continue
+        col = out[:, j]
+        col[:] = entry[0]
+        d, robot = s.disturbances, s.robot
+        col[sl["theta"]] = d.true_theta(robot.theta)
+        col[sl["friction"]] = d.friction.as_tuple()
+        col[sl["slip_ratio"]] = d.slip.ratio
+        col[sl["limits"]] = (robot.v_max, robot.w_max) if d.saturation else (math.inf,) * 2
     return out
 
 

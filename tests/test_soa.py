@@ -113,6 +113,22 @@ def test_input_streams_are_the_batch_inputs():
     assert np.all(U[8:10, -1] == 0.0) and np.max(np.abs(U[6, -1])) == 1.5 * 1e-3
 
 
+def test_batch_parameters_and_carries_are_the_scenarios():
+    # the shortcuts of the batch constructors against each scenario's own vectors, on scenarios
+    # that differ in the seed, the payload, the parameter error, the saturation and the gains
+    rng = np.random.default_rng(3)
+    scs = []
+    for i in range(12):
+        dist = rbf.Disturbances(payload=rbf.Payload(mass=float(rng.uniform(0, 9))),
+                                param_error=tuple(rng.uniform(-0.2, 0.2, 6)),
+                                saturation=bool(i % 2))
+        scs.append(MIXED[i % len(MIXED)].replace(disturbances=dist, seed=i))
+    np.testing.assert_array_equal(rbf.batch_parameters(scs, 7),
+                                  np.column_stack([s.parameters(7) for s in scs]))
+    np.testing.assert_array_equal(rbf.batch_initial_carries(scs),
+                                  np.column_stack([s.initial_carry() for s in scs]))
+
+
 def test_bad_arrays_are_refused(tmp_path):
     k = _soa.soa_kernel(SHORT.structure, "metrics", cache_dir=tmp_path)
     scs = [SHORT] * k.lanes
