@@ -175,8 +175,9 @@ def main(argv=None):
         print(f"    {B} runs: 2 threads / 1 thread = "
               f"{rows[B, '1 thread'] / rows[B, '2 threads']:.2f}, 2 workers / 1 "
               f"thread = {rows[B, '1 thread'] / rows[B, 'cluster, 2 workers']:.2f}")
-    print(f"    {args.large} runs: 2 threads / 1 thread = "
-          f"{rows[args.large, '1 thread'] / rows[args.large, '2 threads']:.2f}")
+    if args.large != B:
+        print(f"    {args.large} runs: 2 threads / 1 thread = "
+              f"{rows[args.large, '1 thread'] / rows[args.large, '2 threads']:.2f}")
 
     # (d) the campaign on a local cluster of 1, then 2 workers (scenarios made on the workers)
     mc = MonteCarlo(mc_scenarios, mc_violations, metrics_from=20.0)
