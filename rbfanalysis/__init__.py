@@ -15,7 +15,9 @@ from .compensator import *  # noqa: F401,F403
 from .adaptive import *  # noqa: F401,F403
 from .controllers import *  # noqa: F401,F403
 from .scenario import *  # noqa: F401,F403
+from .batching import *  # noqa: F401,F403
 from .simulate import *  # noqa: F401,F403
+from .metrics import *  # noqa: F401,F403
 from .experiment import *  # noqa: F401,F403
 from .operating_point import *  # noqa: F401,F403
 from .linear import *  # noqa: F401,F403
@@ -31,6 +33,7 @@ from .falsification import *  # noqa: F401,F403
 from .montecarlo import *  # noqa: F401,F403
 from .worstcase import *  # noqa: F401,F403
 from .validate import *  # noqa: F401,F403
+from .campaign import *  # noqa: F401,F403
 from .paper import *  # noqa: F401,F403
 from .plots import *  # noqa: F401,F403
 from .plots_linear import *  # noqa: F401,F403
@@ -42,10 +45,11 @@ from .last_lap import *  # noqa: F401,F403
 __version__ = "0.2.0"
 
 PUBLIC_MODULES = ("params", "disturbances", "plant", "trajectories", "compensator", "controllers",
-                  "scenario", "simulate", "experiment", "operating_point", "linear", "responses",
-                  "robustness", "floquet", "spec", "model_error", "certificate", "gain_design",
-                  "synthesis", "falsification", "montecarlo", "worstcase", "validate", "paper",
-                  "plots", "plots_linear", "export", "iosys", "adaptive", "compare", "last_lap")
+                  "scenario", "batching", "simulate", "metrics", "experiment", "operating_point",
+                  "linear", "responses", "robustness", "floquet", "spec", "model_error",
+                  "certificate", "gain_design", "synthesis", "falsification", "montecarlo",
+                  "worstcase", "validate", "campaign", "paper", "plots", "plots_linear", "export",
+                  "iosys", "adaptive", "compare", "last_lap")
 """The modules whose ``__all__`` make up the package's API (the names above, star-imported)."""
 
 __all__ = ["symbolic", "PUBLIC_MODULES", "__version__"] + [

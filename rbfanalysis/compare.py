@@ -70,7 +70,8 @@ from ._checks import integer
 from .experiment import PAPER_DURATION
 from .params import PAPER_GAINS, PIONEER_2DX
 from .scenario import Scenario
-from .simulate import BatchMetrics, simulate_batch, simulate_metrics
+from .metrics import BatchMetrics, simulate_metrics
+from .simulate import simulate_batch
 
 __all__ = ["COMPARE_CONTROLLERS", "COMPARE_REFERENCES", "DISTURBANCE_SETS", "INDICES",
            "RBF_WEIGHT_BOUND", "DELAY_GAINS", "Comparison", "compare", "compare_scenarios",

@@ -36,7 +36,7 @@ import numpy as np
 from ._checks import nonnegative
 from .params import Gains
 
-__all__ = ["UPDATE_LAWS", "init_rbf", "RBFCompensator"]
+__all__ = ["UPDATE_LAWS", "init_rbf", "check_network", "draw_network", "RBFCompensator"]
 
 UPDATE_LAWS = ("gradient", "printed", "projection")
 """The learning laws of the compensator (see the module docstring)."""
@@ -142,14 +142,73 @@ def init_rbf(gains: Gains, seed=0, weight_scale: float = 1e-3, centre_spread=(0.
     >>> W.shape, C.shape
     ((10, 2), (10, 8))
     """
+    weight_scale, spread = check_network(weight_scale, centre_spread)
+    P = gains.pattern_size
+    return draw_network(np.random.default_rng(seed), gains.M, weight_scale,
+                        np.tile(spread, P // 2))
+
+
+def check_network(weight_scale, centre_spread) -> tuple[float, np.ndarray]:
+    """The network settings of :func:`init_rbf`, checked.
+
+    Parameters
+    ----------
+    weight_scale : float
+        Standard deviation of the initial weights (>= 0).
+    centre_spread : pair of float
+        Half-ranges of the initial centres for the velocity and the position entries of the
+        pattern (finite, >= 0).
+
+    Returns
+    -------
+    weight_scale : float
+    spread : ndarray (2,)
+
+    Raises
+    ------
+    ValueError
+        Naming the setting out of range.
+    """
     weight_scale = nonnegative("weight_scale", weight_scale)
     spread = np.asarray(centre_spread, dtype=float)
     if spread.shape != (2,) or not np.all(np.isfinite(spread)) or np.any(spread < 0):
         raise ValueError(f"centre_spread must be 2 finite numbers >= 0; got {centre_spread!r}")
-    rng = np.random.default_rng(seed)
-    P = gains.pattern_size
-    W = weight_scale * rng.standard_normal((gains.M, 2))
-    C = np.tile(spread, P // 2) * rng.uniform(-1.0, 1.0, (gains.M, P))
+    return weight_scale, spread
+
+
+def draw_network(rng: np.random.Generator, M: int, weight_scale: float, spread_row):
+    """The draws of :func:`init_rbf` from ``rng``: weights ``weight_scale * N(0, 1)`` (M, 2),
+    then centres ``spread_row * U(-1, 1)`` (M, P), ``spread_row`` the half-range per pattern
+    entry (P,). Unchecked: for callers that drew many networks of checked settings.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        The run's network generator (``default_rng([seed, 1])``).
+    M : int
+        Neurons.
+    weight_scale : float
+        Standard deviation of the initial weights.
+    spread_row : ndarray (P,)
+        Half-range of the centres per pattern entry.
+
+    Returns
+    -------
+    W : ndarray (M, 2)
+        Initial weights, one column per channel.
+    C : ndarray (M, P)
+        Initial centres.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import rbfanalysis as rbf
+    >>> W, C = rbf.draw_network(np.random.default_rng(1), 10, 1e-3, np.tile([0.2, 0.5], 4))
+    >>> bool(np.array_equal(W, rbf.init_rbf(rbf.PAPER_GAINS, seed=1)[0]))
+    True
+    """
+    W = weight_scale * rng.standard_normal((M, 2))
+    C = spread_row * rng.uniform(-1.0, 1.0, (M, len(spread_row)))
     return W, C
 
 

@@ -68,6 +68,7 @@ from .params import Gains, RobotParams
 
 __all__ = [
     "CONTROLLER_KINDS",
+    "LEARNING_KINDS",
     "KinematicController",
     "InverseDynamicsController",
     "ControllerStack",
@@ -76,6 +77,8 @@ __all__ = [
 CONTROLLER_KINDS = ("kinematic", "inverse_dynamics", "rbf", "adaptive")
 """Controller stacks: kinematic alone (v_ref = v_c), nominal inverse dynamics, full with RBF,
 inverse dynamics on the adaptive estimate of theta."""
+LEARNING_KINDS = ("rbf", "adaptive")
+"""The stacks that learn from a switch-on time ``t_on`` (the RBF compensator, the adaptive law)."""
 
 SWITCH_TOL = 1e-9
 """Tolerance, s, of the switch-on time against the sample times (k T0 is not exact in floats)."""

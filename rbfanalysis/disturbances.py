@@ -257,26 +257,62 @@ class Disturbances:
             th = payload_theta(th, self.payload)
         return th * (1.0 + np.asarray(self.param_error))
 
-    def draw(self, rng: np.random.Generator, n_steps: int):
-        """Pre-drawn random sequences of the measurement noise and the body-frame slip.
+    def random_channels(self):
+        """Standard deviations and clipping levels of the random inputs, in the order drawn.
+
+        Returns
+        -------
+        noise : tuple of (ndarray (5,), float)
+            Standard deviations of the noise on ``[r_x, r_y, psi, v, w]`` (m, rad, m/s, rad/s)
+            and its clipping level in standard deviations.
+        slip : tuple of (ndarray (2,), float)
+            The same for the slip velocities ``[longitudinal, lateral]`` (m/s).
+        """
+        nz, sl = self.noise, self.slip
+        return ((np.array([nz.position, nz.position, nz.heading, nz.linear, nz.angular]),
+                 nz.bound),
+                (np.array([sl.std_longitudinal, sl.std_lateral]), sl.bound))
+
+    def draw(self, rng: np.random.Generator, n_steps: int, noise_out=None, slip_out=None):
+        """Pre-drawn random sequences: measurement noise (n, 5) and body-frame slip (n, 2).
+
+        The stream: one block of ``n x k`` standard normals (``rng.standard_normal((n, k))``) for
+        the k noise channels of ``[r_x, r_y, psi, v, w]`` whose standard deviation is not zero,
+        in that order, then one block ``n x j`` for the j non-zero slip channels
+        ``[longitudinal, lateral]``; channels with zero deviation draw nothing and are 0. With
+        every channel non-zero this is ``standard_normal((n, 5))`` then ``((n, 2))``.
 
         Parameters
         ----------
         rng : numpy.random.Generator
-            The seeded generator of the run.
+            The run's generator (``default_rng([seed, 0])``).
         n_steps : int
             Number of samples.
+        noise_out : ndarray (5, n_steps), optional
+            Receives the noise channel by channel (then returned transposed, as a view).
+        slip_out : ndarray (2, n_steps), optional
+            Receives the slip likewise.
 
         Returns
         -------
         noise : ndarray (n_steps, 5)
-            Noise on ``r_x, r_y, psi, v, w`` (m, rad, m/s, rad/s), truncated at ``bound`` std.
+            Noise on ``r_x, r_y, psi, v, w`` (m, rad, m/s, rad/s), clipped at ``bound`` standard
+            deviations.
         slip : ndarray (n_steps, 2)
             Longitudinal and lateral slip velocities, m/s.
         """
-        nz, sl = self.noise, self.slip
-        std = np.array([nz.position, nz.position, nz.heading, nz.linear, nz.angular])
-        noise = np.clip(rng.standard_normal((n_steps, 5)), -nz.bound, nz.bound) * std
-        slip = np.clip(rng.standard_normal((n_steps, 2)), -sl.bound, sl.bound) \
-            * np.array([sl.std_longitudinal, sl.std_lateral])
-        return noise, slip
+        noise = np.zeros((5, n_steps)) if noise_out is None else noise_out
+        slip = np.zeros((2, n_steps)) if slip_out is None else slip_out
+        for out, (std, bound) in zip((noise, slip), self.random_channels()):
+            active = np.flatnonzero(std > 0)
+            if active.size < std.size:
+                out[std == 0] = 0.0
+            if active.size:
+                z = rng.standard_normal((n_steps, active.size))
+                if math.isfinite(bound):
+                    np.clip(z, -bound, bound, out=z)
+                if active.size == std.size:  # scaled and transposed in one pass
+                    np.multiply(z.T, std[:, None], out=out)
+                else:
+                    out[active] = z.T * std[active][:, None]
+        return noise.T, slip.T

@@ -15,7 +15,8 @@ from ._cells import selection, summary_stats
 from ._checks import integer
 from .disturbances import Disturbances
 from .experiment import LAP, PAPER_DISTURBANCES, PAPER_DURATION, PAPER_T_ON, paper_scenario
-from .simulate import DivergenceError, simulate_metrics
+from .metrics import simulate_metrics
+from .simulate import DivergenceError
 
 __all__ = ["LastLapIAE", "last_lap_iae"]
 

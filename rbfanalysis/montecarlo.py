@@ -43,7 +43,7 @@ from scipy import stats
 from ._checks import integer
 from .disturbances import Disturbances, Noise, Payload, Slip
 from .plant import Friction
-from .simulate import BatchMetrics, simulate_metrics
+from .metrics import BatchMetrics, simulate_metrics
 
 __all__ = ["SETTLE_TIME", "DURATION", "T_ON_MAX", "START_OFFSET", "START_HEADING", "CHECKS",
            "CONFIDENCE", "MonteCarloResult", "monte_carlo_scenarios", "violations", "any_violation",
@@ -178,30 +178,31 @@ def any_violation(design, metrics: BatchMetrics) -> np.ndarray:
     return np.any(np.column_stack(list(violations(design, metrics).values())), axis=1)
 
 
-def violation_upper_bound(k: int, n: int, confidence: float = CONFIDENCE) -> float:
-    """The one-sided Clopper-Pearson upper bound on a probability after k events in n trials.
+def violation_upper_bound(violations: int, runs: int, confidence: float = CONFIDENCE) -> float:
+    """The one-sided Clopper-Pearson upper bound on a probability after ``violations`` in ``runs``.
 
-    ``1 - (1 - confidence)^(1/n)`` for k = 0, about 3/n at 95 %; otherwise the ``confidence``
-    quantile of the Beta(k + 1, n - k) distribution.
+    ``1 - (1 - confidence)^(1/runs)`` with no violation, about 3/runs at 95 %; otherwise the
+    ``confidence`` quantile of the Beta(violations + 1, runs - violations) distribution.
 
     Parameters
     ----------
-    k : int
-        Events (violating runs), >= 0.
-    n : int
-        Trials (runs), >= 1.
+    violations : int
+        Violating runs, in [0, runs].
+    runs : int
+        Independent runs, >= 1.
     confidence : float
-        One-sided confidence level, in (0, 1) (not checked; beyond [0, 1] the result is NaN).
+        One-sided confidence level, in (0, 1).
 
     Returns
     -------
     float
-        The upper bound, in (0, 1]; 1.0 when ``k >= n``.
+        The upper bound, in (0, 1]; 1.0 when every run violates.
 
     Raises
     ------
     ValueError
-        If ``k`` or ``n`` is not an integer in its range.
+        If ``runs`` or ``violations`` is not an integer in its range, or ``confidence`` is not in
+        (0, 1).
 
     Examples
     --------
@@ -209,12 +210,20 @@ def violation_upper_bound(k: int, n: int, confidence: float = CONFIDENCE) -> flo
     >>> bound = rbf.violation_upper_bound(0, 100)
     >>> round(bound, 5), abs(bound - (1 - 0.05 ** (1 / 100))) < 1e-12
     (0.02951, True)
+    >>> round(rbf.violation_upper_bound(0, 300_000), 7)   # about 3 / N
+    1e-05
     """
-    n = integer("n", n, 1)
-    k = integer("k", k, 0)
-    if k >= n:
+    runs = integer("runs", runs, 1)
+    k = integer("violations", violations, 0)
+    if k > runs:
+        raise ValueError(f"violations must be in [0, runs = {runs}]; got {k}")
+    if not 0 < confidence < 1:
+        raise ValueError(f"confidence must be in (0, 1); got {confidence!r}")
+    if k == runs:
         return 1.0
-    return float(stats.beta.ppf(confidence, k + 1, n - k))
+    if k == 0:
+        return float(1.0 - (1.0 - confidence) ** (1.0 / runs))
+    return float(stats.beta.ppf(confidence, k + 1, runs - k))
 
 
 @dataclass(frozen=True, eq=False)
@@ -344,19 +353,14 @@ def monte_carlo(design, runs: int = 10000, seed: int = 0, update_law: str | None
     worst: dict = {}
     for start in range(0, runs, chunk):
         idx = range(start, min(runs, start + chunk))
-        scenarios = monte_carlo_scenarios(design, idx, seed, update_law)
-        by_delay: dict[int, list] = {}
-        for sc in scenarios:
-            by_delay.setdefault(sc.disturbances.delay, []).append(sc)
-        for group in by_delay.values():
-            m = simulate_metrics(group, metrics_from=SETTLE_TIME, n_threads=n_threads,
-                                 compile=compile)
-            v = violations(design, m)
-            for name in CHECKS:
-                counts[name] += int(np.count_nonzero(v[name]))
-            any_count += int(np.count_nonzero(np.any(np.column_stack(list(v.values())),
-                                                     axis=1)))  # = any_violation
-            worst = _merge(worst, _worst(m))
+        # the delays differ between runs: simulate_metrics runs each structure as its own batch
+        m = simulate_metrics(monte_carlo_scenarios(design, idx, seed, update_law),
+                             metrics_from=SETTLE_TIME, n_threads=n_threads, compile=compile)
+        v = violations(design, m)
+        for name in CHECKS:
+            counts[name] += int(np.count_nonzero(v[name]))
+        any_count += int(np.count_nonzero(np.any(np.column_stack(list(v.values())), axis=1)))
+        worst = _merge(worst, _worst(m))
         if progress is not None:
             progress(min(runs, start + chunk))
     return MonteCarloResult(runs, any_count, counts, violation_upper_bound(any_count, runs),

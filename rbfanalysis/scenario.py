@@ -22,8 +22,8 @@ from ._kernels import FIDELITIES, NUMPY
 from ._layout import INPUTS, PARAMS, Structure, carry_layout
 from ._loop import initial_accumulators, pack_controller
 from .adaptive import Adaptation
-from .compensator import UPDATE_LAWS, init_rbf, project_weights
-from .controllers import CONTROLLER_KINDS, SWITCH_TOL, controller_params
+from .compensator import UPDATE_LAWS, check_network, init_rbf, project_weights
+from .controllers import CONTROLLER_KINDS, LEARNING_KINDS, SWITCH_TOL, controller_params
 from .disturbances import Disturbances, Noise, Payload, Slip
 from .params import PAPER_GAINS, PIONEER_2DX, Gains, RobotParams, robot_from_table
 from .plant import Friction
@@ -138,7 +138,7 @@ class Scenario:
             raise ValueError(f"update_law must be one of {UPDATE_LAWS}; got {self.update_law!r}")
         # the controller settings are validated where the controller's parameters are made
         self.controller_parameters()
-        init_rbf(self.gains, 0, self.weight_scale, self.centre_spread)
+        check_network(self.weight_scale, self.centre_spread)
 
     @property
     def n_steps(self) -> int:
@@ -227,11 +227,28 @@ class Scenario:
         ref = self.trajectory.samples(N, T0)
         for j, name in enumerate(("ref0", "ref1", "ref2")):
             out[sl[name]] = ref[j:N + j].T
-        noise, slip = self.disturbances.draw(np.random.default_rng([self.seed, 0]), N)
-        out[sl["noise"]], out[sl["slip_body"]] = noise.T, slip.T
-        learns = self.controller in ("rbf", "adaptive")
-        out[sl["on"]] = (np.arange(N) * T0 >= self.t_on - SWITCH_TOL) if learns else 0.0
+        self.disturbances.draw(np.random.default_rng([self.seed, 0]), N, out[sl["noise"]],
+                               out[sl["slip_body"]])
+        out[sl["on"]] = self.switch_on(N)
         return out.T
+
+    def switch_on(self, n_steps: int):
+        """The switch-on flag of the learning law per sample (0 for the stacks without one).
+
+        Parameters
+        ----------
+        n_steps : int
+            Number of samples.
+
+        Returns
+        -------
+        ndarray of bool (n_steps,) or float
+            True from ``t_on`` on for the learning stacks (:data:`rbfanalysis.LEARNING_KINDS`),
+            else 0.0.
+        """
+        if self.controller not in LEARNING_KINDS:
+            return 0.0
+        return np.arange(n_steps) * self.robot.T0 >= self.t_on - SWITCH_TOL
 
     def initial_carry(self) -> np.ndarray:
         """The carried state at k = 0 (:func:`rbfanalysis._layout.carry_layout`).

@@ -3,32 +3,32 @@
 The loop per sample is :func:`rbfanalysis._loop.loop_step` (Fig. 2 of the paper: measure, the
 controller stack of :mod:`rbfanalysis.controllers`, saturation, command delay, the plant of
 :mod:`rbfanalysis.plant` with the disturbances of :mod:`rbfanalysis.disturbances`). It is traced
-once into a ``casadi.Function``; a run is its ``fold`` over the samples, a batch a ``map`` of that
-over scenarios, in CasADi's virtual machine or compiled to C (:mod:`rbfanalysis._compiled`).
+once into a ``casadi.Function``; a run is its ``fold`` over the samples (in windows of
+:data:`TIME_CHUNK`), a batch a ``map`` of that over scenarios in CasADi's virtual machine, or the
+batch kernel compiled from the step's instruction list (:mod:`rbfanalysis._soa`), in-process or
+on a Dask cluster in chunks (:mod:`rbfanalysis._batch`).
 ``backend="numpy"`` runs the same step in a Python loop on floats (the reference for the tests).
 The scenario and its TOML form are in :mod:`rbfanalysis.scenario`.
 
-Three kinds of result: :class:`SimulationResult` (every signal of one run), :class:`BatchSummary`
-(three series per scenario) and :class:`BatchMetrics` (metrics accumulated during the run: no
-series at all, so memory does not grow with the number of samples).
+Two kinds of result here: :class:`SimulationResult` (every signal of one run) and
+:class:`BatchSummary` (three series per scenario); batches that keep only the metrics accumulated
+during the run (:func:`rbfanalysis.simulate_metrics`) are in :mod:`rbfanalysis.metrics`.
 
 A run that diverges (a non-finite value, or a state beyond :data:`STATE_BOUND`) raises
-:class:`DivergenceError` naming the step and the reason; it never returns numbers. In
-:class:`BatchMetrics` a diverged run is flagged (``first_bad``) and its metrics are not used.
+:class:`DivergenceError` naming the step and the reason; it never returns numbers.
 """
 
 from __future__ import annotations
 
-import warnings
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
-from . import _compiled
-from ._compiled import CHUNK, CompileWarning, output_size
+from . import _batch, _compiled
+from ._compiled import CompileWarning
+from ._divergence import DivergenceError, check_lean_run, check_run
 from ._kernels import NUMPY
-from ._layout import ACCUMULATORS, LEAN_OUTPUTS, OUTPUTS, carry_layout, controller_state_layout
+from ._layout import OUTPUTS, carry_layout, controller_state_layout
 from ._loop import STATE_BOUND, loop_step, unpack_controller
 from .scenario import Scenario
 
@@ -38,18 +38,33 @@ __all__ = [
     "CompileWarning",
     "SimulationResult",
     "BatchSummary",
-    "BatchMetrics",
     "simulate",
     "simulate_batch",
-    "simulate_metrics",
 ]
+
+TIME_CHUNK = 2500
+"""Samples per CasADi call of a single run (:func:`simulate`): memory per window, not per run."""
 
 WINDOW_TOL = 1e-9
 """Tolerance, s, of a statistics window's ends against the sample times."""
 
 
-class DivergenceError(RuntimeError):
-    """A simulation left the sane range; the message names the step and the reason."""
+def _window(t: np.ndarray, window) -> np.ndarray:
+    """The samples of ``t`` in ``window = (t_start, t_end)`` s (all when None); an error if none."""
+    if window is None:
+        return np.ones(t.shape, dtype=bool)
+    t0, t1 = (float(w) for w in window)
+    mask = (t >= t0 - WINDOW_TOL) & (t < t1 - WINDOW_TOL)
+    if not mask.any():
+        raise ValueError(f"window {window!r} contains no samples of a run of "
+                         f"{t.size} samples")
+    return mask
+
+
+def _stats(d: np.ndarray, axis=None) -> dict:
+    """Mean, rms and max of distance errors along ``axis``."""
+    return {"mean": d.mean(axis=axis), "rms": np.sqrt(np.mean(d * d, axis=axis)),
+            "max": d.max(axis=axis)}
 
 
 @dataclass(frozen=True)
@@ -112,16 +127,6 @@ class SimulationResult:
     centres: np.ndarray
     theta_hat: np.ndarray
 
-    def _mask(self, window):
-        if window is None:
-            return np.ones(self.t.shape, dtype=bool)
-        t0, t1 = (float(w) for w in window)
-        mask = (self.t >= t0 - WINDOW_TOL) & (self.t < t1 - WINDOW_TOL)
-        if not mask.any():
-            raise ValueError(f"window {window!r} contains no samples of a run of "
-                             f"{self.scenario.duration} s")
-        return mask
-
     def distance_stats(self, window=None) -> dict:
         """Distance error ``||r_ref - r||`` over ``window = (t_start, t_end)`` s: mean, rms and
         max (m).
@@ -149,9 +154,7 @@ class SimulationResult:
         >>> res.distance_stats((1.0, 5.0))["max"] < 0.01
         True
         """
-        d = self.distance[self._mask(window)]
-        return {"mean": float(d.mean()), "rms": float(np.sqrt(np.mean(d * d))),
-                "max": float(d.max())}
+        return {k: float(v) for k, v in _stats(self.distance[_window(self.t, window)]).items()}
 
     def metrics(self, window=None) -> dict:
         """Distance statistics, IAE (m s), control effort (sum of ||command||^2 T0), saturation
@@ -168,7 +171,7 @@ class SimulationResult:
             ``distance`` (:meth:`distance_stats`), ``iae``, ``control_effort``,
             ``saturation_count``, ``weights_norm_max``.
         """
-        m = self._mask(window)
+        m = _window(self.t, window)
         T0 = self.scenario.robot.T0
         out = {"distance": self.distance_stats(window)}
         out["iae"] = float(np.sum(self.distance[m]) * T0)
@@ -276,33 +279,6 @@ class SimulationResult:
                 f"samples, final distance error {last:.4g} m)")
 
 
-def _check_divergence(scenario, Y):
-    """Raise DivergenceError at the first bad sample of a full result."""
-    sl = OUTPUTS.slices
-    x = Y[:, sl["state"]]
-    checks = [
-        ("a non-finite value", ~np.all(np.isfinite(Y), axis=1)),
-        (f"the position beyond {STATE_BOUND['position']:g} m",
-         np.any(np.abs(x[:, :2]) > STATE_BOUND["position"], axis=1)),
-        (f"|v| beyond {STATE_BOUND['v']:g} m/s", np.abs(x[:, 3]) > STATE_BOUND["v"]),
-        (f"|w| beyond {STATE_BOUND['w']:g} rad/s", np.abs(x[:, 4]) > STATE_BOUND["w"]),
-        (f"a command beyond {STATE_BOUND['command']:g}",
-         np.any(np.abs(Y[:, sl["v_ref"]]) > STATE_BOUND["command"], axis=1)),
-        (f"the weight norm beyond {STATE_BOUND['weights']:g}",
-         Y[:, sl["weights_norm"]][:, 0] > STATE_BOUND["weights"]),
-    ]
-    first = None
-    for reason, bad in checks:
-        idx = np.flatnonzero(bad)
-        if idx.size and (first is None or idx[0] < first[0]):
-            first = (int(idx[0]), reason)
-    if first is not None:
-        k, reason = first
-        raise DivergenceError(
-            f"simulation diverged at step {k} (t = {k * scenario.robot.T0:.1f} s): {reason} "
-            f"(controller={scenario.controller!r}, update_law={scenario.update_law!r})")
-
-
 def _network(scenario, carry_final):
     """Final weights and centres from the final carry."""
     st = scenario.structure
@@ -312,7 +288,7 @@ def _network(scenario, carry_final):
 
 
 def _result(scenario, Y, carry_final):
-    _check_divergence(scenario, Y)
+    check_run(scenario, Y)
     sl = OUTPUTS.slices
     N = scenario.n_steps
     series = {name: Y[:, sl[name]].copy() for name in OUTPUTS.names}
@@ -361,9 +337,18 @@ def simulate(scenario: Scenario, backend: str = "casadi") -> SimulationResult:
     st = scenario.structure
     U, p, c0 = scenario.inputs(), scenario.parameters(), scenario.initial_carry()
     if backend == "casadi":
-        F = _compiled.run_function(st, scenario.n_steps, "full")
-        C, Y = F(c0, U.T, p)
-        return _result(scenario, np.asarray(Y).T, np.asarray(C)[:, 0])
+        # in windows of TIME_CHUNK samples: the fold's work memory grows with its length (it
+        # keeps every carry), the window's does not; the same steps in the same order
+        N = scenario.n_steps
+        Y = np.empty((N, OUTPUTS.size))
+        carry = c0
+        for k0 in range(0, N, TIME_CHUNK):
+            k1 = min(N, k0 + TIME_CHUNK)
+            F = _compiled.run_function(st, k1 - k0, "full")
+            C, Yk = F(carry, U[k0:k1].T, p)
+            carry = np.asarray(C)[:, 0]
+            Y[k0:k1] = np.asarray(Yk).T
+        return _result(scenario, Y, carry)
     carry, p_list, rows = list(c0), list(p), []
     with np.errstate(all="ignore"):
         for u in U:
@@ -416,100 +401,16 @@ class BatchSummary:
         ValueError
             If the window holds no sample.
         """
-        if window is None:
-            mask = np.ones(self.t.shape, dtype=bool)
-        else:
-            mask = (self.t >= window[0] - WINDOW_TOL) & (self.t < window[1] - WINDOW_TOL)
-            if not mask.any():
-                raise ValueError(f"window {window!r} contains no samples")
-        d = self.distance[:, mask]
-        return {"mean": d.mean(axis=1), "rms": np.sqrt(np.mean(d * d, axis=1)),
-                "max": d.max(axis=1)}
+        return _stats(self.distance[:, _window(self.t, window)], axis=-1)
 
     def __repr__(self) -> str:
         return (f"BatchSummary({len(self.scenarios)} scenarios x {self.t.size} samples, "
                 f"largest distance error {float(np.max(self.distance, initial=0.0)):.4g} m)")
 
 
-def _lean_check(scenario, Y):
-    bad = ~np.all(np.isfinite(Y), axis=1) | (Y[:, 0] > STATE_BOUND["position"]) \
-        | (Y[:, 1] > STATE_BOUND["weights"])
-    idx = np.flatnonzero(bad)
-    if idx.size:
-        k = int(idx[0])
-        raise DivergenceError(f"simulation diverged at step {k} (t = {k * scenario.robot.T0:.1f} "
-                              f"s): a non-finite value, the distance error beyond "
-                              f"{STATE_BOUND['position']:g} m or the weight norm beyond "
-                              f"{STATE_BOUND['weights']:g} (seed={scenario.seed})")
-
-
-def _check_batch(scenarios):
-    """The scenarios as a list, checked to share the structure and the number of samples."""
-    scenarios = list(scenarios)
-    if not scenarios:
-        raise ValueError("scenarios must not be empty")
-    for s in scenarios:
-        if not isinstance(s, Scenario):
-            raise ValueError(f"scenarios must be Scenario objects; got {type(s).__name__}")
-    st, N = scenarios[0].structure, scenarios[0].n_steps
-    for j, s in enumerate(scenarios):
-        for name, a, b in zip(st._fields, st, s.structure):
-            if a != b:
-                raise ValueError(f"scenario {j}: {name} differs from scenario 0 ({b!r} vs "
-                                 f"{a!r}); a batch shares the structure")
-        if s.n_steps != N:
-            raise ValueError(f"scenario {j}: duration gives {s.n_steps} samples, scenario 0 "
-                             f"{N}; a batch shares the number of samples")
-    return scenarios, st, N
-
-
-def _library(st, N, outputs, compile, cache_dir):
-    """The compiled run library, or None (the VM) with a CompileWarning when it cannot be built."""
-    if not compile:
-        return None
-    try:
-        return _compiled.run_library(st, N, outputs, cache_dir)
-    except (RuntimeError, OSError) as exc:
-        warnings.warn(f"the C library of the batch could not be built ({exc}); running the "
-                      f"batch in the CasADi virtual machine", CompileWarning, stacklevel=3)
-        return None
-
-
-def _batch_inputs(scenarios, n_steps) -> np.ndarray:
-    """The input sequences of a batch side by side, (14, B N), column-major."""
-    from ._layout import INPUTS
-    U = np.empty((len(scenarios) * n_steps, INPUTS.size)).T
-    for j, s in enumerate(scenarios):
-        s.inputs(U[:, j * n_steps:(j + 1) * n_steps])
-    return U
-
-
-def _run_batch(st, N, outputs, library, n_threads, scenarios, acc_start=0):
-    """Final carries (nc, B) and outputs (ny, B N) of a batch, chunk by chunk; the inputs of the
-    next chunk are drawn while CasADi runs the current one (it releases the GIL)."""
-    B = len(scenarios)
-    P = np.column_stack([s.parameters(acc_start) for s in scenarios])
-    C0 = np.column_stack([s.initial_carry() for s in scenarios])
-    ny = output_size(outputs)
-    C, Y = np.empty((B, C0.shape[0])).T, np.empty((B * N, ny)).T
-    with ThreadPoolExecutor(1) as pool:
-        running = None
-        for b0 in range(0, B, CHUNK):
-            b1 = min(B, b0 + CHUNK)
-            F = _compiled.batch_function(st, N, b1 - b0, n_threads, outputs, library)
-            U = _batch_inputs(scenarios[b0:b1], N)
-            outs = (C[:, b0:b1],) if outputs == "metrics" else (C[:, b0:b1],
-                                                                 Y[:, b0 * N:b1 * N])
-            if running is not None:
-                running.result()
-            running = pool.submit(_compiled.evaluate, F, (C0[:, b0:b1], U, P[:, b0:b1]), outs)
-        running.result()
-    return C, Y
-
-
 def simulate_batch(scenarios, n_threads: int = 2, lean: bool = False, compile: bool = False,
-                   cache_dir=None):
-    """Run many scenarios at once: one ``casadi`` ``map`` over the batch of a run function.
+                   cache_dir=None, client=None, chunk: int = 1000):
+    """Run many scenarios at once.
 
     All scenarios must share the structure (number of neurons M, t_a, t_b, delay, fidelity,
     substeps) and the number of samples; numeric settings (gains, disturbances, controller kind,
@@ -520,20 +421,27 @@ def simulate_batch(scenarios, n_threads: int = 2, lean: bool = False, compile: b
     scenarios : iterable of Scenario
         The runs.
     n_threads : int
-        Threads of the ``map`` (CasADi ``"thread"`` parallelisation).
+        Threads of the run (of the CasADi ``map`` in the VM, of the batch kernel compiled).
     lean : bool
         Return a :class:`BatchSummary` (distance, weight norm, saturation only) instead of full
         results.
     compile : bool
-        Run the batch as C: CasADi's code generator writes C for the run function
-        (``closed_loop_run``, the ``fold`` of ``closed_loop_step`` over the samples), the system
-        ``gcc`` compiles it once (about a second; ``-ffp-contract=off``, so the numbers are the
-        VM's), and ``casadi.external`` loads it for the same threaded ``map``. The library is kept
-        in ``cache_dir`` under the hash of its source. Without gcc, or when the build fails, the
-        batch runs in the VM with a :class:`CompileWarning`.
+        Run the batch kernel (:mod:`rbfanalysis._soa`): C written from the instruction list of
+        the traced step, scenarios side by side in SIMD vectors, compiled once by the system
+        ``gcc`` (a few seconds; ``-ffp-contract=off``, no fast-math) and kept in ``cache_dir``
+        under the hash of its source. Its sin, cos, exp and tanh come from glibc's vector math
+        library, so its numbers differ from the VM's by round-off (below 1e-9 on the paper's
+        experiment; see ``tests/test_soa.py``). Without gcc, or when the build fails, the batch
+        runs in the VM with a :class:`CompileWarning`.
     cache_dir : path, optional
         Where compiled libraries are kept (default ``$RBFANALYSIS_CACHE``, else
         ``$XDG_CACHE_HOME/rbfanalysis``, else ``~/.cache/rbfanalysis``).
+    client : distributed.Client or str, optional
+        Run on a Dask cluster (a client, or a scheduler address) in chunks of ``chunk``
+        scenarios, each worker with its own kernel (built once per worker); the numbers are the
+        same as in-process. None (default): in-process.
+    chunk : int
+        Scenarios per task on a cluster (>= 1).
 
     Returns
     -------
@@ -552,183 +460,16 @@ def simulate_batch(scenarios, n_threads: int = 2, lean: bool = False, compile: b
     >>> len(runs)
     2
     """
-    scenarios, st, N = _check_batch(scenarios)
+    scenarios, st, N = _batch.check_batch(scenarios)
     outputs = "lean" if lean else "full"
-    library = _library(st, N, outputs, compile, cache_dir)
-    C, Y = _run_batch(st, N, outputs, library, max(1, int(n_threads)), scenarios)
+    C, Y = _batch.run_distributed(scenarios, outputs, max(1, int(n_threads)), compile, cache_dir, 0,
+                            client, chunk)
     if lean:
-        Yb = Y.reshape(LEAN_OUTPUTS.size, len(scenarios), N)
         for j, s in enumerate(scenarios):
-            _lean_check(s, Yb[:, j, :].T)
+            check_lean_run(s, Y[:, j, :].T)
         return BatchSummary(scenarios=tuple(scenarios), t=np.arange(N) * scenarios[0].robot.T0,
-                            distance=Yb[0], weights_norm=Yb[1], saturated=Yb[2],
+                            distance=Y[0], weights_norm=Y[1], saturated=Y[2],
                             final_state=C[:5].T.copy())
-    return [_result(s, Y[:, j * N:(j + 1) * N].T, C[:, j]) for j, s in enumerate(scenarios)]
+    return [_result(s, Y[:, j, :].T, C[:, j]) for j, s in enumerate(scenarios)]
 
 
-@dataclass(frozen=True, eq=False)
-class BatchMetrics:
-    """Metrics of a batch accumulated during the runs, from ``metrics_from`` on (one row per
-    scenario; no time series is kept).
-
-    Attributes
-    ----------
-    n_runs : int
-    metrics_from : float
-        Start of the accumulation, s.
-    n_samples : int
-        Samples accumulated per run.
-    T0 : float
-        Sample time, s.
-    distance_max : ndarray (B,)
-        Largest distance error ``||r_ref - r||``, m.
-    iae, itae, ise, itse : ndarray (B,)
-        Integral indices of the distance error (``sum d T0``, ``sum t d T0``, ``sum d^2 T0``,
-        ``sum t d^2 T0``, t from ``metrics_from``): m s, m s^2, m^2 s, m^2 s^2.
-    e_max : ndarray (B, 2)
-        Largest true velocity error ``|v_c - v|`` per channel (m/s, rad/s).
-    nu_max : ndarray (B, 2)
-        Largest model error seen by the velocity loop, ``|v(k+1) - sigma_eff(k)|`` (see
-        :mod:`rbfanalysis._loop`), per channel.
-    accel_max : ndarray (B, 2)
-        Largest velocity change per sample that the applied command asks of the nominal model,
-        ``|sigma_eff - v|``.
-    target_accel_max : ndarray (B, 2)
-        Largest velocity change per sample of the controller's target (16), ``|sigma - v|``.
-    v_range, w_range : ndarray (B, 2)
-        Smallest and largest body velocities, m/s and rad/s.
-    weights_max : ndarray (B, 2)
-        Largest weight norm per channel.
-    saturated_fraction : ndarray (B,)
-        Share of the samples with a saturated command.
-    energy : ndarray (B,)
-        Control energy ``sum ||command||^2 T0``.
-    command_peak : ndarray (B, 2)
-        Largest ``|command|`` after saturation.
-    v_ref_std : ndarray (B, 2)
-        Standard deviation of the controller's output v_ref (before saturation).
-    first_bad : ndarray (B,) of int
-        First sample at which the run left the sane range (:data:`STATE_BOUND`), -1 if none.
-    final_state : ndarray (B, 5)
-    theta_hat : ndarray (B, 6)
-        The adaptive law's final estimate of theta (the nominal theta where it does not adapt).
-    """
-
-    n_runs: int
-    metrics_from: float
-    n_samples: int
-    T0: float
-    distance_max: np.ndarray
-    iae: np.ndarray
-    itae: np.ndarray
-    ise: np.ndarray
-    itse: np.ndarray
-    e_max: np.ndarray
-    nu_max: np.ndarray
-    accel_max: np.ndarray
-    target_accel_max: np.ndarray
-    v_range: np.ndarray
-    w_range: np.ndarray
-    weights_max: np.ndarray
-    saturated_fraction: np.ndarray
-    energy: np.ndarray
-    command_peak: np.ndarray
-    v_ref_std: np.ndarray
-    first_bad: np.ndarray
-    final_state: np.ndarray
-    theta_hat: np.ndarray | None = None
-
-    @property
-    def diverged(self) -> np.ndarray:
-        """True for the runs that left the sane range."""
-        return self.first_bad >= 0
-
-    @classmethod
-    def from_carries(cls, C: np.ndarray, st, T0: float, metrics_from: float,
-                     acc_start: int) -> BatchMetrics:
-        """The metrics from the final carries ``C`` (nc, B) of a batch.
-
-        Parameters
-        ----------
-        C : ndarray (nc, B)
-            The final carried states, one column per run (:func:`rbfanalysis._layout.carry_layout`).
-        st : Structure
-            The runs' common structure.
-        T0 : float
-            Sample time, s.
-        metrics_from : float
-            Start of the accumulation, s.
-        acc_start : int
-            Its sample.
-
-        Returns
-        -------
-        BatchMetrics
-        """
-        sl = carry_layout(st).slices
-        acc = {name: C[sl[f"acc_{name}"]] for name in ACCUMULATORS.names}
-        n = np.maximum(acc["count"][0], 1.0)
-
-        def std(i):
-            mean = acc["v_ref_sum"][i] / n
-            return np.sqrt(np.maximum(acc["v_ref_sumsq"][i] / n - mean * mean, 0.0))
-        return cls(
-            n_runs=C.shape[1], metrics_from=float(metrics_from),
-            n_samples=int(acc["count"][0].max(initial=0)), T0=float(T0),
-            distance_max=acc["distance_max"][0], iae=acc["iae"][0] * T0,
-            itae=acc["itae"][0] * T0, ise=acc["ise"][0] * T0, itse=acc["itse"][0] * T0,
-            e_max=acc["e_max"].T, nu_max=acc["nu_max"].T, accel_max=acc["accel_max"].T,
-            target_accel_max=acc["target_accel_max"].T,
-            v_range=acc["v_range"].T, w_range=acc["w_range"].T,
-            weights_max=acc["weights_max"].T, saturated_fraction=acc["saturated_count"][0] / n,
-            energy=acc["energy"][0] * T0, command_peak=acc["command_peak"].T,
-            v_ref_std=np.column_stack([std(0), std(1)]),
-            first_bad=acc["first_bad"][0].astype(int), final_state=C[sl["x"]].T.copy(),
-            theta_hat=C[sl["theta_hat"]].T.copy())
-
-    def __repr__(self) -> str:
-        return (f"BatchMetrics(n_runs={self.n_runs}, n_samples={self.n_samples}, "
-                f"diverged={int(np.count_nonzero(self.diverged))}, "
-                f"mean iae={float(np.mean(self.iae)) if self.iae.size else float('nan'):.4g})")
-
-
-def simulate_metrics(scenarios, metrics_from: float = 0.0, n_threads: int = 2,
-                     compile: bool = True, cache_dir=None) -> BatchMetrics:
-    """Run a batch and keep only the metrics accumulated during the runs (bounded memory).
-
-    Parameters
-    ----------
-    scenarios : iterable of Scenario
-        The runs (they share the structure and the number of samples, as in
-        :func:`simulate_batch`).
-    metrics_from : float
-        Time from which the metrics accumulate, s (>= 0, before the end of the runs).
-    n_threads : int
-        Threads of the ``map``.
-    compile : bool
-        Run compiled C (default; see :func:`simulate_batch`).
-    cache_dir : path, optional
-        Where compiled libraries are kept.
-
-    Returns
-    -------
-    BatchMetrics
-        Diverged runs are flagged in ``first_bad``, not raised.
-
-    Examples
-    --------
-    >>> import rbfanalysis as rbf
-    >>> base = rbf.Scenario(controller="inverse_dynamics", duration=5.0)
-    >>> m = rbf.simulate_metrics([base, base.replace(seed=1)], metrics_from=2.0, compile=False)
-    >>> m.n_runs, m.n_samples, bool(m.diverged.any())
-    (2, 30, False)
-    """
-    scenarios, st, N = _check_batch(scenarios)
-    T0 = scenarios[0].robot.T0
-    acc_start = int(np.ceil(float(metrics_from) / T0 - WINDOW_TOL)) if metrics_from > 0 else 0
-    if not 0 <= acc_start < N:
-        raise ValueError(f"metrics_from must be in [0, {N * T0:g}) s (the run's length); "
-                         f"got {metrics_from!r}")
-    library = _library(st, N, "metrics", compile, cache_dir)
-    C, _ = _run_batch(st, N, "metrics", library, max(1, int(n_threads)), scenarios, acc_start)
-    return BatchMetrics.from_carries(C, st, T0, metrics_from, acc_start)

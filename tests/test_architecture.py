@@ -8,8 +8,9 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "rbfanalysis"
 NUMERIC = ["plant", "controllers", "trajectories", "disturbances", "simulate", "experiment",
-           "export", "iosys", "_csource",
-           "adaptive", "compare", "last_lap", "operating_point"]
+           "export", "iosys", "_csource", "adaptive", "compare", "last_lap", "operating_point",
+           "compensator", "scenario", "batching", "_soa", "_batch", "_distributed", "_compiled",
+           "_kernels", "_loop", "_layout"]
 SYMBOLIC = sorted(p.stem for p in (PACKAGE / "symbolic").glob("*.py"))
 
 

@@ -37,11 +37,12 @@ def test_cells_are_paired_across_controllers_and_reproducible():
     assert np.all(np.abs(errors) <= 0.1) and errors.std() > 0.04  # U(-0.1, 0.1): std 0.058
 
 
-@pytest.mark.skipif(shutil.which("gcc") is None, reason="no gcc")
-def test_indices_equal_the_sums_over_the_full_series(tmp_path):
-    # accumulated inside the (compiled) run against recomputed from the time series
+def test_indices_equal_the_sums_over_the_full_series():
+    # accumulated inside the run against recomputed from the time series, both in CasADi's VM
+    # (the same arithmetic: the kinematic law alone chatters at the limits, where the last bit
+    # of a vector sin decides the path; the compiled kernel is held to the VM in test_soa.py)
     cmp = rbf.compare(["kinematic", "rbf", "adaptive"], ["circle"], ["friction", "full"],
-                      runs=2, duration=30.0, t_on=10.0, compile=True, cache_dir=tmp_path)
+                      runs=2, duration=30.0, t_on=10.0, compile=False)
     traces = rbf.compare_traces(cmp, run=1)
     T0 = 0.1
     for (ref, dist), runs in traces.items():

@@ -11,12 +11,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import analyze, audit, compare, design, export, reproduce, validate
+from . import analyze, audit, campaign, compare, design, export, reproduce, validate
 from ._common import EXIT_BAD_INPUT, BadInput
 
 __all__ = ["main", "build_parser"]
 
-COMMANDS = (audit, reproduce, design, validate, analyze, export, compare)
+COMMANDS = (audit, reproduce, design, validate, analyze, export, compare, campaign)
 """The subcommand modules, in the order of the help text."""
 
 

@@ -1,0 +1,59 @@
+"""The sane range of a run: :class:`DivergenceError` and the checks of a run's outputs against
+:data:`rbfanalysis.STATE_BOUND` (a non-finite value, a position, speed, command or weight norm
+beyond its bound), for :mod:`rbfanalysis.simulate`: a run that diverges raises, naming the step
+and the reason; it never returns numbers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._layout import OUTPUTS
+from ._loop import STATE_BOUND
+
+__all__ = ["DivergenceError", "check_run", "check_lean_run"]
+
+
+class DivergenceError(RuntimeError):
+    """A simulation left the sane range; the message names the step and the reason."""
+
+
+def check_run(scenario, Y):
+    """Raise :class:`DivergenceError` at the first bad sample of a full run's outputs ``Y``
+    (N, ny), naming the reason."""
+    sl = OUTPUTS.slices
+    x = Y[:, sl["state"]]
+    checks = [
+        ("a non-finite value", ~np.all(np.isfinite(Y), axis=1)),
+        (f"the position beyond {STATE_BOUND['position']:g} m",
+         np.any(np.abs(x[:, :2]) > STATE_BOUND["position"], axis=1)),
+        (f"|v| beyond {STATE_BOUND['v']:g} m/s", np.abs(x[:, 3]) > STATE_BOUND["v"]),
+        (f"|w| beyond {STATE_BOUND['w']:g} rad/s", np.abs(x[:, 4]) > STATE_BOUND["w"]),
+        (f"a command beyond {STATE_BOUND['command']:g}",
+         np.any(np.abs(Y[:, sl["v_ref"]]) > STATE_BOUND["command"], axis=1)),
+        (f"the weight norm beyond {STATE_BOUND['weights']:g}",
+         Y[:, sl["weights_norm"]][:, 0] > STATE_BOUND["weights"]),
+    ]
+    first = None
+    for reason, bad in checks:
+        idx = np.flatnonzero(bad)
+        if idx.size and (first is None or idx[0] < first[0]):
+            first = (int(idx[0]), reason)
+    if first is not None:
+        k, reason = first
+        raise DivergenceError(
+            f"simulation diverged at step {k} (t = {k * scenario.robot.T0:.1f} s): {reason} "
+            f"(controller={scenario.controller!r}, update_law={scenario.update_law!r})")
+
+
+def check_lean_run(scenario, Y):
+    """The same for the lean outputs (distance, weight norm, saturation) of a batch run."""
+    bad = ~np.all(np.isfinite(Y), axis=1) | (Y[:, 0] > STATE_BOUND["position"]) \
+        | (Y[:, 1] > STATE_BOUND["weights"])
+    idx = np.flatnonzero(bad)
+    if idx.size:
+        k = int(idx[0])
+        raise DivergenceError(f"simulation diverged at step {k} (t = {k * scenario.robot.T0:.1f} "
+                              f"s): a non-finite value, the distance error beyond "
+                              f"{STATE_BOUND['position']:g} m or the weight norm beyond "
+                              f"{STATE_BOUND['weights']:g} (seed={scenario.seed})")
