@@ -313,7 +313,7 @@ def _merge(a: dict, b: dict) -> dict:
 
 def monte_carlo(design, runs: int = 10000, seed: int = 0, update_law: str | None = None,
                 chunk: int = 1000, n_threads: int = 2, compile: bool = True,
-                progress=None) -> MonteCarloResult:
+                progress=None, client=None) -> MonteCarloResult:
     """Run the Monte Carlo of ``design`` in chunks (bounded memory; compiled kernel).
 
     Parameters
@@ -333,6 +333,10 @@ def monte_carlo(design, runs: int = 10000, seed: int = 0, update_law: str | None
         Compiled C (default) or the CasADi VM.
     progress : callable, optional
         Called with the number of runs done after each chunk.
+    client : distributed.Client or str, optional
+        Run each chunk's batches on a Dask cluster (:func:`rbfanalysis.simulate_metrics`; the same
+        numbers as in-process on workers of one instruction set). For campaigns beyond memory
+        or time of one call, :func:`rbfanalysis.campaign` (resumable).
 
     Returns
     -------
@@ -355,7 +359,8 @@ def monte_carlo(design, runs: int = 10000, seed: int = 0, update_law: str | None
         idx = range(start, min(runs, start + chunk))
         # the delays differ between runs: simulate_metrics runs each structure as its own batch
         m = simulate_metrics(monte_carlo_scenarios(design, idx, seed, update_law),
-                             metrics_from=SETTLE_TIME, n_threads=n_threads, compile=compile)
+                             metrics_from=SETTLE_TIME, n_threads=n_threads, compile=compile,
+                             client=client)
         v = violations(design, m)
         for name in CHECKS:
             counts[name] += int(np.count_nonzero(v[name]))

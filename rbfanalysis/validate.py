@@ -372,13 +372,15 @@ def _paper_experiment_checks(design: GainDesign) -> list[Check]:
 
 # --- the Monte Carlo of the certificate ------------------------------------------------------------
 
-def _monte_carlo_checks(design: GainDesign, n: int, seed: int, progress=None) -> list[Check]:
+def _monte_carlo_checks(design: GainDesign, n: int, seed: int, progress=None,
+                        client=None) -> list[Check]:
     cert = design.certificate
     out = []
     for form, law in (("corrected", None), ("gradient", "gradient")):
         if law == design.settings.update_law:
             continue
-        mc = monte_carlo(design, runs=n, seed=seed, update_law=law, progress=progress)
+        mc = monte_carlo(design, runs=n, seed=seed, update_law=law, progress=progress,
+                         client=client)
         w = mc.worst
         label = mc.update_law
         common = dict(form=form, runs=mc.runs)
@@ -406,7 +408,7 @@ def _monte_carlo_checks(design: GainDesign, n: int, seed: int, progress=None) ->
 
 
 def validate(design: GainDesign | None = None, n_monte_carlo: int = 10000, seed: int = 0,
-             progress=None) -> ValidationReport:
+             progress=None, client=None) -> ValidationReport:
     """Run every theory-vs-simulation check.
 
     Parameters
@@ -421,6 +423,8 @@ def validate(design: GainDesign | None = None, n_monte_carlo: int = 10000, seed:
         Seed of the Monte Carlo draws (>= 0).
     progress : callable, optional
         Called with the number of Monte Carlo runs done after each chunk.
+    client : distributed.Client or str, optional
+        Run the Monte Carlo's batches on a Dask cluster (same numbers as in-process).
 
     Returns
     -------
@@ -447,5 +451,5 @@ def validate(design: GainDesign | None = None, n_monte_carlo: int = 10000, seed:
     checks += _linear_checks(robot, PAPER_GAINS)
     checks += _designed_linear_checks(design)
     checks += _paper_experiment_checks(design)
-    checks += _monte_carlo_checks(design, n_monte_carlo, seed, progress)
+    checks += _monte_carlo_checks(design, n_monte_carlo, seed, progress, client)
     return ValidationReport(tuple(checks), design)

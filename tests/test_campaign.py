@@ -271,3 +271,13 @@ def test_metrics_of_mixed_structures_come_back_in_order():
     assert mixed.n_runs == 3
     np.testing.assert_array_equal(mixed.iae, [apart.iae[0], alone.iae[0], apart.iae[1]])
     np.testing.assert_array_equal(mixed.final_state[1], alone.final_state[0])
+
+
+def test_design_monte_carlo_on_a_cluster_is_the_same(cluster, design):
+    """validate's Monte Carlo (montecarlo.monte_carlo) with client=: the same counts and worst
+    values as in-process, with the gradient law (so that there is something to count)."""
+    _, client = cluster
+    here = rbf.monte_carlo(design, runs=30, update_law="gradient", chunk=15)
+    there = rbf.monte_carlo(design, runs=30, update_law="gradient", chunk=15, client=client)
+    assert there.per_check == here.per_check and there.violations == here.violations > 0
+    assert there.worst == here.worst
