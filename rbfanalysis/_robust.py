@@ -73,7 +73,14 @@ def linear_point(spec, gains, settings, mass, param_error, delay, share=None):
 def stability_constraint(spec, gains, settings, mass, param_error, delay, share=None):
     """Excludes gains whose linearized loop is unstable at one point of the uncertainty set:
     ``||A(gains)^m||_F <= STABILITY_RADIUS^m`` (sufficient for rho(A) below it), A at the fixed
-    point of the current design (re-checked by eigenvalues after each solve)."""
+    point of the current design (re-checked by eigenvalues after each solve). Its ``key``
+    rebuilds it (:func:`rebuild_constraint`), on another process too."""
+    return _stability(spec, gains, settings, float(mass), tuple(float(e) for e in param_error),
+                      int(delay), share)
+
+
+@lru_cache(maxsize=256)
+def _stability(spec, gains, settings, mass, param_error, delay, share):
     matrices = linear_point(spec, gains, settings, mass, param_error, delay, share)
     squarings = int(math.log2(STABILITY_POWER))
 
@@ -88,13 +95,20 @@ def stability_constraint(spec, gains, settings, mass, param_error, delay, share=
             C, s = C / n, 2 * s + ca.log(n)
         return s <= STABILITY_POWER * math.log(STABILITY_RADIUS)
     build.kind = f"stability, delay {delay}" + ("" if share is None else ", learning")
+    build.key = ("stability", gains, mass, param_error, delay, share)
     return build
 
 
 def noise_constraint(spec, gains, settings, mass, delay, channel):
     """Keeps the H2 command noise of one channel within the limit at one payload: the
     stationary covariance ``P = A P A^T + B B^T`` of the linearized loop driven by the position
-    noise, solved in vectorised form (``(I - A (x) A) vec P = vec B B^T``)."""
+    noise, solved in vectorised form (``(I - A (x) A) vec P = vec B B^T``). Its ``key``
+    rebuilds it (:func:`rebuild_constraint`)."""
+    return _noise(spec, gains, settings, float(mass), int(delay), int(channel))
+
+
+@lru_cache(maxsize=256)
+def _noise(spec, gains, settings, mass, delay, channel):
     matrices = linear_point(spec, gains, settings, mass, (0.0,) * 6, delay)
     limit = spec.command_noise_limit[channel] * (1 - spec.margin)
 
@@ -107,7 +121,19 @@ def noise_constraint(spec, gains, settings, mass, delay, channel):
         var = ca.mtimes(ca.mtimes(Cu, P), Cu.T) + ca.sumsqr(Du)
         return spec.position_noise ** 2 * var <= limit ** 2
     build.kind = f"noise of {('v_ref', 'w_ref')[channel]}, delay {delay}"
+    build.key = ("noise", gains, mass, delay, channel)
     return build
+
+
+def rebuild_constraint(spec, settings, key):
+    """The constraint a ``key`` of :func:`stability_constraint` or :func:`noise_constraint`
+    names (keys are plain data: they travel to Dask workers where the closures cannot)."""
+    kind, *args = key
+    if kind == "stability":
+        return stability_constraint(spec, args[0], settings, *args[1:])
+    if kind == "noise":
+        return noise_constraint(spec, args[0], settings, *args[1:])
+    raise ValueError(f"unknown constraint kind {kind!r}")
 
 
 SEED_POINTS = 2

@@ -33,7 +33,10 @@ import numpy as np
 import sympy as sp
 
 from ._bound_chain import C_N, K_MAX, Settings, chain
-from ._robust import SEED_POINTS, STABILITY_POWER, STABILITY_RADIUS, robust_constraints
+from ._distributed import map_chunks
+from ._robust import (
+    SEED_POINTS, STABILITY_POWER, STABILITY_RADIUS, rebuild_constraint, robust_constraints,
+)
 from .certificate import Certificate, Condition, certify
 from .gain_design import (
     GAIN_NAMES, GainDesign, InfeasibleDesign, SolverInfo, default_weight_bound,
@@ -412,12 +415,14 @@ class ParetoFront:
 
 
 def pareto_front(spec: DesignSpec = DEFAULT_SPEC, n_points: int = 20,
-                 robust: bool = True) -> ParetoFront:
+                 robust: bool = True, *, progress=None, client=None) -> ParetoFront:
     """The trade-off between learning rate and ultimate bound (epsilon-constraint method).
 
     For ``n_points`` values of ``eta_min`` from 0 up to the largest feasible eta, minimise the
     certified position bound subject to ``eta >= eta_min``; with ``robust`` every point is also
-    stable over the uncertainty set (as in :func:`synthesize`) and certified.
+    stable over the uncertainty set (as in :func:`synthesize`) and certified. Every point starts
+    from the robust constraints of the smallest-bound design and is solved on its own, so the
+    points can be solved anywhere: in this process or on a Dask cluster, with the same numbers.
 
     Parameters
     ----------
@@ -427,6 +432,10 @@ def pareto_front(spec: DesignSpec = DEFAULT_SPEC, n_points: int = 20,
     robust : bool
         Keep every point stable over the uncertainty set and certify it with the sampled
         conditions, as :func:`synthesize` does.
+    progress : callable, optional
+        Called with the number of points done as each one finishes.
+    client : distributed.Client or str, optional
+        Solve the points on a Dask cluster (one task per point); None solves them here.
 
     Returns
     -------
@@ -445,17 +454,29 @@ def pareto_front(spec: DesignSpec = DEFAULT_SPEC, n_points: int = 20,
     settings = top.settings
     bound_spec = replace(spec, objective="smallest_bound", tanh_sign=settings.tanh_sign)
     _, _, _, extra, _, _, _ = _robust_solve(bound_spec, settings, robust, 6)
+    keys = tuple(c.key for c in extra)
     grid = np.linspace(0.0, top.gains.eta, n_points)
-    out = {"eta": [], "bound": [], "k_v": [], "ok": []}
-    for e_min in grid:
-        ok, z, _, extra, _, _, _ = _robust_solve(bound_spec, settings, robust, 3, extra,
-                                                 float(e_min))
-        cert = certify(bound_spec, _gains_from(z, spec, settings.weight_bound), settings,
-                       robust) if ok else None
-        ok = ok and cert.holds
-        out["eta"].append(z["eta"] if ok else math.nan)
-        out["bound"].append(cert.position_bound if ok else math.nan)
-        out["k_v"].append(z["k_v"] if ok else math.nan)
-        out["ok"].append(ok)
-    return ParetoFront(spec, grid, np.array(out["eta"]), np.array(out["bound"]),
-                       np.array(out["k_v"]), np.array(out["ok"]))
+    done = [0]
+
+    def count(_index, _result):
+        done[0] += 1
+        if progress is not None:
+            progress(done[0])
+    points = map_chunks(_front_point, [(bound_spec, settings, robust, keys, float(e))
+                                       for e in grid], client=client, name="rbf-pareto",
+                        on_result=count)
+    eta, bound, k_v, ok = (np.array(v) for v in zip(*points))
+    return ParetoFront(spec, grid, eta, bound, k_v, ok.astype(bool))
+
+
+def _front_point(task) -> tuple[float, float, float, bool]:
+    """One point of the front (here or on a worker): the smallest certified bound with
+    ``eta >= eta_min``, from the robust constraints named by ``keys``; NaN where none."""
+    spec, settings, robust, keys, eta_min = task
+    extra = [rebuild_constraint(spec, settings, key) for key in keys]
+    ok, z, _, _, _, _, _ = _robust_solve(spec, settings, robust, 3, extra, eta_min)
+    cert = certify(spec, _gains_from(z, spec, settings.weight_bound), settings,
+                   robust) if ok else None
+    if not (ok and cert.holds):
+        return math.nan, math.nan, math.nan, False
+    return z["eta"], cert.position_bound, z["k_v"], True

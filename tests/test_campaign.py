@@ -281,3 +281,15 @@ def test_design_monte_carlo_on_a_cluster_is_the_same(cluster, design):
     there = rbf.monte_carlo(design, runs=30, update_law="gradient", chunk=15, client=client)
     assert there.per_check == here.per_check and there.violations == here.violations > 0
     assert there.worst == here.worst
+
+
+def test_pareto_front_on_a_cluster_is_the_same(cluster):
+    """The Pareto front's points solved on the workers (their robust constraints rebuilt from
+    plain keys) give the same numbers as in this process; the progress counts every point."""
+    _, client = cluster
+    seen = []
+    here = rbf.pareto_front(n_points=3, progress=seen.append)
+    there = rbf.pareto_front(n_points=3, client=client)
+    assert seen == [1, 2, 3] and here.feasible.all()
+    np.testing.assert_array_equal(there.position_bound, here.position_bound)
+    np.testing.assert_array_equal(there.eta, here.eta)
