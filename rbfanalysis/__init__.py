@@ -31,13 +31,14 @@ from .plots import *  # noqa: F401,F403
 from .export import *  # noqa: F401,F403
 from .iosys import *  # noqa: F401,F403
 from .compare import *  # noqa: F401,F403
+from .conditions import *  # noqa: F401,F403
 
 __version__ = "0.2.0"
 
 PUBLIC_MODULES = ("params", "disturbances", "plant", "trajectories", "compensator", "controllers",
                   "scenario", "simulate", "experiment", "linear", "responses", "robustness",
                   "spec", "certificate", "synthesis", "falsification", "montecarlo", "validate",
-                  "paper", "plots", "export", "iosys", "adaptive", "compare")
+                  "paper", "plots", "export", "iosys", "adaptive", "compare", "conditions")
 """The modules whose ``__all__`` make up the package's API (the names above, star-imported)."""
 
 __all__ = ["symbolic", "PUBLIC_MODULES", "__version__"] + [

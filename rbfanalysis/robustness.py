@@ -176,14 +176,21 @@ def _certified(grid: dict, gains: Gains, tanh_sign: int) -> tuple[np.ndarray, np
     return kin_ok_paper & vel_ok_paper, kin_ok_derived & vel_ok_derived
 
 
+MAP_CHUNK = 2500
+"""Grid points per batch of :func:`stability_map` when it reports its progress."""
+
+
 def stability_map(op: OperatingPoint, x_name: str = "k_x", y_name: str = "k_v",
                   x_values=None, y_values=None, n: int = 50,
-                  coupled: bool = True) -> StabilityMap:
+                  coupled: bool = True, *, progress=None) -> StabilityMap:
     """The spectral radius of the cascade over a grid of two gains (batched fixed points and
     eigenvalues), with the regions the Lyapunov conditions certify.
 
     The grid may leave the range that :class:`~rbfanalysis.Gains` accepts (default: (0, 1.6)),
-    so that the boundary of the true stability region shows.
+    so that the boundary of the true stability region shows. With ``progress`` (a callable), the
+    grid runs in chunks of :data:`MAP_CHUNK` points and ``progress`` is called with the number
+    of points done after each (Newton's method iterates a batch until all of it has converged,
+    so the last bits of a radius depend on the chunks).
 
     Examples
     --------
@@ -202,9 +209,17 @@ def stability_map(op: OperatingPoint, x_name: str = "k_x", y_name: str = "k_v",
     X, Y = np.meshgrid(xs, ys)
     grid = _gain_grid(op, {x_name: X.ravel(), y_name: Y.ravel()}, coupled)
     params = loop_params(op, **grid)
-    z, ok = fixed_points(op, params, X.size)
-    rho = spectral_radius(jacobians(op, z, params)[0])
-    rho[~ok] = np.nan
+    n_all = X.size
+    step = n_all if progress is None else MAP_CHUNK
+    rho = np.empty(n_all)
+    for a in range(0, n_all, step):
+        b = min(n_all, a + step)
+        sub = {k: (v[a:b] if np.ndim(v) and np.shape(v)[0] == n_all else v)
+               for k, v in params.items()}
+        z, ok = fixed_points(op, sub, b - a)
+        rho[a:b] = np.where(ok, spectral_radius(jacobians(op, z, sub)[0]), np.nan)
+        if progress is not None:
+            progress(b)
     paper, derived = _certified(grid, op.gains, op.tanh_sign)
     shape = X.shape
     return StabilityMap(op=op, x_name=x_name, y_name=y_name, x_values=xs, y_values=ys,

@@ -19,6 +19,7 @@ import numpy as np
 
 from ._checks import integer, nonnegative, numbers, positive
 from ._kernels import FIDELITIES, NUMPY
+from ._tables import check_types, describe, reject_unknown
 from ._layout import INPUTS, PARAMS, Structure, carry_layout
 from ._loop import initial_accumulators, pack_controller
 from .adaptive import Adaptation
@@ -216,27 +217,49 @@ class Scenario:
 
 # --- TOML scenarios ------------------------------------------------------------------------------
 
-def _from_table(cls, table, where):
+MAX_SAMPLES = 10 ** 12
+"""The most samples a scenario file may ask for (a run of 1e11 s; far beyond any memory)."""
+
+
+def _from_table(cls, table, where, **fixed):
     if not isinstance(table, dict):
-        raise ValueError(f"{where} must be a table; got {type(table).__name__}")
-    known = {f.name for f in fields(cls)}
-    for key in table:
-        if key not in known:
-            raise ValueError(f"unknown field {where}.{key} (accepted: {', '.join(sorted(known))})")
+        raise ValueError(f"{where} must be a table; got {describe(table)}")
+    reject_unknown(table, [f.name for f in fields(cls)], f"{where}.")
+    check_types(cls, table, f"{where}.")
     try:
-        return cls(**table)
+        return cls(**{**table, **fixed})
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{where}: {exc}") from None
 
 
-def scenario_from_dict(data: dict) -> Scenario:
-    """A :class:`Scenario` from a dict (the parsed TOML); unknown or missing fields raise.
+def _robot(value) -> RobotParams:
+    """The ``robot`` field: a preset name, or a table of a preset and RobotParams overrides."""
+    if isinstance(value, dict):
+        table = dict(value)
+        reject_unknown(table, ["preset"] + [f.name for f in fields(RobotParams)], "robot.")
+        if not isinstance(table.get("preset", ""), str):
+            raise ValueError(f"robot.preset must be a string; got {describe(table['preset'])}")
+        check_types(RobotParams, table, "robot.")
+    elif not isinstance(value, str):
+        raise ValueError(f"robot must be a preset name or a table; got {describe(value)}")
+    try:
+        return robot_from_table(value)
+    except (TypeError, ValueError) as exc:
+        text = str(exc)
+        raise ValueError(text if text.startswith("robot") else f"robot: {text}") from None
 
-    Required: ``duration`` and a ``[trajectory]`` table with ``kind``. ``robot`` is a preset name
-    (``"pioneer_2dx"``, ...) or a table (``preset`` plus overrides of RobotParams fields);
+
+def scenario_from_dict(data: dict) -> Scenario:
+    """A :class:`Scenario` from a dict (the parsed TOML); unknown fields (with the nearest known
+    name), values of the wrong type and values out of range raise.
+
+    Required: ``duration`` and a ``[trajectory]`` table with ``kind``; the other fields default
+    to those of :class:`Scenario`. ``robot`` is a preset name (``"pioneer_2dx"``, ...) or a table (``preset`` plus overrides of
+    RobotParams fields); ``[trajectory]`` overrides :class:`rbfanalysis.Trajectory` fields;
     ``[gains]`` overrides :data:`rbfanalysis.PAPER_GAINS`; ``[disturbances]`` may hold
     ``payload``, ``friction``, ``slip``, ``noise`` tables and ``param_error``, ``saturation``,
-    ``delay``; ``[adaptation]`` overrides :class:`rbfanalysis.Adaptation` fields.
+    ``delay``; ``[adaptation]`` overrides :class:`rbfanalysis.Adaptation` fields. A ``t_on`` at
+    or after the end of the run of a learning controller is refused (it would never switch on).
 
     Parameters
     ----------
@@ -250,7 +273,7 @@ def scenario_from_dict(data: dict) -> Scenario:
     Raises
     ------
     ValueError
-        Naming the field that is missing, unknown or out of range.
+        Naming the field that is unknown, of the wrong type or out of range.
 
     Examples
     --------
@@ -261,37 +284,51 @@ def scenario_from_dict(data: dict) -> Scenario:
     >>> rbf.scenario_from_dict({"trajectory": {"kind": "line"}})
     Traceback (most recent call last):
     ...
-    ValueError: missing field: duration
+    ValueError: missing field: duration (a scenario needs duration and trajectory.kind; ...)
+    >>> rbf.scenario_from_dict({"duraton": 5.0})
+    Traceback (most recent call last):
+    ...
+    ValueError: unknown field duraton (did you mean duration?) (accepted: adaptation, ...)
     """
     if not isinstance(data, dict):
-        raise ValueError("scenario must be a table")
+        raise ValueError(f"a scenario must be a table; got {describe(data)}")
     data = dict(data)
-    known = {f.name for f in fields(Scenario)}
-    for key in data:
-        if key not in known:
-            hint = " (renamed update_law)" if key == "update_sign" else ""
-            raise ValueError(f"unknown field {key}{hint} (accepted: {', '.join(sorted(known))})")
+    known = [f.name for f in fields(Scenario)]
+    if "update_sign" in data:
+        raise ValueError("unknown field update_sign (renamed update_law: 'gradient', 'printed' "
+                         "or 'projection')")
+    reject_unknown(data, known)
+    required = "a scenario needs duration and trajectory.kind; every other field is optional"
     for req in ("duration", "trajectory"):
         if req not in data:
-            raise ValueError(f"missing field: {req}")
-    if not isinstance(data["trajectory"], dict) or "kind" not in data["trajectory"]:
-        raise ValueError("missing field: trajectory.kind")
-    kw = {}
-    kw["robot"] = robot_from_table(data.pop("robot", "pioneer_2dx"))
+            raise ValueError(f"missing field: {req} ({required})")
+    if not isinstance(data["trajectory"], dict):
+        raise ValueError(f"trajectory must be a table; got {describe(data['trajectory'])}")
+    if "kind" not in data["trajectory"]:
+        raise ValueError(f"missing field: trajectory.kind ({required})")
+    check_types(Scenario, data, skip=("robot",))
+    for key, accepted in (("controller", CONTROLLER_KINDS), ("update_law", UPDATE_LAWS),
+                          ("fidelity", FIDELITIES)):
+        if key in data and data[key] not in accepted:
+            raise ValueError(f"{key} must be one of {accepted}; got {data[key]!r}")
+    kw = {"robot": _robot(data.pop("robot", "pioneer_2dx"))}
+    duration = data["duration"]
+    if math.isfinite(duration) and duration / kw["robot"].T0 > MAX_SAMPLES:
+        raise ValueError(f"duration must be at most {MAX_SAMPLES * kw['robot'].T0:g} s; got "
+                         f"{duration!r}")
     kw["trajectory"] = _from_table(Trajectory, data.pop("trajectory"), "trajectory")
     gains = data.pop("gains", {})
     if not isinstance(gains, dict):
-        raise ValueError("gains must be a table")
+        raise ValueError(f"gains must be a table; got {describe(gains)}")
+    reject_unknown(gains, [f.name for f in fields(Gains)], "gains.")
     merged = {f.name: getattr(PAPER_GAINS, f.name) for f in fields(Gains)}
-    for key in gains:
-        if key not in merged:
-            raise ValueError(f"unknown field gains.{key}")
     merged.update(gains)
     kw["gains"] = _from_table(Gains, merged, "gains")
     dist = data.pop("disturbances", {})
     if not isinstance(dist, dict):
-        raise ValueError("disturbances must be a table")
+        raise ValueError(f"disturbances must be a table; got {describe(dist)}")
     dist = dict(dist)
+    reject_unknown(dist, [f.name for f in fields(Disturbances)], "disturbances.")
     for name, cls in (("payload", Payload), ("friction", Friction), ("slip", Slip),
                       ("noise", Noise)):
         if name in dist:
@@ -299,15 +336,16 @@ def scenario_from_dict(data: dict) -> Scenario:
     kw["disturbances"] = _from_table(Disturbances, dist, "disturbances")
     if "adaptation" in data:
         kw["adaptation"] = _from_table(Adaptation, data.pop("adaptation"), "adaptation")
-    for key, accepted in (("controller", CONTROLLER_KINDS), ("update_law", UPDATE_LAWS),
-                          ("fidelity", FIDELITIES)):
-        if key in data and data[key] not in accepted:
-            raise ValueError(f"{key} must be one of {accepted}; got {data[key]!r}")
     kw.update(data)
     try:
-        return Scenario(**kw)
-    except TypeError as exc:
+        scenario = Scenario(**kw)
+    except (TypeError, OverflowError) as exc:
         raise ValueError(f"scenario: {exc}") from None
+    if scenario.controller in ("rbf", "adaptive") and scenario.t_on >= scenario.duration:
+        raise ValueError(f"t_on = {scenario.t_on:g} s is at or after the end of the run "
+                         f"(duration {scenario.duration:g} s): the {scenario.controller} "
+                         "controller would never switch on")
+    return scenario
 
 
 def _table(obj) -> dict:
@@ -381,12 +419,20 @@ def load_scenario(path) -> Scenario:
         If the file cannot be read, is not TOML, or describes no valid scenario.
     """
     path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"cannot read scenario file {path}: it is a folder")
     try:
         text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ValueError(f"cannot read scenario file {path}: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"scenario file {path} is not UTF-8 text ({exc.reason} at byte "
+                         f"{exc.start})") from None
+    except OSError as exc:
+        raise ValueError(f"cannot read scenario file {path}: {exc.strerror or exc}") from None
     try:
         data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
         raise ValueError(f"scenario file {path} is not valid TOML: {exc}") from None
-    return scenario_from_dict(data)
+    try:
+        return scenario_from_dict(data)
+    except ValueError as exc:
+        raise ValueError(f"scenario file {path}: {exc}") from None

@@ -13,6 +13,7 @@ reference's steady ones and velocity changes per sample within the robot's
 
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
 from dataclasses import dataclass, field, fields, replace
@@ -22,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ._checks import in_range, integer, nonnegative, positive
+from ._tables import check_types, describe, reject_unknown
 from .compensator import UPDATE_LAWS
 from .disturbances import Payload, Slip, payload_theta
 from .params import PIONEER_2DX, RobotParams, robot_from_table
@@ -258,7 +260,8 @@ _TABLES = {"friction": Friction, "slip": Slip}
 def spec_from_dict(data: dict) -> DesignSpec:
     """A :class:`DesignSpec` from a plain dict: the TOML layout, a ``[robot]`` table (``preset``
     or ``theta`` and ``a, T0, v_max, w_max``) and a ``[design]`` table with the other fields
-    (``[design.friction]`` and ``[design.slip]`` as tables). Unknown keys are errors.
+    (``[design.friction]`` and ``[design.slip]`` as tables). Unknown keys (with the nearest
+    known name) and values of the wrong type are errors.
 
     Parameters
     ----------
@@ -272,7 +275,7 @@ def spec_from_dict(data: dict) -> DesignSpec:
     Raises
     ------
     ValueError
-        Naming the key that is unknown, missing or out of range.
+        Naming the key that is unknown, of the wrong type or out of range.
 
     Examples
     --------
@@ -281,31 +284,49 @@ def spec_from_dict(data: dict) -> DesignSpec:
     0
     """
     if not isinstance(data, dict):
-        raise ValueError(f"a design spec must be a table; got {type(data).__name__}")
+        raise ValueError(f"a design spec must be a table; got {describe(data)}")
     unknown = set(data) - {"robot", "design"}
     if unknown:
-        raise ValueError(f"unknown table(s) {sorted(unknown)}; expected 'robot' and 'design'")
-    robot = robot_from_table(data.get("robot", "pioneer_2dx"))
+        key = sorted(unknown, key=str)[0]
+        close = difflib.get_close_matches(str(key), ["robot", "design"], n=1)
+        hint = f" (did you mean [{close[0]}]?)" if close else ""
+        raise ValueError(f"unknown table [{key}]{hint}; a design spec has the tables [robot] "
+                         "and [design]")
+    robot_table = data.get("robot", "pioneer_2dx")
+    if isinstance(robot_table, dict):
+        reject_unknown(robot_table, ["preset"] + [f.name for f in fields(RobotParams)], "robot.")
+        if not isinstance(robot_table.get("preset", ""), str):
+            raise ValueError(f"robot.preset must be a string; got "
+                             f"{describe(robot_table['preset'])}")
+        check_types(RobotParams, robot_table, "robot.")
+    elif not isinstance(robot_table, str):
+        raise ValueError(f"robot must be a preset name or a table; got {describe(robot_table)}")
+    try:
+        robot = robot_from_table(robot_table)
+    except (TypeError, ValueError) as exc:
+        text = str(exc)
+        raise ValueError(text if text.startswith("robot") else f"robot: {text}") from None
     design = data.get("design", {})
     if not isinstance(design, dict):
-        raise ValueError(f"design must be a table; got {type(design).__name__}")
+        raise ValueError(f"design must be a table; got {describe(design)}")
     design = dict(design)
-    bad = set(design) - _SPEC_KEYS
-    if bad:
-        raise ValueError(f"unknown design key(s) {sorted(bad)}; accepted: {sorted(_SPEC_KEYS)}")
+    reject_unknown(design, _SPEC_KEYS, label="design key")
+    check_types(DesignSpec, design, "design.")
     for key, cls in _TABLES.items():
         if key in design:
             table = design[key]
-            if not isinstance(table, dict):
-                raise ValueError(f"design.{key} must be a table; got {type(table).__name__}")
+            reject_unknown(table, [f.name for f in fields(cls)], f"design.{key}.")
+            check_types(cls, table, f"design.{key}.")
             try:
                 design[key] = cls(**table)
-            except TypeError as exc:
+            except (TypeError, ValueError) as exc:
                 raise ValueError(f"design.{key}: {exc}") from None
     try:
         return DesignSpec(robot=robot, **design)
-    except TypeError as exc:
-        raise ValueError(f"design: {exc}") from None
+    except (TypeError, ValueError) as exc:
+        text = str(exc)
+        raise ValueError(text if text.startswith(("design", "robot")) else
+                         f"design.{text}") from None
 
 
 def load_spec(path) -> DesignSpec:
@@ -325,12 +346,20 @@ def load_spec(path) -> DesignSpec:
         If the file cannot be read, is not TOML, or describes no valid spec.
     """
     path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"cannot read spec file {path}: it is a folder")
     try:
         text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ValueError(f"cannot read spec file {path}: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"spec file {path} is not UTF-8 text ({exc.reason} at byte "
+                         f"{exc.start})") from None
+    except OSError as exc:
+        raise ValueError(f"cannot read spec file {path}: {exc.strerror or exc}") from None
     try:
         data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
         raise ValueError(f"spec file {path} is not valid TOML: {exc}") from None
-    return spec_from_dict(data)
+    try:
+        return spec_from_dict(data)
+    except ValueError as exc:
+        raise ValueError(f"spec file {path}: {exc}") from None

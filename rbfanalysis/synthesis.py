@@ -780,7 +780,7 @@ class ParetoFront:
 
 
 def pareto_front(spec: DesignSpec = DEFAULT_SPEC, n_points: int = 20,
-                 robust: bool = True) -> ParetoFront:
+                 robust: bool = True, *, progress=None) -> ParetoFront:
     """The trade-off between learning rate and ultimate bound (epsilon-constraint method).
 
     For ``n_points`` values of ``eta_min`` from 0 up to the largest feasible eta, minimise the
@@ -793,6 +793,8 @@ def pareto_front(spec: DesignSpec = DEFAULT_SPEC, n_points: int = 20,
     n_points : int
         Points of the front (>= 2).
     robust : bool
+    progress : callable, optional
+        Called with the number of points done after each point.
 
     Returns
     -------
@@ -823,5 +825,7 @@ def pareto_front(spec: DesignSpec = DEFAULT_SPEC, n_points: int = 20,
         out["bound"].append(cert.position_bound if ok else math.nan)
         out["k_v"].append(z["k_v"] if ok else math.nan)
         out["ok"].append(ok)
+        if progress is not None:
+            progress(len(out["ok"]))
     return ParetoFront(spec, grid, np.array(out["eta"]), np.array(out["bound"]),
                        np.array(out["k_v"]), np.array(out["ok"]))

@@ -1,31 +1,43 @@
 """The ``rbfanalysis`` command line.
 
 Every subcommand takes ``--json`` (one JSON object on stdout, nothing else) and ``--out DIR``
-(where it writes files). Exit status: 0 on success, 1 on a failed check, 2 on bad input (message on
-stderr). The JSON key names are a contract (see the project's DESIGN): extend, never rename.
-Each subcommand is a module of this package with ``add_parser(subparsers)`` and ``run(args)``.
+(where it writes files). Exit status: 0 on success, 1 on a failed check or a numerical failure
+(with ``--json`` also a JSON object saying what failed), 2 on bad input (a one-line message on
+stderr naming the option or field), 130 on Ctrl-C. The JSON key names are a contract (see the
+project's DESIGN): extend, never rename. Each subcommand is a module of this package with
+``add_parser(subparsers)`` and ``run(args)``.
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import sys
+import warnings
 
-from . import analyze, audit, compare, design, export, reproduce, validate
-from ._common import EXIT_BAD_INPUT, BadInput
+from . import analyze, audit, compare, design, export, reproduce, simulate, validate
+from ._common import (EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERRUPTED, BadInput, emit_json)
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "COMMANDS"]
 
-COMMANDS = (audit, reproduce, design, validate, analyze, export, compare)
+COMMANDS = (audit, reproduce, simulate, design, validate, analyze, export, compare)
 """The subcommand modules, in the order of the help text."""
+
+LIST_OPTIONS = ("--param-error",)
+"""Options whose value is a comma-separated list of numbers: ``--param-error -0.1,0,...`` is
+joined into ``--param-error=-0.1,0,...`` before parsing (argparse would read the leading minus
+as the start of another option)."""
+_NUMBER_LIST = re.compile(r"^-[0-9.]*[0-9][0-9.eE+-]*(,[-+]?[0-9.eE+-]*)*$")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``rbfanalysis`` command."""
+    from .. import __version__
     parser = argparse.ArgumentParser(
         prog="rbfanalysis",
         description="Derive, audit, analyse, tune and simulate the RBF neural compensator of "
                     "Rossomando, Soria and Carelli (2011).")
+    parser.add_argument("--version", action="version", version=f"rbfanalysis {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for command in COMMANDS:
@@ -33,18 +45,68 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _join_number_lists(argv: list[str]) -> list[str]:
+    """``[..., "--param-error", "-0.1,0,0,0,0,0"]`` -> ``[..., "--param-error=-0.1,0,0,0,0,0"]``."""
+    out, i = [], 0
+    while i < len(argv):
+        tok = argv[i]
+        if tok in LIST_OPTIONS and i + 1 < len(argv) and _NUMBER_LIST.match(argv[i + 1]):
+            out.append(f"{tok}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(tok)
+        i += 1
+    return out
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    # one line per warning, as the command's other messages (no source line, no file name)
+    sys.stderr.write(f"rbfanalysis: warning: {message}\n")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # argparse exits 2 on bad usage, 0 on --help
-        return int(exc.code or 0)
-    try:
-        return int(args.func(args))
-    except (BadInput, ValueError) as exc:
-        sys.stderr.write(f"rbfanalysis {args.command}: error: {exc}\n")
-        return EXIT_BAD_INPUT
+        args = parser.parse_args(_join_number_lists(argv))
+    except SystemExit as exc:  # argparse exits 2 on bad usage, 0 on --help and --version
+        return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        sys.stderr.write("rbfanalysis: interrupted\n")
+        return EXIT_INTERRUPTED
+    name = f"rbfanalysis {args.command}"
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning
+        try:
+            return int(args.func(args))
+        except KeyboardInterrupt:
+            sys.stderr.write(f"{name}: interrupted\n")
+            return EXIT_INTERRUPTED
+        except (BadInput, ValueError) as exc:
+            sys.stderr.write(f"{name}: error: {_one_line(exc)}\n")
+            return EXIT_BAD_INPUT
+        except Warning as exc:  # a warning turned into an error by the caller's filters
+            return _failed(args, name, "warning treated as an error", exc)
+        except (ArithmeticError, RuntimeError, MemoryError, OSError) as exc:
+            # numerical failures (no fixed point, a diverged run, a solver error), a write that
+            # failed after the checks: reported as such, never as a number
+            return _failed(args, name, "failed", exc)
+        except Exception as exc:  # noqa: BLE001 - the last line of defence against a traceback
+            return _failed(args, name, "internal error (please report it)", exc)
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= 2000 else text[:2000] + " ..."
+
+
+def _failed(args, name: str, what: str, exc: BaseException) -> int:
+    message = f"{type(exc).__name__}: {_one_line(exc)}"
+    sys.stderr.write(f"{name}: {what}: {message}\n")
+    if getattr(args, "json", False):
+        emit_json({"error": message, "failed": what, "command": args.command})
+    return EXIT_CHECK_FAILED
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,32 +1,85 @@
-"""What every subcommand shares: exit statuses, bad-input errors, JSON on stdout, atomic files."""
+"""What every subcommand shares: exit statuses, bad-input errors, option types, the output folder
+checked before any work, atomic files, memory estimates, JSON on stdout, progress bars."""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
 import math
+import os
+import re
 import sys
+import tempfile
 from pathlib import Path
 
-__all__ = ["EXIT_OK", "EXIT_CHECK_FAILED", "EXIT_BAD_INPUT", "BadInput", "emit_json",
-           "json_text", "write_text_atomic", "out_dir", "add_common", "parse_gains",
-           "progress_bar"]
+__all__ = ["EXIT_OK", "EXIT_CHECK_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "BadInput",
+           "emit_json", "json_text", "write_text_atomic", "out_dir", "add_common",
+           "add_memory_option", "parse_gains", "parse_numbers", "integer", "number",
+           "MEMORY_LIMIT_GB", "BASE_BYTES", "check_memory", "fits", "solver_output",
+           "progress_bar", "gain_warnings", "divergence_dict"]
 
 EXIT_OK = 0
 EXIT_CHECK_FAILED = 1
 EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
+"""Ctrl-C: 128 + SIGINT, as shells report it."""
+
+MEMORY_LIMIT_GB = 1.0
+"""Default of ``--max-memory``: runs whose estimated peak memory is above it are refused."""
+BASE_BYTES = 0.25e9
+"""Peak memory of the interpreter with the package imported and a short run done (measured:
+0.19-0.26 GB), the part of every estimate that does not grow with the run."""
 
 
 class BadInput(ValueError):
     """Raised for invalid command-line input; reported on stderr with exit status 2."""
 
 
+# --- option types (argparse reports their errors naming the option, with exit status 2) --------
+
+def integer(minimum: int, maximum: int | None = None):
+    """An argparse ``type`` accepting an integer in ``[minimum, maximum]``."""
+    rule = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer {rule}; got {text!r}") from None
+        if value < minimum or (maximum is not None and value > maximum):
+            raise argparse.ArgumentTypeError(f"must be an integer {rule}; got {text!r}")
+        return value
+    return parse
+
+
+def number(low: float = -math.inf, high: float = math.inf, low_open: bool = False,
+           high_open: bool = False):
+    """An argparse ``type`` accepting a finite number between ``low`` and ``high``."""
+    if high == math.inf:
+        rule = f"> {low:g}" if low_open else f">= {low:g}"
+    else:
+        rule = (f"in {'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}")
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        ok = math.isfinite(value) and (value > low if low_open else value >= low) and (
+            value < high if high_open else value <= high)
+        if not ok:
+            raise argparse.ArgumentTypeError(f"must be a finite number {rule}; got {text!r}")
+        return value
+    return parse
+
+
+# --- JSON on stdout ---------------------------------------------------------------------------
+
 def _json_default(obj):
     # numpy scalars and arrays reach the JSON writer from result objects
-    try:
-        import numpy as np
-    except ImportError:  # pragma: no cover - numpy is a dependency
-        raise TypeError(f"not JSON serializable: {type(obj)!r}")
+    import numpy as np
     if isinstance(obj, np.generic):
         return obj.item()
     if isinstance(obj, np.ndarray):
@@ -45,39 +98,81 @@ def _clean_floats(obj):
     return obj
 
 
-def emit_json(payload: dict) -> None:
-    """Write one JSON object on stdout."""
-    sys.stdout.write(json_text(payload) + "\n")
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    """Write a text file so that a crash never leaves it half-written."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
-
-
-def out_dir(args) -> Path | None:
-    if getattr(args, "out", None) is None:
-        return None
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise BadInput(f"--out must be a directory; {out} is a file")
-    out.mkdir(parents=True, exist_ok=True)
-    return out
-
-
 def json_text(payload: dict) -> str:
     """The strict JSON text of a payload (non-finite floats as null)."""
     return json.dumps(_clean_floats(json.loads(json.dumps(payload, default=_json_default))),
                       indent=2, allow_nan=False)
 
 
+def emit_json(payload: dict) -> None:
+    """Write one JSON object on stdout."""
+    sys.stdout.write(json_text(payload) + "\n")
+
+
+# --- files ------------------------------------------------------------------------------------
+
+def write_text_atomic(path: Path, text: str) -> Path:
+    """Write a text file so that no reader ever sees it half-written: a temporary file in the same
+    folder, then a rename; on any failure (or Ctrl-C) the temporary file is removed."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def out_dir(args, default: str | None = None, files=()) -> Path | None:
+    """The folder of ``--out``, created and checked writable before any work (a probe file is
+    written and removed); None when neither ``--out`` nor ``default`` is given.
+
+    Raises :class:`BadInput` naming ``--out`` for an empty name, a file, a folder that cannot be
+    created or written, or an output name in ``files`` that is taken by a folder.
+    """
+    raw = getattr(args, "out", None)
+    if raw is None:
+        if default is None:
+            return None
+        raw = default
+    if not str(raw).strip():
+        raise BadInput("--out must name a folder; got an empty string (use --out . for the "
+                       "current folder)")
+    out = Path(raw)
+    if out.exists() and not out.is_dir():
+        raise BadInput(f"--out must be a folder; {out} is a file")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=out, prefix=".rbfanalysis-probe-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise BadInput(f"--out {out}: the folder cannot be written ({exc.strerror or exc})") \
+            from None
+    for name in files:
+        if (out / name).is_dir():
+            raise BadInput(f"--out {out}: the output name {name} is taken by a folder; remove "
+                           "it or choose another --out")
+    return out
+
+
+# --- options ----------------------------------------------------------------------------------
+
 def add_common(p: argparse.ArgumentParser) -> None:
     """The options every subcommand takes: ``--json`` and ``--out DIR``."""
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    p.add_argument("--out", metavar="DIR", help="directory for the files this command writes")
+    p.add_argument("--out", metavar="DIR", help="folder for the files this command writes")
+
+
+def add_memory_option(p: argparse.ArgumentParser) -> None:
+    """``--max-memory GB``: the limit of the memory estimate of a run."""
+    p.add_argument("--max-memory", type=number(0.0, low_open=True), default=MEMORY_LIMIT_GB,
+                   metavar="GB", help="refuse, before any work, a run whose estimated peak "
+                                      f"memory exceeds this (default {MEMORY_LIMIT_GB:g} GB)")
 
 
 def parse_gains(text: str | None):
@@ -86,24 +181,127 @@ def parse_gains(text: str | None):
 
     from ..params import PAPER_GAINS, Gains
 
-    if not text:
+    if text is None:
         return PAPER_GAINS
-    known = {f.name for f in fields(Gains)}
+    known = [f.name for f in fields(Gains)]
     changes = {}
     for item in text.split(","):
         name, sep, value = item.partition("=")
         name = name.strip()
         if not sep or name not in known:
-            raise BadInput(f"--gains: expected NAME=VALUE with NAME among {sorted(known)}; "
-                           f"got {item!r}")
+            raise BadInput(f"--gains: expected NAME=VALUE with NAME among {', '.join(known)}; "
+                           f"got {item!r}{_suggest(name, known)}")
+        if name in changes:
+            raise BadInput(f"--gains: {name} is given twice")
         try:
-            changes[name] = int(value) if name in ("M", "t_a", "t_b") else float(value)
+            if name == "weight_bound":  # W for both channels, or W_v:W_w
+                parts = [float(v) for v in value.split(":")]
+                changes[name] = tuple(parts * 2 if len(parts) == 1 else parts)
+            else:
+                changes[name] = int(value) if name in ("M", "t_a", "t_b") else float(value)
         except ValueError:
-            raise BadInput(f"--gains: {name} must be a number; got {value!r}") from None
-    return replace(PAPER_GAINS, **changes)
+            kind = ("a number or two (W_v:W_w)" if name == "weight_bound" else
+                    "an integer" if name in ("M", "t_a", "t_b") else "a number")
+            raise BadInput(f"--gains: {name} must be {kind}; got {value!r}") from None
+    try:
+        return replace(PAPER_GAINS, **changes)
+    except ValueError as exc:
+        raise BadInput(f"--gains: {exc}") from None
 
 
+def _suggest(name: str, known) -> str:
+    import difflib
+    close = difflib.get_close_matches(name, list(known), n=1)
+    return f" (did you mean {close[0]}?)" if close else ""
 
+
+def parse_numbers(text: str, option: str, n: int) -> tuple[float, ...]:
+    """``"0.1,-0.05,..."`` -> ``n`` finite numbers, or :class:`BadInput` naming ``option``."""
+    try:
+        values = tuple(float(e) for e in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != n or not all(math.isfinite(v) for v in values):
+        raise BadInput(f"{option} must be {n} comma-separated finite numbers (negative ones "
+                       f"too: {option} -0.1,0,0,0,0,0); got {text!r}")
+    return values
+
+
+# --- what a run costs -------------------------------------------------------------------------
+
+def check_memory(run_bytes: float, limit_gb: float, what: str, avoid: str) -> dict:
+    """The estimated peak memory of a run, :data:`BASE_BYTES` plus ``run_bytes`` (what grows
+    with the run); :class:`BadInput` with the estimate and ``avoid`` (the option that avoids it)
+    when it exceeds ``limit_gb``."""
+    estimate = BASE_BYTES + float(run_bytes)
+    if not fits(run_bytes, limit_gb):
+        raise BadInput(f"{what} would need about {estimate / 1e9:.3g} GB of memory, above the "
+                       f"limit of {limit_gb:g} GB (--max-memory): {avoid}")
+    return {"estimated_bytes": estimate, "limit_bytes": limit_gb * 1e9}
+
+
+def fits(run_bytes: float, limit_gb: float) -> bool:
+    """Whether :data:`BASE_BYTES` plus ``run_bytes`` is within ``limit_gb``."""
+    return BASE_BYTES + float(run_bytes) <= limit_gb * 1e9
+
+
+class _Collector(io.TextIOBase):
+    """A text stream that keeps what is written to it."""
+
+    def __init__(self):
+        self.parts: list[str] = []
+
+    def writable(self) -> bool:
+        return True
+
+    def write(self, s: str) -> int:
+        self.parts.append(s)
+        return len(s)
+
+
+@contextlib.contextmanager
+def solver_output(max_lines: int = 3):
+    """Keep what the numerical libraries print (IPOPT and CasADi write to ``sys.stdout``) off
+    stdout, where ``--json`` promises one JSON object: the first distinct lines go to stderr,
+    with the count of the others."""
+    collector = _Collector()
+    try:
+        with contextlib.redirect_stdout(collector):
+            yield
+    finally:
+        lines = [ln for ln in "".join(collector.parts).splitlines() if ln.strip()]
+        shown = list(dict.fromkeys(ln.strip() for ln in lines))[:max_lines]
+        for ln in shown:
+            sys.stderr.write(f"  (solver) {ln[:200]}\n")
+        if len(lines) > len(shown):
+            sys.stderr.write(f"  (solver) ... {len(lines) - len(shown)} more lines of solver "
+                             "output\n")
+
+
+def gain_warnings(gains, robot, n_steps: int | None, controller: str) -> list[dict]:
+    """The broken conditions of :func:`rbfanalysis.check_gains` for a run of ``controller``,
+    each warned as a :class:`rbfanalysis.ConditionWarning`; JSON-ready."""
+    from ..conditions import warn_gains
+    if controller != "rbf":
+        # eta, M and the learning conditions concern the compensator alone
+        return []
+    return [c.to_dict() for c in warn_gains(gains, robot, n_steps, stacklevel=3)]
+
+
+_DIVERGED = re.compile(r"diverged at step (\d+) \(t = ([-+0-9.eE]+) s\): (.*)")
+
+
+def divergence_dict(exc) -> dict:
+    """The step, time and reason of a :class:`rbfanalysis.DivergenceError`, JSON-ready."""
+    message = str(exc)
+    m = _DIVERGED.search(message)
+    if m is None:
+        return {"step": None, "time": None, "reason": message, "message": message}
+    return {"step": int(m.group(1)), "time": float(m.group(2)), "reason": m.group(3),
+            "message": message}
+
+
+# --- progress ---------------------------------------------------------------------------------
 
 class progress_bar:
     """A tqdm progress bar on stderr, only where stderr is a terminal (never in ``--json``

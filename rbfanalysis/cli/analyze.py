@@ -4,10 +4,25 @@ from __future__ import annotations
 
 import sys
 
-from ._common import (EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_common, emit_json, json_text,
-                      out_dir, parse_gains, write_text_atomic)
+from ._common import (EXIT_OK, BadInput, add_common, emit_json, integer, json_text, number,
+                      out_dir, parse_gains, parse_numbers, progress_bar, solver_output,
+                      write_text_atomic)
 
-__all__ = ["add_parser", "run"]
+__all__ = ["FIGURES", "MARGINAL_TOL", "verdict", "add_parser", "run"]
+
+FIGURES = ("poles.png", "stability_map.png", "singular_values.png", "time_responses.png")
+"""The figures ``--out`` receives."""
+
+
+MARGINAL_TOL = 1e-9
+"""A spectral radius within this of 1 is marginal (a pole on the unit circle), not unstable."""
+
+
+def verdict(radius: float) -> str:
+    """``"stable"``, ``"marginal"`` (a pole on the unit circle) or ``"UNSTABLE"``."""
+    if radius < 1 - MARGINAL_TOL:
+        return "stable"
+    return "marginal" if abs(radius - 1) <= MARGINAL_TOL else "UNSTABLE"
 
 
 def run(args) -> int:
@@ -19,38 +34,36 @@ def run(args) -> int:
     from ..trajectories import circle, line, setpoint
 
     gains = parse_gains(args.gains)
+    if args.a is not None and args.a == 0:
+        raise BadInput("--a must be non-zero (the point of interest cannot sit on the wheel "
+                       "axle: the kinematic matrix of eq. (4) is then singular); got 0")
     robot = PIONEER_2DX if args.a is None else PIONEER_2DX.__class__(
         theta=PIONEER_2DX.theta, a=args.a, T0=PIONEER_2DX.T0, name=PIONEER_2DX.name)
-    if args.param_error is not None:
-        try:
-            err = tuple(float(e) for e in args.param_error.split(","))
-        except ValueError:
-            raise BadInput(f"--param-error must be 6 comma-separated numbers; "
-                           f"got {args.param_error!r}") from None
-    else:
-        err = (0.0,) * 6
+    err = (0.0,) * 6 if args.param_error is None else parse_numbers(
+        args.param_error, "--param-error", 6)
     try:
         payload = Payload(mass=args.payload) if args.payload else None
+        dist = Disturbances(payload=payload, param_error=err)
     except ValueError as exc:
-        raise BadInput(f"--payload: payload {exc}") from None
-    dist = Disturbances(payload=payload, param_error=err)
-    traj = {"circle": circle, "line": lambda: line(speed=args.speed), "setpoint": setpoint}[
+        raise BadInput(f"--payload / --param-error: {exc}") from None
+    if args.trajectory != "line" and args.speed is not None:
+        raise BadInput("--speed is the speed of --trajectory line")
+    speed = 0.1 if args.speed is None else args.speed
+    traj = {"circle": circle, "line": lambda: line(speed=speed), "setpoint": setpoint}[
         args.trajectory]()
     op = OperatingPoint(robot=robot, gains=gains, trajectory=traj, disturbances=dist,
                         direction=args.direction)
-    out = out_dir(args)
-    try:
+    out = out_dir(args, files=FIGURES + ("analyze.json",))
+    with solver_output():
         res = analyze(op)
         worst = uncertainty_sweep(op, rel_error=args.rel_error)
         fl = floquet(robot, gains, disturbances=dist)
-    except ArithmeticError as exc:
-        sys.stderr.write(f"rbfanalysis analyze: {exc}\n")
-        return EXIT_CHECK_FAILED
     payload_json = {"trajectory": traj.kind, "direction": op.direction,
                     "gains": {k: getattr(gains, k) for k in ("k_x", "k_y", "l_x", "l_y", "k_v",
                                                              "k_w")},
                     "a": robot.a, "payload_mass": args.payload, "param_error": list(err)}
     payload_json.update(res.to_dict())
+    payload_json["verdict"] = verdict(res.spectral_radius).lower()
     payload_json["worst_case"] = dict(worst.worst, rel_error=args.rel_error,
                                       masses=sorted(set(worst.masses.tolist())),
                                       n_samples=int(worst.masses.size))
@@ -62,23 +75,31 @@ def run(args) -> int:
             plot_poles, plot_singular_values, plot_stability_map, plot_time_responses, save_figure,
         )
         sweep = None
-        if traj.kind != "setpoint":
-            sweep = pole_sweep(op, "speed", [0.02 * (i + 1) for i in range(25)])
-        figs = {"poles.png": plot_poles(res, sweep),
-                "stability_map.png": plot_stability_map(stability_map(op, n=args.map_size)),
-                "singular_values.png": plot_singular_values(frequency_response(op)),
-                "time_responses.png": plot_time_responses(time_responses(op))}
+        with solver_output():
+            if traj.kind != "setpoint":
+                sweep = pole_sweep(op, "speed", [0.02 * (i + 1) for i in range(25)])
+            with progress_bar(args.map_size ** 2, "stability map",
+                              enabled=not args.json) as bar:
+                smap = stability_map(op, n=args.map_size, progress=bar)
+            figs = {"poles.png": plot_poles(res, sweep),
+                    "stability_map.png": plot_stability_map(smap),
+                    "singular_values.png": plot_singular_values(frequency_response(op)),
+                    "time_responses.png": plot_time_responses(time_responses(op))}
         payload_json["figures"] = [str(save_figure(f, out / n)) for n, f in figs.items()]
         write_text_atomic(out / "analyze.json", json_text(payload_json))
     if args.json:
         emit_json(payload_json)
     else:
-        verdict = "stable" if res.stable else "UNSTABLE"
         sys.stdout.write(f"{traj.kind} ({op.direction}): spectral radius "
-                         f"{res.spectral_radius:.4f}, {verdict}\n")
+                         f"{res.spectral_radius:.4f}, {verdict(res.spectral_radius)}\n")
         for p, wn, z in zip(res.poles, res.natural_frequency, res.damping):
-            sys.stdout.write(f"  pole {p.real:+.4f}{p.imag:+.4f}j  |p| {abs(p):.4f}  "
-                             f"wn {wn:.3g} rad/s  zeta {z:.3g}\n")
+            if abs(abs(p) - 1) <= MARGINAL_TOL:
+                kind = "on the unit circle: marginal"
+                if abs(p - 1) <= MARGINAL_TOL:
+                    kind += " (an integrator: a free mode, here the heading at rest)"
+            else:
+                kind = f"wn {wn:.3g} rad/s  zeta {z:.3g}"
+            sys.stdout.write(f"  pole {p.real:+.4f}{p.imag:+.4f}j  |p| {abs(p):.4f}  {kind}\n")
         sys.stdout.write("  promised (separate design): "
                          + ", ".join(f"{p:+.4f}" for p in res.promised) + "\n")
         sys.stdout.write(f"  H2 {res.h2_norm:.4g}, Hinf {res.hinf_norm:.4g} "
@@ -88,7 +109,7 @@ def run(args) -> int:
                          f"{w['spectral_radius']:.4f} at payload {w['payload_mass']:g} kg, "
                          f"theta error {w['param_error']}\n")
         sys.stdout.write(f"  figure-eight Floquet: radius {fl.spectral_radius:.3g}, "
-                         f"{'stable' if fl.stable else 'UNSTABLE'}\n")
+                         f"{verdict(fl.spectral_radius)}\n")
     return EXIT_OK
 
 
@@ -100,13 +121,16 @@ def add_parser(sub) -> None:
     p.add_argument("--gains", metavar="NAME=VALUE,...",
                    help="gains replacing the paper's defaults, e.g. k_x=0.3,k_v=0.6")
     p.add_argument("--trajectory", choices=("circle", "line", "setpoint"), default="circle")
-    p.add_argument("--speed", type=float, default=0.1, help="speed of the line, m/s")
+    p.add_argument("--speed", type=number(0.0, low_open=True),
+                   help="speed of --trajectory line, m/s (> 0; default 0.1)")
     p.add_argument("--direction", choices=("forward", "backward"), default="forward")
-    p.add_argument("--payload", type=float, default=0.0, help="payload mass, kg")
+    p.add_argument("--payload", type=number(0.0), default=0.0, help="payload mass, kg (>= 0)")
     p.add_argument("--param-error", metavar="E1,...,E6",
-                   help="relative error of theta1..theta6 of the true robot")
-    p.add_argument("--a", type=float, help="point-of-interest offset, m")
-    p.add_argument("--rel-error", type=float, default=0.1,
-                   help="half-width of the relative theta box of the uncertainty set")
-    p.add_argument("--map-size", type=int, default=50, help="grid points per gain of the map")
+                   help="relative error of theta1..theta6 of the true robot, e.g. "
+                        "--param-error -0.1,0,0,0,0,0 (a 10 %% underestimate of theta1)")
+    p.add_argument("--a", type=number(), help="point-of-interest offset, m (non-zero)")
+    p.add_argument("--rel-error", type=number(0.0, 1.0, high_open=True), default=0.1,
+                   help="half-width of the relative theta box of the uncertainty set, in [0, 1)")
+    p.add_argument("--map-size", type=integer(2, 1000), default=50,
+                   help="grid points per gain of the stability map (--out), 2 to 1000")
     p.set_defaults(func=run)

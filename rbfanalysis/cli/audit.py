@@ -12,8 +12,8 @@ __all__ = ["add_parser", "run"]
 def run(args) -> int:
     from ..paper import audit, audit_table_markdown, audit_table_text
 
+    out = out_dir(args, files=("audit.md",))
     result = audit()
-    out = out_dir(args)
     if out is not None:
         write_text_atomic(out / "audit.md", audit_table_markdown(result))
     if args.json:

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import sys
 
-from ._common import (EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_common, emit_json, json_text,
-                      out_dir, write_text_atomic)
+from ._common import (EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_common, emit_json, integer,
+                      json_text, number, out_dir, solver_output, write_text_atomic)
 
 __all__ = ["add_parser", "run", "format_table"]
 
@@ -85,27 +85,25 @@ def run(args) -> int:
     controllers = _selection(args.controllers, COMPARE_CONTROLLERS, "--controllers")
     references = _selection(args.references, COMPARE_REFERENCES, "--references")
     disturbances = _selection(args.disturbances, DISTURBANCE_SETS, "--disturbances")
-    if args.runs < 1:
-        raise BadInput(f"--runs must be >= 1; got {args.runs}")
-    if args.seed < 0:
-        raise BadInput(f"--seed must be >= 0; got {args.seed}")
-    if args.paper_runs < 0:
-        raise BadInput(f"--paper-runs must be >= 0; got {args.paper_runs}")
-    out = out_dir(args)
+    if not args.t_on < args.duration:
+        raise BadInput(f"--t-on must be before the end of the runs (--duration "
+                       f"{args.duration:g} s); got {args.t_on:g}")
+    out = out_dir(args, files=("compare.json", "compare_traces.png", "compare_indices.png"))
     compiled = not args.no_compile
     try:
-        cmp = compare(controllers, references, disturbances, runs=args.runs, seed=args.seed,
-                      duration=args.duration, t_on=args.t_on, n_threads=args.threads,
-                      compile=compiled)
-        payload = cmp.to_dict()
-        if args.paper_runs:
-            payload["paper_scenario"] = last_lap_iae(runs=args.paper_runs, seed=args.seed,
-                                                     n_threads=args.threads,
-                                                     compile=compiled).to_dict()
-        figures = []
-        if out is not None:
-            from ..plots import compare_figures
-            figures = compare_figures(cmp, compare_traces(cmp), out)
+        with solver_output():
+            cmp = compare(controllers, references, disturbances, runs=args.runs, seed=args.seed,
+                          duration=args.duration, t_on=args.t_on, n_threads=args.threads,
+                          compile=compiled)
+            payload = cmp.to_dict()
+            if args.paper_runs:
+                payload["paper_scenario"] = last_lap_iae(runs=args.paper_runs, seed=args.seed,
+                                                         n_threads=args.threads,
+                                                         compile=compiled).to_dict()
+            figures = []
+            if out is not None:
+                from ..plots import compare_figures
+                figures = compare_figures(cmp, compare_traces(cmp), out)
     except DivergenceError as exc:
         sys.stderr.write(f"rbfanalysis compare: {exc}\n")
         return EXIT_CHECK_FAILED
@@ -126,21 +124,23 @@ def add_parser(sub) -> None:
     p = sub.add_parser("compare", help="every controller (kinematic, inverse dynamics, RBF, "
                                        "bounded RBF, adaptive) on the same scenarios")
     add_common(p)
-    p.add_argument("--runs", type=int, default=100, help="Monte Carlo runs per cell (>= 1)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the Monte Carlo (>= 0)")
+    p.add_argument("--runs", type=integer(1), default=100,
+                   help="Monte Carlo runs per cell (>= 1)")
+    p.add_argument("--seed", type=integer(0), default=0, help="seed of the Monte Carlo (>= 0)")
     p.add_argument("--controllers", metavar="A,B,...",
                    help="kinematic, inverse_dynamics, rbf, rbf_projection, adaptive (default all)")
     p.add_argument("--references", metavar="A,B,...",
                    help="circle, figure_eight, line (default all)")
     p.add_argument("--disturbances", metavar="A,B,...",
                    help="payload, theta_error, friction, full (default all)")
-    p.add_argument("--duration", type=float, default=250.0, help="length of each run, s")
-    p.add_argument("--t-on", type=float, default=10.0,
+    p.add_argument("--duration", type=number(0.0, low_open=True), default=250.0,
+                   help="length of each run, s")
+    p.add_argument("--t-on", type=number(0.0), default=10.0,
                    help="switch-on of the learning controllers and start of the indices, s")
-    p.add_argument("--threads", type=int, default=2, help="threads of the batch")
+    p.add_argument("--threads", type=integer(1), default=2, help="threads of the batch")
     p.add_argument("--no-compile", action="store_true",
                    help="run in the CasADi virtual machine instead of compiled C")
-    p.add_argument("--paper-runs", type=int, default=10,
+    p.add_argument("--paper-runs", type=integer(0), default=10,
                    help="seeds of the paper's scenario for the last-lap IAE of rbf against the "
                         "nominal inverse dynamics (0: skip)")
     p.set_defaults(func=run)

@@ -1,13 +1,74 @@
-"""``rbfanalysis design``: CasADi synthesis of gains and eta with a certificate."""
+"""``rbfanalysis design``: CasADi synthesis of gains and eta with a certificate.
+
+Exit 1 when no design meets the spec (what to relax is printed), when the certificate fails, or
+when ``--falsify`` finds a way out of the certified set (the text says where). A reference the
+robot cannot follow within its velocity limits is reported infeasible before any solve.
+"""
 
 from __future__ import annotations
 
+import re
 import sys
 
-from ._common import (EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_common, emit_json, json_text,
-                      out_dir, write_text_atomic)
+from ._common import (EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_common, emit_json, integer, json_text,
+                      out_dir, progress_bar, solver_output, write_text_atomic)
 
-__all__ = ["add_parser", "run"]
+__all__ = ["IPOPT_STATUS", "plain_status", "condition_line", "reference_limits",
+           "load_spec_file", "add_parser", "run"]
+
+IPOPT_STATUS = {
+    "Solve_Succeeded": "solved",
+    "Solved_To_Acceptable_Level": "solved to a looser tolerance",
+    "Infeasible_Problem_Detected": "the solver found the constraints contradictory",
+    "Search_Direction_Becomes_Too_Small": "the solver stalled",
+    "Diverging_Iterates": "the solver's iterates diverged",
+    "Maximum_Iterations_Exceeded": "the solver gave up at its iteration limit",
+    "Maximum_CpuTime_Exceeded": "the solver gave up at its time limit",
+    "Restoration_Failed": "the solver could not get back to a feasible point",
+    "Error_In_Step_Computation": "the solver could not compute a step",
+    "Invalid_Number_Detected": "the model gave a NaN or an infinity",
+    "Not_Enough_Degrees_Of_Freedom": "more equality constraints than unknowns",
+    "Feasible_Point_Found": "a feasible point, not an optimum",
+}
+"""IPOPT's return statuses in words (the advice of an infeasible design quotes them)."""
+
+# what a condition's margin > 0 means: the certificate's checks are strict
+_STRICT = {">=": ">", "<=": "<"}
+
+
+def plain_status(text: str) -> str:
+    """``text`` with each IPOPT status name followed by its meaning."""
+    return re.sub(r"\b(" + "|".join(IPOPT_STATUS) + r")\b",
+                  lambda m: f"{m.group(1)}: {IPOPT_STATUS[m.group(1)]}", text)
+
+
+def condition_line(c) -> str:
+    """One certificate condition for the terminal, with the relation the check applies (a
+    condition holds when its margin is > 0: strictly)."""
+    mark = "holds" if c.holds else "FAILS"
+    if c.sense == "==":  # margin = tolerance - |value - limit|
+        rel = f"== {c.limit:.4g} (within {c.margin + abs(c.value - c.limit):.0e})"
+    else:
+        rel = f"{_STRICT.get(c.sense, c.sense)} {c.limit:.4g}"
+    return f"{mark:5s} [{c.basis}] {c.name}: {c.value:.4g} {rel} (margin {c.margin:.3g})"
+
+
+def reference_limits(spec) -> list[dict]:
+    """The relaxations that no gains can avoid: a reference circle whose steady body velocities
+    (with the premise's margin) exceed the robot's limits ``v_max``, ``w_max``."""
+    (v_lo, v_hi), (w_lo, w_hi) = spec.velocity_box
+    out = []
+    for name, lo, hi, limit, unit in (("v", v_lo, v_hi, spec.robot.v_max, "m/s"),
+                                      ("w", w_lo, w_hi, spec.robot.w_max, "rad/s")):
+        need = max(abs(lo), abs(hi))
+        if need >= limit:
+            out.append({"condition": f"reference |{name}| + velocity_margin < {name}_max",
+                        "by": need - limit,
+                        "advice": f"the circle of radius {spec.radius:g} m at {spec.rate:g} "
+                                  f"rad/s needs |{name}| up to {need:.4g} {unit} (with the "
+                                  f"velocity_margin), above the robot's {name}_max = {limit:g} "
+                                  f"{unit}: no gains can follow it; reduce radius or rate"})
+    return out
 
 
 def _text(design, fal, front) -> str:
@@ -22,58 +83,111 @@ def _text(design, fal, front) -> str:
              f"({cert.velocity_bound[0]:.4g} m/s, {cert.velocity_bound[1]:.4g} rad/s), "
              f"u_bar = f_bar + W sqrt(M) = ({cert.u_bar[0]:.4g}, {cert.u_bar[1]:.4g})",
              "conditions:"]
-    lines += [f"  {c}" for c in cert.conditions]
+    lines += [f"  {condition_line(c)}" for c in cert.conditions]
     lines += [f"choice: {key}: {why}" for key, why in design.choices.items()]
-    lines.append(f"solver: {design.solver.status}, {design.solver.iterations} iterations, "
-                 f"{design.solver.solves} solves, {design.solver.time:.3f} s")
+    lines.append(f"solver: {plain_status(design.solver.status)}, {design.solver.iterations} "
+                 f"iterations, {design.solver.solves} solves, {design.solver.time:.3f} s")
     if fal is not None:
         if fal.found:
-            lines.append(f"falsification ({fal.update_law} law): FOUND {len(fal.counterexamples)}"
-                         " way(s) out of the certified set:")
+            lines.append(f"falsification ({fal.update_law} law, {fal.starts} starts per search): "
+                         f"FOUND {len(fal.counterexamples)} way(s) out of the certified set:")
             for c in fal.counterexamples:
-                lines.append(f"  {c.loop}: {c.delta_V:.4g} (bound {c.ball:.4g})")
+                lines.append(f"  {c.loop} loop: {c.delta_V:.4g} (bound {c.ball:.4g}) at "
+                             + _state_text(c.state))
         else:
             lines.append(f"falsification ({fal.update_law} law, {fal.starts} starts per search): "
                          f"nothing leaves the certified set; best: " + ", ".join(
                              f"{k} {v:.4g}" for k, v in fal.best.items() if v is not None))
     if front is not None:
         ok = front.feasible
-        lines.append(f"Pareto front: {int(ok.sum())} of {ok.size} points certified; eta "
-                     f"{min(front.eta[ok], default=float('nan')):.4g}-"
-                     f"{max(front.eta[ok], default=float('nan')):.4g}, bound "
-                     f"{min(front.position_bound[ok], default=float('nan')):.4g}-"
-                     f"{max(front.position_bound[ok], default=float('nan')):.4g} m")
+        lines.append(f"Pareto front ({ok.size} points, eta from 0 to the largest certified):")
+        for e_min, eta, bound, good in zip(front.eta_min, front.eta, front.position_bound, ok):
+            lines.append(f"  eta >= {e_min:.4g}: " + (f"eta {eta:.4g}, bound {bound:.4g} m"
+                                                      if good else "not certified"))
+    if not cert.holds:
+        lines.append("verdict: the certificate FAILS (see the conditions marked FAILS)")
+    elif fal is not None and fal.found:
+        lines.append("verdict: every condition holds, but the falsifier found states that leave "
+                     "the certified set: the certificate's claim is FALSE for this design")
+    else:
+        lines.append("verdict: certified" + (" and not falsified" if fal is not None else ""))
+    return "\n".join(lines) + "\n"
+
+
+def _state_text(state: dict) -> str:
+    parts = []
+    for key, value in state.items():
+        if isinstance(value, (int, float)):
+            parts.append(f"{key}={value:.4g}")
+        else:
+            parts.append(f"{key}=[...{len(value)}]" if hasattr(value, "__len__") else
+                         f"{key}={value}")
+    return ", ".join(parts) if parts else "(no state)"
+
+
+def load_spec_file(path):
+    """The design spec of ``path``, or :class:`BadInput` naming the file and the field."""
+    from ..spec import load_spec
+    try:
+        return load_spec(path)
+    except ValueError as exc:
+        text = str(exc)
+        raise BadInput(text if str(path) in text else f"spec file {path}: {text}") from None
+
+
+def _infeasible_text(payload: dict) -> str:
+    lines = ["infeasible: no gains meet the spec; relax:"]
+    relax = payload.get("relax") or []
+    for r in relax:
+        lines.append(f"  {plain_status(r['advice'])}")
+    if not relax:
+        lines.append("  (the solver named no single condition to relax; solver: "
+                     f"{plain_status(payload['solver']['status'])}): try a smaller uncertainty "
+                     "set (theta_rel_error, payload_range), fewer delay_steps or looser targets")
     return "\n".join(lines) + "\n"
 
 
 def run(args) -> int:
     from ..falsification import falsify
     from ..plots import pareto_figure, save_figure
-    from ..spec import DEFAULT_SPEC, load_spec
+    from ..spec import DEFAULT_SPEC
     from ..synthesis import GainDesign, pareto_front, synthesize
 
-    if args.pareto != 0 and args.pareto < 2:
-        raise BadInput(f"--pareto must be 0 (none) or an integer >= 2; got {args.pareto}")
-    spec = load_spec(args.spec) if args.spec is not None else DEFAULT_SPEC
-    out = out_dir(args)
-    design = synthesize(spec)
-    payload = design.to_dict()
+    spec = load_spec_file(args.spec) if args.spec is not None else DEFAULT_SPEC
+    out = out_dir(args, files=("design.json", "pareto.png"))
+    beyond = reference_limits(spec)
     fal = front = None
+    if beyond:
+        design = None
+        payload = {"feasible": False, "gains": None, "eta": None, "certificate": [],
+                   "relax": beyond, "approx_error_bound": None,
+                   "solver": {"status": "not solved: the reference is beyond the limits",
+                              "success": False, "iterations": 0, "time": 0.0, "solves": 0}}
+    else:
+        with solver_output():
+            design = synthesize(spec)
+        payload = design.to_dict()
     if isinstance(design, GainDesign):
         if args.falsify:
-            fal = falsify(design)
+            with solver_output():
+                fal = falsify(design)
             payload["falsification"] = {
                 "found": fal.found, "starts": fal.starts, "best_delta_V": fal.best,
                 "update_law": fal.update_law,
                 "counterexamples": [{"loop": c.loop, "state": c.state, "delta_V": c.delta_V,
                                      "ball": c.ball} for c in fal.counterexamples]}
         if args.pareto:
-            front = pareto_front(spec, n_points=args.pareto)
+            with progress_bar(args.pareto, "Pareto front", enabled=not args.json) as bar, \
+                    solver_output():
+                front = pareto_front(spec, n_points=args.pareto, progress=bar)
             payload["pareto"] = {"eta": front.eta.tolist(),
                                  "position_bound": front.position_bound.tolist(),
-                                 "feasible": front.feasible.tolist()}
+                                 "feasible": front.feasible.tolist(),
+                                 "eta_min": front.eta_min.tolist()}
             if out is not None:
                 save_figure(pareto_figure(front), out / "pareto.png")
+    elif args.falsify or args.pareto:
+        payload["skipped"] = "no feasible design: nothing to falsify or trade off"
     if out is not None:
         write_text_atomic(out / "design.json", json_text(payload))
     if args.json:
@@ -81,9 +195,9 @@ def run(args) -> int:
     elif isinstance(design, GainDesign):
         sys.stdout.write(_text(design, fal, front))
     else:
-        sys.stdout.write("infeasible: no gains meet the spec; relax:\n")
-        for r in design.relaxations:
-            sys.stdout.write(f"  {r.advice}\n")
+        sys.stdout.write(_infeasible_text(payload))
+        if args.falsify or args.pareto:
+            sys.stdout.write("(--falsify and --pareto skipped: no feasible design)\n")
     if not isinstance(design, GainDesign) or not design.certificate.holds:
         return EXIT_CHECK_FAILED
     if fal is not None and fal.found:
@@ -98,6 +212,6 @@ def add_parser(sub) -> None:
     add_common(p)
     p.add_argument("--falsify", action="store_true",
                    help="search for a way out of the certified set (exit 1 if one is found)")
-    p.add_argument("--pareto", type=int, metavar="N", default=0,
-                   help="also compute an N-point Pareto front (eta vs ultimate bound)")
+    p.add_argument("--pareto", type=integer(2), metavar="N",
+                   help="also compute an N-point Pareto front, N >= 2 (eta vs ultimate bound)")
     p.set_defaults(func=run)

@@ -13,9 +13,14 @@ import sys
 import tomllib
 from pathlib import Path
 
-from ._common import EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_common, emit_json, out_dir
+from ._common import (EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_common, emit_json, out_dir,
+                      solver_output)
 
-__all__ = ["add_parser", "run", "load_design"]
+__all__ = ["FILES", "add_parser", "run", "load_design"]
+
+FILES = ("rbf_controller_step.c", "rbf_controller_step.h", "rbf_controller.h",
+         "rbf_controller.c", "main.c", "Makefile")
+"""The files the export writes (checked not to be taken by folders before any work)."""
 
 
 def load_design(path):
@@ -32,7 +37,7 @@ def load_design(path):
     if path.suffix.lower() == ".json":
         try:
             data = json.loads(text)
-        except json.JSONDecodeError as exc:
+        except (json.JSONDecodeError, RecursionError) as exc:
             raise BadInput(f"DESIGN file {path} is not valid JSON: {exc}") from None
         if not isinstance(data, dict) or "controller_scenario" not in data:
             raise BadInput(f"DESIGN file {path} has no 'controller_scenario' (the scenario of "
@@ -44,12 +49,16 @@ def load_design(path):
         return scenario, data.get("predictor")
     try:
         data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
         raise BadInput(f"DESIGN file {path} is neither JSON nor valid TOML: {exc}") from None
     if "design" in data and set(data) <= {"robot", "design"}:
         from ..spec import spec_from_dict
         from ..synthesis import synthesize
-        return synthesize(spec_from_dict(data)), None
+        try:
+            spec = spec_from_dict(data)
+        except ValueError as exc:
+            raise BadInput(f"DESIGN file {path} is not a valid design spec: {exc}") from None
+        return synthesize(spec), None
     try:
         return scenario_from_dict(data), None
     except ValueError as exc:
@@ -62,12 +71,16 @@ def run(args) -> int:
 
     if args.out is None:
         raise BadInput("--out DIR is required: the folder the C files are written to")
-    design, predictor = load_design(args.design)
+    out = out_dir(args, files=FILES)
+    with solver_output():
+        design, predictor = load_design(args.design)
     if isinstance(design, InfeasibleDesign):
         sys.stderr.write("rbfanalysis export: the spec is infeasible: no design to export\n")
+        if args.json:
+            emit_json({"feasible": False, "files": [], "error": "the spec is infeasible"})
         return EXIT_CHECK_FAILED
-    out = out_dir(args)
-    result = export_c(design, out, predictor=predictor)
+    with solver_output():
+        result = export_c(design, out, predictor=predictor)
     payload = result.to_dict()
     if args.json:
         emit_json(payload)

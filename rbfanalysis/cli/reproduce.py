@@ -1,53 +1,94 @@
-"""``rbfanalysis reproduce`` (the paper's experiment) and ``rbfanalysis simulate`` (one run from a
-TOML scenario)."""
+"""``rbfanalysis reproduce``: the paper's experiment (Figs. 5-8) with and without the compensator.
+
+Both runs keep their full time series (the figures and the last-lap statistics need them), in one
+batch in CasADi's virtual machine: a duration whose runs would not fit in ``--max-memory`` is
+refused before any work, with the estimate. Writes the figures and ``reproduce.json`` into
+``--out`` (default ``./rbfanalysis-out``; with ``--json`` only when ``--out`` is given).
+"""
 
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
-from ._common import (EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_common, emit_json, json_text,
-                      parse_gains, write_text_atomic)
+from ._common import (EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_common, add_memory_option,
+                      check_memory, divergence_dict, emit_json, fits, gain_warnings, integer,
+                      json_text, number, out_dir, parse_gains, solver_output, write_text_atomic)
+from .simulate import DEFAULT_OUT, refuse_costly
 
-__all__ = ["DEFAULT_OUT", "add_parser", "run", "run_simulate"]
+__all__ = ["FIGURES", "vm_batch_bytes", "add_parser", "run"]
 
-
-DEFAULT_OUT = "rbfanalysis-out"
+FIGURES = ("fig5_speeds.png", "fig6_positions.png", "fig7_trajectory.png",
+           "fig8_distance_error.png")
+"""The files of :func:`rbfanalysis.paper_figures`."""
 _LAW_OF_SIGN = {"derived": "gradient", "printed": "printed"}
 
 
+def vm_batch_bytes(n_steps: int, runs: int = 2) -> float:
+    """Estimated memory, bytes, of a batch of ``runs`` full runs of ``n_steps`` samples in
+    CasADi's virtual machine and their results.
+
+    The run function (the ``fold`` of the step over the samples) grows with its length, in three
+    regimes (measured, CasADi 3.8: 12 kB per sample below 10,000 samples; 0.85 GB and 2.5 kB per
+    sample from 10,000; about 80 kB per sample from 100,000: 7.8 GB at 100,000); each run's
+    outputs are kept about three times (the outputs, the result's series, the figures' copies):
+    1.5 kB per sample and run.
+    """
+    N = float(n_steps)
+    if N < 1e4:
+        fold = 12e3 * N
+    elif N < 1e5:
+        fold = 0.85e9 + 2.5e3 * N
+    else:
+        fold = 80e3 * N
+    return fold + 1.5e3 * N * runs
+
+
 def run(args) -> int:
-    from ..experiment import reproduce
+    from ..experiment import PAPER_T_ON, reproduce
+    from ..params import PIONEER_2DX
     from ..plots import paper_figures
     from ..simulate import DivergenceError
 
-    out = Path(args.out if args.out is not None else DEFAULT_OUT)
-    if out.exists() and not out.is_dir():
-        raise BadInput(f"--out must be a directory; {out} is a file")
-    if args.designed and args.gains:
-        raise BadInput("--designed and --gains exclude each other")
+    if not args.duration > PAPER_T_ON:
+        raise BadInput(f"--duration must exceed the switch-on time {PAPER_T_ON:g} s; got "
+                       f"{args.duration:g}")
+    N = int(round(args.duration / PIONEER_2DX.T0))
+    longest = next((d for d in (10000.0, 5000.0, 2000.0, 999.0, 500.0, 250.0)
+                    if fits(vm_batch_bytes(int(round(d / PIONEER_2DX.T0))), args.max_memory)),
+                   None)
+    memory = check_memory(vm_batch_bytes(N), args.max_memory,
+                          f"both runs of {args.duration:g} s (full time series)",
+                          "use a shorter --duration" + (f" (at most about {longest:g} s within "
+                                                        "this limit)" if longest else "")
+                          + " or raise --max-memory")
+    gains = parse_gains(args.gains)
+    refuse_costly(gains, "--gains M")
+    out = out_dir(args, None if args.json else DEFAULT_OUT, files=FIGURES + ("reproduce.json",))
     design = None
-    if args.designed:
-        from ..synthesis import GainDesign, synthesize
-        design = synthesize()
-        if not isinstance(design, GainDesign):  # pragma: no cover - the default spec is feasible
-            raise BadInput("--designed: the default design spec is infeasible")
-        gains = design.gains
-    else:
-        gains = parse_gains(args.gains)
+    with solver_output():
+        if args.designed:
+            from ..synthesis import GainDesign, synthesize
+            design = synthesize()
+            if not isinstance(design, GainDesign):  # pragma: no cover - the default is feasible
+                raise RuntimeError("--designed: the default design spec is infeasible")
+            gains = design.gains
+    warned = gain_warnings(gains, PIONEER_2DX, N, "rbf")
     try:
-        res = reproduce(update_law=args.update_law or _LAW_OF_SIGN[args.update_sign],
-                        duration=args.duration, fidelity=args.fidelity, seed=args.seed,
-                        gains=gains, design=design)
+        with solver_output():
+            res = reproduce(update_law=args.update_law or _LAW_OF_SIGN[args.update_sign],
+                            duration=args.duration, fidelity=args.fidelity, seed=args.seed,
+                            gains=gains, design=design)
     except DivergenceError as exc:
+        if args.json:
+            emit_json({"diverged": True, "divergence": divergence_dict(exc), "warnings": warned,
+                       "figures": []})
         sys.stderr.write(f"rbfanalysis reproduce: {exc}\n")
         return EXIT_CHECK_FAILED
-    out.mkdir(parents=True, exist_ok=True)
-    figures = paper_figures(res.with_nn, res.without_nn, out)
+    figures = paper_figures(res.with_nn, res.without_nn, out) if out is not None else []
     payload = res.to_dict()
-    payload["figures"] = figures
-    write_text_atomic(out / "reproduce.json",
-                      json_text(payload))
+    payload.update(figures=figures, warnings=warned, memory=memory, diverged=False)
+    if out is not None:
+        write_text_atomic(out / "reproduce.json", json_text(payload))
     if args.json:
         emit_json(payload)
     else:
@@ -58,35 +99,8 @@ def run(args) -> int:
             sys.stdout.write(f"  {key:11s} mean {st['mean']:.3e}  rms {st['rms']:.3e}  "
                              f"max {st['max']:.3e}\n")
         sys.stdout.write(f"  weights norm max {payload['weights_norm_max']:.3e}\n")
-        sys.stdout.write(f"figures in {out}\n")
-    return EXIT_OK
-
-
-def run_simulate(args) -> int:
-    from ..scenario import load_scenario
-    from ..simulate import DivergenceError, simulate
-
-    scenario = load_scenario(args.scenario)
-    out = Path(args.out if args.out is not None else DEFAULT_OUT)
-    if out.exists() and not out.is_dir():
-        raise BadInput(f"--out must be a directory; {out} is a file")
-    try:
-        res = simulate(scenario)
-    except DivergenceError as exc:
-        sys.stderr.write(f"rbfanalysis simulate: {exc}\n")
-        return EXIT_CHECK_FAILED
-    out.mkdir(parents=True, exist_ok=True)
-    csv = out / (Path(args.scenario).stem + ".csv")
-    write_text_atomic(csv, res.to_csv())
-    payload = {"scenario": str(args.scenario), "csv": str(csv), "n_steps": scenario.n_steps,
-               "controller": scenario.controller, "metrics": res.metrics(),
-               "final_state": res.final_state.tolist()}
-    if args.json:
-        emit_json(payload)
-    else:
-        d = payload["metrics"]["distance"]
-        sys.stdout.write(f"{scenario.n_steps} steps; distance error mean {d['mean']:.3e} m, "
-                         f"rms {d['rms']:.3e} m, max {d['max']:.3e} m\nwrote {csv}\n")
+        if out is not None:
+            sys.stdout.write(f"figures in {out}\n")
     return EXIT_OK
 
 
@@ -95,7 +109,8 @@ def add_parser(sub) -> None:
     p = sub.add_parser("reproduce", help="the paper's experiment (Figs. 5-8) with and "
                                          "without the compensator")
     add_common(p)
-    p.add_argument("--duration", type=float, default=250.0, help="run length in s (> 83)")
+    p.add_argument("--duration", type=number(0.0, low_open=True), default=250.0,
+                   help="run length in s (> 83, the switch-on)")
     p.add_argument("--update-sign", choices=("derived", "printed"), default="derived",
                    help="sign of the weight update (default: the derived one); see also "
                         "--update-law")
@@ -103,16 +118,14 @@ def add_parser(sub) -> None:
                    help="the compensator's learning law (overrides --update-sign; "
                         "'projection' needs --gains weight_bound)")
     p.add_argument("--fidelity", choices=("euler", "continuous"), default="euler")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--gains", metavar="NAME=VALUE,...",
-                   help="override PAPER_GAINS, e.g. k_x=0.3,k_v=0.4 (k_w and eta are not "
-                        "adjusted to eq. 46)")
-    p.add_argument("--designed", action="store_true",
-                   help="run the built-in synthesis's controller (rbfanalysis design: gains, "
-                        "learning law, tanh sign) with its spec's delay and position noise")
+    p.add_argument("--seed", type=integer(0), default=0, help="seed of the disturbances (>= 0)")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--gains", metavar="NAME=VALUE,...",
+                       help="override PAPER_GAINS, e.g. k_x=0.3,k_v=0.4 (k_w and eta are not "
+                            "adjusted to eq. 46)")
+    which.add_argument("--designed", action="store_true",
+                       help="run the built-in synthesis's controller (rbfanalysis design: "
+                            "gains, learning law, tanh sign) with its spec's delay and position "
+                            "noise")
+    add_memory_option(p)
     p.set_defaults(func=run)
-
-    p = sub.add_parser("simulate", help="one run from a TOML scenario; writes a CSV")
-    p.add_argument("scenario", metavar="SCENARIO.toml")
-    add_common(p)
-    p.set_defaults(func=run_simulate)

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import sys
 
-from ._common import (EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_common, emit_json, json_text,
-                      out_dir, progress_bar, write_text_atomic)
+from ._common import (EXIT_CHECK_FAILED, EXIT_OK, add_common, emit_json, integer, json_text,
+                      out_dir, progress_bar, solver_output, write_text_atomic)
 
 __all__ = ["add_parser", "run"]
 
@@ -13,13 +13,10 @@ __all__ = ["add_parser", "run"]
 def run(args) -> int:
     from ..validate import validate
 
-    if args.n_monte_carlo < 1:
-        raise BadInput(f"--n-monte-carlo must be an integer >= 1; got {args.n_monte_carlo}")
-    if args.seed < 0:
-        raise BadInput(f"--seed must be an integer >= 0; got {args.seed}")
-    out = out_dir(args)
+    out = out_dir(args, files=("validate.json",))
     # each run of the Monte Carlo is repeated with the gradient law: twice the runs
-    with progress_bar(2 * args.n_monte_carlo, "Monte Carlo runs", enabled=not args.json) as bar:
+    with progress_bar(2 * args.n_monte_carlo, "Monte Carlo runs", enabled=not args.json) as bar, \
+            solver_output():
         report = validate(n_monte_carlo=args.n_monte_carlo, seed=args.seed, progress=bar)
     payload = report.to_dict()
     if out is not None:
@@ -27,10 +24,16 @@ def run(args) -> int:
     if args.json:
         emit_json(payload)
     else:
+        last_note = None
         for c in report.checks:
             sys.stdout.write(f"  {c}\n")
             if not c.holds and c.form != "corrected":
                 sys.stdout.write(f"        ({c.form} claim: expected to fail; {c.note})\n")
+            elif c.note and c.note != last_note:
+                # what "theory" and "simulated" are for this check (the JSON's note), once for
+                # the checks that share it
+                sys.stdout.write(f"        ({c.note})\n")
+            last_note = c.note
         sys.stdout.write(("every check of the corrected theory holds" if report.passed else
                           "a check of the corrected theory FAILS")
                          + f"; printed-paper claims violated: {len(report.printed_violations)}\n")
@@ -41,8 +44,9 @@ def add_parser(sub) -> None:
     """Register the subcommand with the parser's subparsers."""
     p = sub.add_parser("validate", help="every theory-vs-simulation check")
     add_common(p)
-    p.add_argument("--n-monte-carlo", type=int, default=10000, metavar="N",
+    p.add_argument("--n-monte-carlo", type=integer(1), default=10000, metavar="N",
                    help="runs of the Monte Carlo of the design's covered set (default 10000; "
                         "each repeated with the gradient law for comparison)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the Monte Carlo draws (>= 0)")
+    p.add_argument("--seed", type=integer(0), default=0,
+                   help="seed of the Monte Carlo draws (>= 0)")
     p.set_defaults(func=run)

@@ -1,0 +1,83 @@
+"""Configuration tables (the parsed TOML of scenarios and design specs) checked against the
+dataclasses they fill, before those validate the values: unknown keys are named with the nearest
+known name, and values of the wrong type (a string or a boolean for a number, a number for a
+table, ...) with the type they must have. The dataclasses convert what they are given
+(``float("0.3")``, ``float(True)``), so without these checks such values would pass unseen.
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+from dataclasses import fields, is_dataclass
+
+__all__ = ["field_kinds", "reject_unknown", "check_types", "describe"]
+
+_WORDS = {"number": "a number", "numbers": "an array of numbers", "str": "a string",
+          "bool": "true or false", "table": "a table"}
+
+
+def field_kinds(cls) -> dict[str, str]:
+    """``{field: kind}`` of a dataclass from its annotations: ``"number"``, ``"numbers"`` (a
+    tuple of numbers: a TOML array), ``"str"``, ``"bool"`` or ``"table"`` (another dataclass)."""
+    out = {}
+    for f in fields(cls):
+        ann = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
+        parts = {p.strip() for p in ann.split("|")} - {"None"}
+        if any(p.startswith("tuple") for p in parts):
+            out[f.name] = "numbers"
+        elif parts <= {"float", "int"}:
+            out[f.name] = "number"
+        elif parts == {"str"}:
+            out[f.name] = "str"
+        elif parts == {"bool"}:
+            out[f.name] = "bool"
+        else:
+            out[f.name] = "table"
+    return out
+
+
+def describe(value) -> str:
+    """A value as TOML writes it, and its type in words."""
+    if isinstance(value, bool):
+        return f"{str(value).lower()} (a boolean)"
+    if isinstance(value, str):
+        return f"{json.dumps(value)} (a string)"
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, list):
+        return f"{value!r} (an array)" if len(repr(value)) < 80 else "an array"
+    return repr(value)
+
+
+def reject_unknown(table: dict, known, where: str = "", label: str = "field") -> None:
+    """ValueError for the first key of ``table`` not in ``known``, with the nearest known name;
+    ``where`` prefixes the names (``"gains."``), ``label`` says what a key is."""
+    known = sorted(known)
+    for key in table:
+        if key in known:
+            continue
+        close = difflib.get_close_matches(str(key), known, n=1, cutoff=0.6)
+        hint = f" (did you mean {where}{close[0]}?)" if close else ""
+        raise ValueError(f"unknown {label} {where}{key}{hint} (accepted: {', '.join(known)})")
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def check_types(cls, table: dict, where: str = "", skip=()) -> None:
+    """ValueError naming the first field of ``table`` whose value has the wrong type for its
+    field of ``cls`` (see :func:`field_kinds`); fields in ``skip`` are left to the caller."""
+    kinds = field_kinds(cls)
+    for key, value in table.items():
+        kind = kinds.get(key)
+        if kind is None or key in skip:
+            continue
+        ok = {"number": _is_number(value),
+              "numbers": isinstance(value, (list, tuple)) and all(_is_number(v) for v in value),
+              "str": isinstance(value, str), "bool": isinstance(value, bool),
+              # a table, or what the caller already made of one
+              "table": isinstance(value, dict) or is_dataclass(value)}[kind]
+        if not ok:
+            raise ValueError(f"{where}{key} must be {_WORDS[kind]}; got {describe(value)}")
