@@ -6,6 +6,9 @@ state), so it works under the Agg backend; :func:`save_figure` writes a PNG atom
 
 from __future__ import annotations
 
+import contextlib
+import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -25,13 +28,47 @@ def _switch_on(ax, res: SimulationResult):
         ax.axvline(t_on, color="0.5", ls=":", lw=1)
 
 
+def _startup_end(res: SimulationResult) -> float:
+    """The end of the start-up, s: the last sample where the kinematic command (7) asks for more
+    than the robot's limits, plus a second; 0 when it never does or the start-up fills half of
+    the run (then nothing is clipped)."""
+    limits = np.array([res.scenario.robot.v_max, res.scenario.robot.w_max])
+    beyond = np.flatnonzero(np.any(np.abs(res.v_c) > limits, axis=1))
+    if beyond.size == 0:
+        return 0.0
+    end = res.t[beyond[-1]] + 1.0
+    return end if end < 0.5 * res.t[-1] else 0.0
+
+
+def _clip_startup(ax, t, series, t_end: float, unit: str):
+    """Limit the y axis to the range of ``series`` after ``t_end`` (the start-up's spikes would
+    flatten the steady state into a line) and say what is cut off."""
+    after = t >= t_end
+    lo = min(float(np.min(y[after])) for y in series.values())
+    hi = max(float(np.max(y[after])) for y in series.values())
+    pad = 0.2 * (hi - lo) if hi > lo else 0.1 * max(abs(hi), 1e-3)
+    lo, hi = lo - pad, hi + pad
+    cut = [f"{name} {float(y[np.argmax(np.abs(y))]):.3g} {unit}" for name, y in series.items()
+           if np.max(y) > hi or np.min(y) < lo]
+    if cut:
+        ax.set_ylim(lo, hi)
+        ax.text(0.01, 0.97, f"start-up (t < {t_end:.0f} s) clipped; peaks: " + ", ".join(cut),
+                transform=ax.transAxes, va="top", fontsize=7, color="0.3")
+
+
 def _draw_speeds(axs, res: SimulationResult):
+    t_end = _startup_end(res)
     for i, (ax, unit, sym) in enumerate(zip(axs, ("m/s", "rad/s"), ("v", "\\omega"))):
+        series = {f"${sym}_{{ref}}$": res.command[:, i], f"${sym}^c_{{ref}}$": res.v_c[:, i],
+                  f"${sym}$": res.state[:, 3 + i]}
         ax.plot(res.t, res.command[:, i], lw=0.8, label=f"${sym}_{{ref}}$ (command)")
         ax.plot(res.t, res.v_c[:, i], lw=0.8, ls="--", label=f"${sym}^c_{{ref}}$ (kinematic)")
         ax.plot(res.t, res.state[:, 3 + i], lw=1.2, label=f"${sym}$ (robot)")
         ax.set_ylabel(f"[{unit}]")
-        ax.legend(loc="upper right", fontsize=8)
+        if t_end > 0:
+            _clip_startup(ax, res.t, series, t_end, unit)
+        # beside the axes: inside, it covers the curves
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
         _switch_on(ax, res)
     axs[-1].set_xlabel("t [s]")
     axs[0].set_title("Speeds of the robot and control actions")
@@ -57,7 +94,7 @@ def _draw_positions(axs, res: SimulationResult):
         ax.plot(res.t, res.r_ref[:, i], lw=1.0, ls="--", label=f"${name}$ reference")
         ax.plot(res.t, res.state[:, i], lw=1.0, label=f"${name}$ robot")
         ax.set_ylabel("[m]")
-        ax.legend(loc="upper right", fontsize=8)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
         _switch_on(ax, res)
     axs[-1].set_xlabel("t [s]")
     axs[0].set_title("References and positions of the robot")
@@ -150,9 +187,16 @@ def plot_run(res: SimulationResult, without: SimulationResult | None = None) -> 
 def save_figure(fig: Figure, path) -> Path:
     """Write ``fig`` as PNG to ``path`` atomically (a temporary file, then a rename)."""
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    fig.savefig(tmp, format="png", dpi=120)
-    tmp.replace(path)
+    # a unique temporary name in the same folder, removed on any failure (or Ctrl-C)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            fig.savefig(f, format="png", dpi=120)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
     return path
 
 
@@ -363,12 +407,17 @@ def plot_time_responses(resp) -> Figure:
         axs[0].plot(resp.t, dist, label=name)
     axs[0].set_ylabel("|position error| [m]")
     axs[0].set_title("Unit step of each disturbance")
-    axs[0].legend(fontsize=8)
+    axs[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     for i, name in enumerate(("rt_x", "rt_y", "e_v", "e_w")):
         axs[1].plot(resp.t, resp.initial[i], label=name)
     axs[1].set_xlabel("t [s]")
-    axs[1].set_title("Initial deviation " + np.array2string(resp.initial_state, precision=3))
-    axs[1].legend(fontsize=8)
+    axs[1].set_ylabel("rt [m], e [m/s, rad/s]")
+    labels = resp.initial_response.state_labels
+    units = {"r_x": "m", "r_y": "m", "psi": "rad", "v": "m/s", "w": "rad/s"}
+    dev = ", ".join(f"{name} = {value:.3g} {units.get(name, '')}".rstrip()
+                    for name, value in zip(labels, resp.initial_state) if value != 0)
+    axs[1].set_title(f"Initial deviation: {dev or 'none'}")
+    axs[1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     return fig
 
 

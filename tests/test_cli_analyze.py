@@ -55,7 +55,7 @@ def test_analyze_text_output(capsys):
     (["--gains", "l_x=-1"], "l_x"),
     (["--gains", "bogus=1"], "--gains"),
     (["--payload", "-2"], "payload"),
-    (["--param-error", "0.1,0.2"], "param_error"),
+    (["--param-error", "0.1,0.2"], "--param-error"),
     (["--a", "0"], "a must be non-zero"),
 ])
 def test_analyze_bad_input_exits_2_naming_it(capsys, argv, name):
