@@ -37,16 +37,20 @@ from dataclasses import dataclass
 from .params import PIONEER_2DX, Gains, RobotParams
 
 __all__ = ["ConditionWarning", "GainCheck", "ETA_FACTOR", "COST_SECONDS",
-           "TRACE_SECONDS_PER_NEURON", "RUN_SECONDS_PER_NEURON_SAMPLE", "run_seconds",
+           "TRACE_SECONDS_PER_NEURON", "TRACE_BYTES_PER_NEURON", "RUN_SECONDS_PER_NEURON_SAMPLE",
+           "run_seconds",
            "check_gains", "warn_gains"]
 
 ETA_FACTOR = 10.0
 """How far above eq. (46)'s ``k_v / Omega_1`` the learning rate may be before a warning."""
 COST_SECONDS = 60.0
 """Estimated run time, s, above which :func:`check_gains` reports the ``cost`` condition."""
-TRACE_SECONDS_PER_NEURON = 2.5e-3
+TRACE_SECONDS_PER_NEURON = 3.2e-3
 """Time to trace the closed-loop step into CasADi, per neuron, s (measured on a 2-core machine:
-2.5 s for M = 1,000, 7.5 s for M = 3,000)."""
+2.5 s for M = 1,000, 7.4 s for M = 3,000, 32 s for M = 10,000)."""
+TRACE_BYTES_PER_NEURON = 80e3
+"""Memory of the traced step, per neuron, bytes (measured: 0.44 GB peak for M = 3,000, 0.96 GB
+for M = 10,000, the interpreter included)."""
 RUN_SECONDS_PER_NEURON_SAMPLE = 1e-5
 """Time of one sample of a run in CasADi's virtual machine, per neuron, s (measured: 5 to 11 us
 for M = 10 to 300 over 2,500 samples, building the run included; the upper end)."""
@@ -90,7 +94,13 @@ class GainCheck:
                 f"{self.limit:.4g}): {self.note}")
 
     def to_dict(self) -> dict:
-        """JSON-ready (the ``warnings`` entries of the command line)."""
+        """JSON-ready (the ``warnings`` entries of the command line).
+
+        Returns
+        -------
+        dict
+            ``name``, ``rule``, ``value``, ``sense``, ``limit``, ``holds``, ``message``.
+        """
         return {"name": self.name, "rule": self.rule, "value": self.value, "sense": self.sense,
                 "limit": self.limit, "holds": self.holds, "message": self.message}
 
@@ -100,11 +110,23 @@ def run_seconds(M: int, n_steps: int) -> float:
     virtual machine: the trace of the step plus the samples (see
     :data:`TRACE_SECONDS_PER_NEURON`, :data:`RUN_SECONDS_PER_NEURON_SAMPLE`).
 
+    Parameters
+    ----------
+    M : int
+        Neurons of the network.
+    n_steps : int
+        Samples of the run.
+
+    Returns
+    -------
+    float
+        Seconds (an estimate of this machine's order: within a factor of about 2).
+
     Examples
     --------
     >>> import rbfanalysis as rbf
     >>> round(rbf.run_seconds(100000, 100))
-    350
+    420
     """
     return M * (TRACE_SECONDS_PER_NEURON + RUN_SECONDS_PER_NEURON_SAMPLE * n_steps)
 
@@ -176,6 +198,16 @@ def check_gains(gains: Gains, robot: RobotParams = PIONEER_2DX,
 def warn_gains(gains: Gains, robot: RobotParams = PIONEER_2DX, n_steps: int | None = None,
                stacklevel: int = 2) -> tuple[GainCheck, ...]:
     """:func:`check_gains`, with a :class:`ConditionWarning` for each broken condition.
+
+    Parameters
+    ----------
+    gains : Gains
+    robot : RobotParams
+        The nominal robot (its Omega).
+    n_steps : int, optional
+        Samples of the run (adds the ``cost`` condition).
+    stacklevel : int
+        Of the warnings (2: the caller's line).
 
     Returns
     -------

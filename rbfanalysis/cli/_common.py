@@ -17,7 +17,8 @@ from pathlib import Path
 __all__ = ["EXIT_OK", "EXIT_CHECK_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "BadInput",
            "emit_json", "json_text", "write_text_atomic", "out_dir", "add_common",
            "add_memory_option", "parse_gains", "parse_numbers", "integer", "number",
-           "MEMORY_LIMIT_GB", "BASE_BYTES", "check_memory", "fits", "solver_output",
+           "MEMORY_LIMIT_GB", "BASE_BYTES", "FOLD_BYTES_PER_SAMPLE", "FOLD_BYTES_PER_CARRY_SAMPLE",
+           "fold_bytes", "check_memory", "fits", "solver_output",
            "progress_bar", "gain_warnings", "divergence_dict"]
 
 EXIT_OK = 0
@@ -179,7 +180,7 @@ def parse_gains(text: str | None):
     """``"k_x=0.3,k_v=0.6"`` -> PAPER_GAINS with those fields replaced (validated by Gains)."""
     from dataclasses import fields, replace
 
-    from ..params import PAPER_GAINS, Gains
+    from .. import PAPER_GAINS, Gains
 
     if text is None:
         return PAPER_GAINS
@@ -245,6 +246,31 @@ def fits(run_bytes: float, limit_gb: float) -> bool:
     return BASE_BYTES + float(run_bytes) <= limit_gb * 1e9
 
 
+FOLD_BYTES_PER_SAMPLE = 12e3
+"""Memory per sample of CasADi's run function (the ``fold`` of the step over the samples) of
+the default network (M = 10, a carry of 172 numbers) below 10,000 samples (measured: 0.12 GB for
+9,999 samples, CasADi 3.8)."""
+FOLD_BYTES_PER_CARRY_SAMPLE = 190.0
+"""The same per number of the carry, for larger networks (measured: 0.52 GB for M = 100, a carry
+of 1,162, and 4.5 GB for M = 1,000, a carry of 11,062, over 2,500 samples)."""
+
+
+def fold_bytes(n_steps: int, carry_size: int) -> float:
+    """Estimated memory, bytes, of CasADi's run function over ``n_steps`` samples for a carry of
+    ``carry_size`` numbers: it grows with its length in three regimes (measured for M = 10:
+    12 kB per sample below 10,000 samples; 0.85 GB and 2.5 kB per sample from 10,000; 80 kB per
+    sample from 100,000: 7.8 GB at 100,000), and with the carry (:data:`FOLD_BYTES_PER_CARRY_SAMPLE`
+    for the larger networks)."""
+    N = float(n_steps)
+    if N < 1e4:
+        base = FOLD_BYTES_PER_SAMPLE * N
+    elif N < 1e5:
+        base = 0.85e9 + 2.5e3 * N
+    else:
+        base = 80e3 * N
+    return base * max(1.0, FOLD_BYTES_PER_CARRY_SAMPLE * carry_size / FOLD_BYTES_PER_SAMPLE)
+
+
 class _Collector(io.TextIOBase):
     """A text stream that keeps what is written to it."""
 
@@ -281,7 +307,7 @@ def solver_output(max_lines: int = 3):
 def gain_warnings(gains, robot, n_steps: int | None, controller: str) -> list[dict]:
     """The broken conditions of :func:`rbfanalysis.check_gains` for a run of ``controller``,
     each warned as a :class:`rbfanalysis.ConditionWarning`; JSON-ready."""
-    from ..conditions import warn_gains
+    from .. import warn_gains
     if controller != "rbf":
         # eta, M and the learning conditions concern the compensator alone
         return []

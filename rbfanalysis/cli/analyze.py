@@ -26,12 +26,12 @@ def verdict(radius: float) -> str:
 
 
 def run(args) -> int:
-    from ..disturbances import Disturbances, Payload
-    from ..linear import OperatingPoint, analyze, pole_sweep
-    from ..responses import frequency_response, time_responses
-    from ..robustness import floquet, stability_map, uncertainty_sweep
-    from ..params import PIONEER_2DX
-    from ..trajectories import circle, line, setpoint
+    from .. import Disturbances, Payload
+    from .. import OperatingPoint, analyze, pole_sweep
+    from .. import frequency_response, time_responses
+    from .. import floquet, stability_map, uncertainty_sweep
+    from .. import PIONEER_2DX
+    from .. import circle, line, setpoint
 
     gains = parse_gains(args.gains)
     if args.a is not None and args.a == 0:
@@ -71,7 +71,7 @@ def run(args) -> int:
                                     "spectral_radius": fl.spectral_radius, "stable": fl.stable,
                                     "per_step_rates": fl.exponents.tolist()}
     if out is not None:
-        from ..plots import (
+        from .. import (
             plot_poles, plot_singular_values, plot_stability_map, plot_time_responses, save_figure,
         )
         sweep = None

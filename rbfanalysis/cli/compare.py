@@ -78,9 +78,9 @@ def format_table(payload: dict) -> str:
 
 
 def run(args) -> int:
-    from ..compare import (COMPARE_CONTROLLERS, COMPARE_REFERENCES, DISTURBANCE_SETS, compare,
+    from .. import (COMPARE_CONTROLLERS, COMPARE_REFERENCES, DISTURBANCE_SETS, compare,
                            compare_traces, last_lap_iae)
-    from ..simulate import DivergenceError
+    from .. import DivergenceError
 
     controllers = _selection(args.controllers, COMPARE_CONTROLLERS, "--controllers")
     references = _selection(args.references, COMPARE_REFERENCES, "--references")
@@ -102,7 +102,7 @@ def run(args) -> int:
                                                          compile=compiled).to_dict()
             figures = []
             if out is not None:
-                from ..plots import compare_figures
+                from .. import compare_figures
                 figures = compare_figures(cmp, compare_traces(cmp), out)
     except DivergenceError as exc:
         sys.stderr.write(f"rbfanalysis compare: {exc}\n")

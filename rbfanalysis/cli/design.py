@@ -10,8 +10,8 @@ from __future__ import annotations
 import re
 import sys
 
-from ._common import (EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_common, emit_json, integer, json_text,
-                      out_dir, progress_bar, solver_output, write_text_atomic)
+from ._common import (EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_common, emit_json, integer,
+                      json_text, out_dir, progress_bar, solver_output, write_text_atomic)
 
 __all__ = ["IPOPT_STATUS", "plain_status", "condition_line", "reference_limits",
            "load_spec_file", "add_parser", "run"]
@@ -127,7 +127,7 @@ def _state_text(state: dict) -> str:
 
 def load_spec_file(path):
     """The design spec of ``path``, or :class:`BadInput` naming the file and the field."""
-    from ..spec import load_spec
+    from .. import load_spec
     try:
         return load_spec(path)
     except ValueError as exc:
@@ -148,10 +148,10 @@ def _infeasible_text(payload: dict) -> str:
 
 
 def run(args) -> int:
-    from ..falsification import falsify
-    from ..plots import pareto_figure, save_figure
-    from ..spec import DEFAULT_SPEC
-    from ..synthesis import GainDesign, pareto_front, synthesize
+    from .. import falsify
+    from .. import pareto_figure, save_figure
+    from .. import DEFAULT_SPEC
+    from .. import GainDesign, pareto_front, synthesize
 
     spec = load_spec_file(args.spec) if args.spec is not None else DEFAULT_SPEC
     out = out_dir(args, files=("design.json", "pareto.png"))

@@ -27,7 +27,7 @@ def load_design(path):
     """What a DESIGN file holds, ready for :func:`rbfanalysis.export_c`: a ``Scenario``, or a
     synthesized design, and the predictor setting (None: the design's own). Raises
     :class:`BadInput` naming the file and what is wrong."""
-    from ..scenario import scenario_from_dict
+    from .. import scenario_from_dict
 
     path = Path(path)
     try:
@@ -52,8 +52,8 @@ def load_design(path):
     except (tomllib.TOMLDecodeError, RecursionError) as exc:
         raise BadInput(f"DESIGN file {path} is neither JSON nor valid TOML: {exc}") from None
     if "design" in data and set(data) <= {"robot", "design"}:
-        from ..spec import spec_from_dict
-        from ..synthesis import synthesize
+        from .. import spec_from_dict
+        from .. import synthesize
         try:
             spec = spec_from_dict(data)
         except ValueError as exc:
@@ -66,8 +66,8 @@ def load_design(path):
 
 
 def run(args) -> int:
-    from ..export import export_c
-    from ..synthesis import InfeasibleDesign
+    from .. import export_c
+    from .. import InfeasibleDesign
 
     if args.out is None:
         raise BadInput("--out DIR is required: the folder the C files are written to")

@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import sys
 
+from .._layout import carry_layout
 from ._common import (EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_common, add_memory_option,
-                      check_memory, divergence_dict, emit_json, fits, gain_warnings, integer,
-                      json_text, number, out_dir, parse_gains, solver_output, write_text_atomic)
+                      check_memory, divergence_dict, emit_json, fits, fold_bytes, gain_warnings,
+                      integer, json_text, number, out_dir, parse_gains, solver_output,
+                      write_text_atomic)
 from .simulate import DEFAULT_OUT, refuse_costly
 
-__all__ = ["FIGURES", "vm_batch_bytes", "add_parser", "run"]
+__all__ = ["FIGURES", "batch_bytes", "add_parser", "run"]
 
 FIGURES = ("fig5_speeds.png", "fig6_positions.png", "fig7_trajectory.png",
            "fig8_distance_error.png")
@@ -23,51 +25,40 @@ FIGURES = ("fig5_speeds.png", "fig6_positions.png", "fig7_trajectory.png",
 _LAW_OF_SIGN = {"derived": "gradient", "printed": "printed"}
 
 
-def vm_batch_bytes(n_steps: int, runs: int = 2) -> float:
+def batch_bytes(n_steps: int, carry_size: int, runs: int = 2) -> float:
     """Estimated memory, bytes, of a batch of ``runs`` full runs of ``n_steps`` samples in
-    CasADi's virtual machine and their results.
-
-    The run function (the ``fold`` of the step over the samples) grows with its length, in three
-    regimes (measured, CasADi 3.8: 12 kB per sample below 10,000 samples; 0.85 GB and 2.5 kB per
-    sample from 10,000; about 80 kB per sample from 100,000: 7.8 GB at 100,000); each run's
-    outputs are kept about three times (the outputs, the result's series, the figures' copies):
-    1.5 kB per sample and run.
-    """
-    N = float(n_steps)
-    if N < 1e4:
-        fold = 12e3 * N
-    elif N < 1e5:
-        fold = 0.85e9 + 2.5e3 * N
-    else:
-        fold = 80e3 * N
-    return fold + 1.5e3 * N * runs
+    CasADi's virtual machine and their results: the run function over all the samples
+    (:func:`rbfanalysis.cli._common.fold_bytes`), and each run's outputs about three times (the
+    outputs, the result's series, the figures' copies: 1.5 kB per sample and run)."""
+    return fold_bytes(n_steps, carry_size) + 1.5e3 * float(n_steps) * runs
 
 
 def run(args) -> int:
-    from ..experiment import PAPER_T_ON, reproduce
-    from ..params import PIONEER_2DX
-    from ..plots import paper_figures
-    from ..simulate import DivergenceError
+    from .. import PAPER_T_ON, paper_scenario, reproduce
+    from .. import PIONEER_2DX
+    from .. import paper_figures
+    from .. import DivergenceError
 
     if not args.duration > PAPER_T_ON:
         raise BadInput(f"--duration must exceed the switch-on time {PAPER_T_ON:g} s; got "
                        f"{args.duration:g}")
+    gains = parse_gains(args.gains)
+    trace = refuse_costly(gains, "--gains M", args.max_memory)
     N = int(round(args.duration / PIONEER_2DX.T0))
+    carry = carry_layout(paper_scenario(gains=gains, duration=PAPER_T_ON + 1.0).structure).size
     longest = next((d for d in (10000.0, 5000.0, 2000.0, 999.0, 500.0, 250.0)
-                    if fits(vm_batch_bytes(int(round(d / PIONEER_2DX.T0))), args.max_memory)),
-                   None)
-    memory = check_memory(vm_batch_bytes(N), args.max_memory,
+                    if fits(trace + batch_bytes(int(round(d / PIONEER_2DX.T0)), carry),
+                            args.max_memory)), None)
+    memory = check_memory(trace + batch_bytes(N, carry), args.max_memory,
                           f"both runs of {args.duration:g} s (full time series)",
                           "use a shorter --duration" + (f" (at most about {longest:g} s within "
                                                         "this limit)" if longest else "")
                           + " or raise --max-memory")
-    gains = parse_gains(args.gains)
-    refuse_costly(gains, "--gains M")
     out = out_dir(args, None if args.json else DEFAULT_OUT, files=FIGURES + ("reproduce.json",))
     design = None
     with solver_output():
         if args.designed:
-            from ..synthesis import GainDesign, synthesize
+            from .. import GainDesign, synthesize
             design = synthesize()
             if not isinstance(design, GainDesign):  # pragma: no cover - the default is feasible
                 raise RuntimeError("--designed: the default design spec is infeasible")

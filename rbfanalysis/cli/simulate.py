@@ -15,32 +15,38 @@ import sys
 import warnings
 from pathlib import Path
 
-from ._common import (EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_common, add_memory_option,
-                      check_memory, divergence_dict, emit_json, gain_warnings, json_text,
-                      out_dir, solver_output, write_text_atomic)
+from .._layout import carry_layout
+from ._common import (BASE_BYTES, EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_common,
+                      add_memory_option, check_memory, divergence_dict, emit_json, fits,
+                      fold_bytes, gain_warnings, json_text, out_dir, solver_output,
+                      write_text_atomic)
 
-__all__ = ["DEFAULT_OUT", "RESULT_BYTES_PER_SAMPLE", "METRICS_BYTES_PER_SAMPLE", "COMPILE_FROM",
-           "MAX_TRACE_SECONDS", "load", "refuse_costly", "add_parser", "run"]
+__all__ = ["DEFAULT_OUT", "RESULT_BYTES_PER_SAMPLE", "METRICS_BYTES_PER_SAMPLE", "WINDOW",
+           "COMPILE_FROM",
+           "MAX_TRACE_SECONDS", "load", "refuse_costly", "run_bytes", "add_parser", "run"]
 
 DEFAULT_OUT = "rbfanalysis-out"
 """Where ``simulate`` and ``reproduce`` write without ``--out`` (not with ``--json``)."""
 RESULT_BYTES_PER_SAMPLE = 1700.0
-"""Peak memory per sample of a full run and its CSV text: the 31 outputs per sample of the run,
-the result's series and the CSV lines (measured 1.64 kB per sample at 1e5 and 5e5 samples, the
-single run in windows of 2,500 samples; both backends)."""
+"""Peak memory per sample of a full run's series and its CSV text, beyond the run function: the
+31 outputs per sample, the result's series and the CSV lines (measured 1.64 kB per sample at 1e5
+and 5e5 samples with the run in windows of 2,500 samples; both backends)."""
 METRICS_BYTES_PER_SAMPLE = 120.0
-"""Peak memory per sample of a ``--metrics-only`` run: its input sequences (14 numbers per sample
-at most; measured 41 bytes per sample with the compiled batch kernel at 1e6 samples)."""
+"""Peak memory per sample of a ``--metrics-only`` run in the compiled batch kernel: its input
+sequences (14 numbers per sample at most; measured 41 bytes per sample at 1e6 samples)."""
+WINDOW = 2500
+"""Samples per CasADi call of a single run (:func:`rbfanalysis.simulate` runs in windows: the
+``TIME_CHUNK`` of :mod:`rbfanalysis.simulate` since the batch kernel of issue 11)."""
 COMPILE_FROM = 5000
 """Samples from which ``--metrics-only`` runs the compiled kernel (gcc) instead of CasADi's
 virtual machine, whose run function grows with the number of samples (0.26 GB up to 5,000)."""
-MAX_TRACE_SECONDS = 300.0
-"""Runs whose controller takes longer than this to trace (about 2.5 ms per neuron) are refused."""
+MAX_TRACE_SECONDS = 120.0
+"""Runs whose controller takes longer than this to trace (about 3 ms per neuron) are refused."""
 
 
 def load(path):
     """The scenario of ``path``, or :class:`BadInput` naming the file and the field."""
-    from ..scenario import load_scenario
+    from .. import load_scenario
     try:
         return load_scenario(path)
     except ValueError as exc:
@@ -48,15 +54,38 @@ def load(path):
         raise BadInput(text if str(path) in text else f"scenario file {path}: {text}") from None
 
 
-def refuse_costly(gains, field: str = "gains.M") -> None:
-    """:class:`BadInput` for a network whose trace alone would take minutes."""
-    from ..conditions import TRACE_SECONDS_PER_NEURON
-    seconds = TRACE_SECONDS_PER_NEURON * gains.M
-    if seconds > MAX_TRACE_SECONDS:
-        raise BadInput(f"{field} = {gains.M}: tracing the controller would take about "
-                       f"{seconds / 60:.0f} min (about {TRACE_SECONDS_PER_NEURON * 1e3:g} ms per "
-                       f"neuron) before the run starts; the command line accepts at most "
-                       f"{int(MAX_TRACE_SECONDS / TRACE_SECONDS_PER_NEURON)} neurons")
+def refuse_costly(gains, field: str, limit_gb: float) -> float:
+    """:class:`BadInput` for a network whose trace alone would take minutes or more memory than
+    ``limit_gb``; returns the bytes of the trace (part of every memory estimate)."""
+    from .. import TRACE_BYTES_PER_NEURON, TRACE_SECONDS_PER_NEURON
+    seconds, trace = TRACE_SECONDS_PER_NEURON * gains.M, TRACE_BYTES_PER_NEURON * gains.M
+    if seconds > MAX_TRACE_SECONDS or not fits(trace, limit_gb):
+        raise BadInput(f"{field} = {gains.M}: tracing the controller of {gains.M} neurons would "
+                       f"take about {seconds / 60:.1f} min and {(BASE_BYTES + trace) / 1e9:.3g} "
+                       f"GB of memory (about {TRACE_SECONDS_PER_NEURON * 1e3:g} ms and "
+                       f"{TRACE_BYTES_PER_NEURON / 1e3:g} kB per neuron) before the run starts; "
+                       f"the command line accepts at most {MAX_TRACE_SECONDS:g} s and "
+                       f"--max-memory {limit_gb:g} GB: use fewer neurons")
+    return trace
+
+
+def run_bytes(scenario, metrics_only: bool, backend: str = "casadi") -> float:
+    """Estimated memory, bytes, of the run of ``scenario`` beyond the interpreter's
+    (:data:`rbfanalysis.cli._common.BASE_BYTES`) and the trace of its step.
+
+    A full run keeps its series and their CSV (:data:`RESULT_BYTES_PER_SAMPLE`) beside CasADi's
+    run function (:func:`rbfanalysis.cli._common.fold_bytes`) over a window of :data:`WINDOW`
+    samples (none with ``backend="numpy"``). A metrics-only run keeps its inputs: in the
+    compiled batch kernel from :data:`COMPILE_FROM` samples on, beside the run function over all
+    the samples in CasADi's virtual machine below.
+    """
+    N = scenario.n_steps
+    carry = carry_layout(scenario.structure).size
+    if metrics_only:
+        vm = 0.0 if N >= COMPILE_FROM else fold_bytes(N, carry)
+        return vm + METRICS_BYTES_PER_SAMPLE * N
+    fold = 0.0 if backend == "numpy" else fold_bytes(min(N, WINDOW), carry)
+    return fold + RESULT_BYTES_PER_SAMPLE * N
 
 
 def _metrics_payload(m, scenario) -> dict:
@@ -73,7 +102,7 @@ def _metrics_payload(m, scenario) -> dict:
 
 
 def _run_metrics(scenario):
-    from ..simulate import CompileWarning, simulate_metrics
+    from .. import CompileWarning, simulate_metrics
     compile = scenario.n_steps >= COMPILE_FROM
     with warnings.catch_warnings():
         # the virtual machine is no fallback here: its memory grows with the samples
@@ -86,22 +115,23 @@ def _run_metrics(scenario):
 
 
 def run(args) -> int:
-    from ..simulate import DivergenceError, simulate
+    from .. import DivergenceError, simulate
 
     if args.metrics_only and args.backend is not None:
         raise BadInput("--backend chooses how the full time series is computed; --metrics-only "
                        "runs the metrics kernel")
     scenario = load(args.scenario)
     N = scenario.n_steps
+    trace = refuse_costly(scenario.gains, "gains.M", args.max_memory)
+    need = trace + run_bytes(scenario, args.metrics_only, args.backend or "casadi")
     if args.metrics_only:
-        memory = check_memory(METRICS_BYTES_PER_SAMPLE * N, args.max_memory,
-                              f"a metrics-only run of {N} samples", "shorten the duration")
+        memory = check_memory(need, args.max_memory, f"a metrics-only run of {N} samples",
+                              "shorten the duration or raise --max-memory")
     else:
-        memory = check_memory(RESULT_BYTES_PER_SAMPLE * N, args.max_memory,
+        memory = check_memory(need, args.max_memory,
                               f"the time series of {N} samples and its CSV",
                               "use --metrics-only (no time series: the metrics are accumulated "
                               "during the run), shorten the duration or raise --max-memory")
-    refuse_costly(scenario.gains)
     stem = Path(args.scenario).stem
     name = f"{stem}_metrics.json" if args.metrics_only else f"{stem}.csv"
     default = None if args.json or args.metrics_only else DEFAULT_OUT
