@@ -59,9 +59,10 @@ def _join_number_lists(argv: list[str]) -> list[str]:
     return out
 
 
-def _show_warning(message, category, filename, lineno, file=None, line=None):
-    # one line per warning, as the command's other messages (no source line, no file name)
-    sys.stderr.write(f"rbfanalysis: warning: {message}\n")
+def _format_warning(message, category, filename, lineno, line=None):
+    # one line per warning, as the command's other messages (no source line, no file name);
+    # formatwarning, not showwarning, so that callers recording warnings still see them
+    return f"rbfanalysis: warning: {message}\n"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -76,24 +77,25 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write("rbfanalysis: interrupted\n")
         return EXIT_INTERRUPTED
     name = f"rbfanalysis {args.command}"
-    with warnings.catch_warnings():
-        warnings.showwarning = _show_warning
-        try:
-            return int(args.func(args))
-        except KeyboardInterrupt:
-            sys.stderr.write(f"{name}: interrupted\n")
-            return EXIT_INTERRUPTED
-        except (BadInput, ValueError) as exc:
-            sys.stderr.write(f"{name}: error: {_one_line(exc)}\n")
-            return EXIT_BAD_INPUT
-        except Warning as exc:  # a warning turned into an error by the caller's filters
-            return _failed(args, name, "warning treated as an error", exc)
-        except (ArithmeticError, RuntimeError, MemoryError, OSError) as exc:
-            # numerical failures (no fixed point, a diverged run, a solver error), a write that
-            # failed after the checks: reported as such, never as a number
-            return _failed(args, name, "failed", exc)
-        except Exception as exc:  # noqa: BLE001 - the last line of defence against a traceback
-            return _failed(args, name, "internal error (please report it)", exc)
+    formatwarning, warnings.formatwarning = warnings.formatwarning, _format_warning
+    try:
+        return int(args.func(args))
+    except KeyboardInterrupt:
+        sys.stderr.write(f"{name}: interrupted\n")
+        return EXIT_INTERRUPTED
+    except (BadInput, ValueError) as exc:
+        sys.stderr.write(f"{name}: error: {_one_line(exc)}\n")
+        return EXIT_BAD_INPUT
+    except Warning as exc:  # a warning turned into an error by the caller's filters
+        return _failed(args, name, "warning treated as an error", exc)
+    except (ArithmeticError, RuntimeError, MemoryError, OSError) as exc:
+        # numerical failures (no fixed point, a diverged run, a solver error), a write that
+        # failed after the checks: reported as such, never as a number
+        return _failed(args, name, "failed", exc)
+    except Exception as exc:  # noqa: BLE001 - the last line of defence against a traceback
+        return _failed(args, name, "internal error (please report it)", exc)
+    finally:
+        warnings.formatwarning = formatwarning
 
 
 def _one_line(exc: BaseException) -> str:
