@@ -566,12 +566,16 @@ def test_analyze_shows_the_map_progress_on_a_terminal_but_not_with_json(tmp_path
     assert "stability map" not in terminal.getvalue()
 
 
-def test_warnings_are_one_line_each_on_stderr(tmp_path, capsys):
+def test_warnings_are_one_line_each_on_stderr(tmp_path):
+    # a process of its own: the suite records warnings, a user's terminal shows them
+    import subprocess
+    import sys
     sc = _scenario(tmp_path, SHORT.format(duration=5.0, controller="rbf") + "[gains]\neta = 1e6\n")
-    with warnings.catch_warnings():
-        warnings.simplefilter("always", rbf.ConditionWarning)  # shown, not raised
-        code, out, err = _run(capsys, ["simulate", sc])
-    assert code == 0
-    lines = [ln for ln in err.splitlines() if "warning" in ln]
+    root = Path(__file__).resolve().parents[1]
+    proc = subprocess.run([sys.executable, "-m", "rbfanalysis.cli", "simulate", str(sc), "--out",
+                           str(tmp_path / "o")], capture_output=True, text=True, cwd=root,
+                          env={**os.environ, "PYTHONPATH": str(root), "MPLBACKEND": "Agg"})
+    assert proc.returncode == 0, proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if "warning" in ln]
     assert len(lines) == 5 and all(ln.startswith("rbfanalysis: warning: ") for ln in lines)
-    assert "warnings.warn" not in err  # no source line
+    assert "warnings.warn" not in proc.stderr and "Traceback" not in proc.stderr
