@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
+import secrets
 from pathlib import Path
 
 import numpy as np
@@ -187,10 +187,11 @@ def plot_run(res: SimulationResult, without: SimulationResult | None = None) -> 
 def save_figure(fig: Figure, path) -> Path:
     """Write ``fig`` as PNG to ``path`` atomically (a temporary file, then a rename)."""
     path = Path(path)
-    # a unique temporary name in the same folder, removed on any failure (or Ctrl-C)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    # a unique temporary name in the same folder (opened with "x": the permissions of the
+    # user's umask, as the final file's), removed on any failure (or Ctrl-C)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
     try:
-        with os.fdopen(fd, "wb") as f:
+        with open(tmp, "xb") as f:
             fig.savefig(f, format="png", dpi=120)
         os.replace(tmp, path)
     except BaseException:

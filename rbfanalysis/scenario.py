@@ -219,6 +219,15 @@ class Scenario:
 
 MAX_SAMPLES = 10 ** 12
 """The most samples a scenario file may ask for (a run of 1e11 s; far beyond any memory)."""
+SIZE_LIMITS = {"gains.M": 10 ** 6, "gains.t_a": 1000, "gains.t_b": 1000,
+               "disturbances.delay": 1000, "substeps": 1000}
+"""The largest sizes a scenario file may ask for: a Scenario allocates its network, pattern and
+delay line when it is made (M = 1e8 neurons takes 40 s and gigabytes before any run), and the
+run traces substeps RK4 steps per sample."""
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 def _from_table(cls, table, where, **fixed):
@@ -311,6 +320,12 @@ def scenario_from_dict(data: dict) -> Scenario:
                           ("fidelity", FIDELITIES)):
         if key in data and data[key] not in accepted:
             raise ValueError(f"{key} must be one of {accepted}; got {data[key]!r}")
+    for name, limit in SIZE_LIMITS.items():
+        table, _, key = name.rpartition(".")
+        value = (data.get(table) if table else data)
+        value = value.get(key) if isinstance(value, dict) else None
+        if _is_number(value) and value > limit:
+            raise ValueError(f"{name} must be at most {limit}; got {value!r}")
     kw = {"robot": _robot(data.pop("robot", "pioneer_2dx"))}
     duration = data["duration"]
     if math.isfinite(duration) and duration / kw["robot"].T0 > MAX_SAMPLES:
@@ -418,6 +433,8 @@ def load_scenario(path) -> Scenario:
     ValueError
         If the file cannot be read, is not TOML, or describes no valid scenario.
     """
+    if not str(path).strip():
+        raise ValueError("the scenario file's name is empty")
     path = Path(path)
     if path.is_dir():
         raise ValueError(f"cannot read scenario file {path}: it is a folder")

@@ -345,6 +345,8 @@ def load_spec(path) -> DesignSpec:
     ValueError
         If the file cannot be read, is not TOML, or describes no valid spec.
     """
+    if not str(path).strip():
+        raise ValueError("the spec file's name is empty")
     path = Path(path)
     if path.is_dir():
         raise ValueError(f"cannot read spec file {path}: it is a folder")

@@ -10,12 +10,14 @@ import json
 import math
 import os
 import re
+import secrets
 import sys
 import tempfile
 from pathlib import Path
 
 __all__ = ["EXIT_OK", "EXIT_CHECK_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "BadInput",
-           "emit_json", "json_text", "write_text_atomic", "out_dir", "add_common",
+           "emit_json", "json_text", "write_text_atomic", "temporary_name", "out_dir",
+           "add_common",
            "add_memory_option", "parse_gains", "parse_numbers", "integer", "number",
            "MEMORY_LIMIT_GB", "BASE_BYTES", "FOLD_BYTES_PER_SAMPLE", "FOLD_BYTES_PER_CARRY_SAMPLE",
            "fold_bytes", "check_memory", "fits", "solver_output",
@@ -116,9 +118,9 @@ def write_text_atomic(path: Path, text: str) -> Path:
     """Write a text file so that no reader ever sees it half-written: a temporary file in the same
     folder, then a rename; on any failure (or Ctrl-C) the temporary file is removed."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    tmp = temporary_name(path)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
+        with open(tmp, "x", encoding="utf-8", newline="") as f:
             f.write(text)
         os.replace(tmp, path)
     except BaseException:
@@ -126,6 +128,12 @@ def write_text_atomic(path: Path, text: str) -> Path:
             os.unlink(tmp)
         raise
     return path
+
+
+def temporary_name(path: Path) -> Path:
+    """A name beside ``path`` that no other writer uses (opened with ``"x"``, it gets the
+    permissions of the user's umask, as the final file should; ``mkstemp``'s are 0600)."""
+    return path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
 
 
 def out_dir(args, default: str | None = None, files=()) -> Path | None:

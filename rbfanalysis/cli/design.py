@@ -128,6 +128,8 @@ def _state_text(state: dict) -> str:
 def load_spec_file(path):
     """The design spec of ``path``, or :class:`BadInput` naming the file and the field."""
     from .. import load_spec
+    if not str(path).strip():
+        raise BadInput("SPEC.toml must name a file; got an empty string")
     try:
         return load_spec(path)
     except ValueError as exc:

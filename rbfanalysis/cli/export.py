@@ -29,11 +29,18 @@ def load_design(path):
     :class:`BadInput` naming the file and what is wrong."""
     from .. import scenario_from_dict
 
+    if not str(path).strip():
+        raise BadInput("DESIGN must name a file; got an empty string")
     path = Path(path)
+    if path.is_dir():
+        raise BadInput(f"cannot read DESIGN file {path}: it is a folder")
     try:
         text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise BadInput(f"cannot read DESIGN file {path}: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise BadInput(f"DESIGN file {path} is not UTF-8 text ({exc.reason} at byte "
+                       f"{exc.start})") from None
+    except OSError as exc:
+        raise BadInput(f"cannot read DESIGN file {path}: {exc.strerror or exc}") from None
     if path.suffix.lower() == ".json":
         try:
             data = json.loads(text)

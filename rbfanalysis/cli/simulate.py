@@ -47,6 +47,8 @@ MAX_TRACE_SECONDS = 120.0
 def load(path):
     """The scenario of ``path``, or :class:`BadInput` naming the file and the field."""
     from .. import load_scenario
+    if not str(path).strip():
+        raise BadInput("SCENARIO.toml must name a file; got an empty string")
     try:
         return load_scenario(path)
     except ValueError as exc:
