@@ -11,7 +11,8 @@ import difflib
 import json
 from dataclasses import fields, is_dataclass
 
-__all__ = ["field_kinds", "reject_unknown", "check_types", "describe"]
+__all__ = ["field_kinds", "reject_unknown", "check_types", "describe", "is_number", "make",
+           "robot", "check_sizes", "read_toml"]
 
 _WORDS = {"number": "a number", "numbers": "an array of numbers", "str": "a string",
           "bool": "true or false", "table": "a table"}
@@ -62,7 +63,8 @@ def reject_unknown(table: dict, known, where: str = "", label: str = "field") ->
         raise ValueError(f"unknown {label} {where}{key}{hint} (accepted: {', '.join(known)})")
 
 
-def _is_number(v) -> bool:
+def is_number(v) -> bool:
+    """An int or a float, not a boolean (TOML's numbers)."""
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
@@ -74,10 +76,73 @@ def check_types(cls, table: dict, where: str = "", skip=()) -> None:
         kind = kinds.get(key)
         if kind is None or key in skip:
             continue
-        ok = {"number": _is_number(value),
-              "numbers": isinstance(value, (list, tuple)) and all(_is_number(v) for v in value),
+        ok = {"number": is_number(value),
+              "numbers": isinstance(value, (list, tuple)) and all(is_number(v) for v in value),
               "str": isinstance(value, str), "bool": isinstance(value, bool),
               # a table, or what the caller already made of one
               "table": isinstance(value, dict) or is_dataclass(value)}[kind]
         if not ok:
             raise ValueError(f"{where}{key} must be {_WORDS[kind]}; got {describe(value)}")
+
+
+def make(cls, table, where: str):
+    """``cls(**table)`` after the checks above, its errors prefixed with ``where``."""
+    if not isinstance(table, dict):
+        raise ValueError(f"{where} must be a table; got {describe(table)}")
+    reject_unknown(table, [f.name for f in fields(cls)], f"{where}.")
+    check_types(cls, table, f"{where}.")
+    try:
+        return cls(**table)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{where}: {exc}") from None
+
+
+def robot(value):
+    """The ``robot`` of a file: a preset name, or a table of ``preset`` and overrides of the
+    :class:`rbfanalysis.RobotParams` fields (:func:`rbfanalysis.robot_from_table`)."""
+    from .params import RobotParams, robot_from_table
+    if isinstance(value, dict):
+        reject_unknown(value, ["preset"] + [f.name for f in fields(RobotParams)], "robot.")
+        if not isinstance(value.get("preset", ""), str):
+            raise ValueError(f"robot.preset must be a string; got {describe(value['preset'])}")
+        check_types(RobotParams, value, "robot.")
+    elif not isinstance(value, str):
+        raise ValueError(f"robot must be a preset name or a table; got {describe(value)}")
+    try:
+        return robot_from_table(value)
+    except (TypeError, ValueError) as exc:
+        text = str(exc)
+        raise ValueError(text if text.startswith("robot") else f"robot: {text}") from None
+
+
+def check_sizes(data: dict, limits: dict) -> None:
+    """ValueError for a value above its limit (``{"gains.M": 10 ** 6, ...}``, dotted names)."""
+    for name, limit in limits.items():
+        table, _, key = name.rpartition(".")
+        value = data.get(table) if table else data
+        value = value.get(key) if isinstance(value, dict) else None
+        if is_number(value) and value > limit:
+            raise ValueError(f"{name} must be at most {limit}; got {value!r}")
+
+
+def read_toml(path, what: str) -> dict:
+    """The parsed TOML of the file ``path``; ValueError naming the file (and ``what`` it holds)
+    for an empty name, a folder, an unreadable file, bytes that are not UTF-8 or not TOML."""
+    import tomllib
+    from pathlib import Path
+    if not str(path).strip():
+        raise ValueError(f"the {what} file's name is empty")
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"cannot read {what} file {path}: it is a folder")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{what} file {path} is not UTF-8 text ({exc.reason} at byte "
+                         f"{exc.start})") from None
+    except OSError as exc:
+        raise ValueError(f"cannot read {what} file {path}: {exc.strerror or exc}") from None
+    try:
+        return tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
+        raise ValueError(f"{what} file {path} is not valid TOML: {exc}") from None

@@ -11,22 +11,20 @@ without the compensator see the same disturbances.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field, fields, replace
-from pathlib import Path
 
 import numpy as np
 
 from ._checks import integer, nonnegative, numbers, positive
 from ._kernels import FIDELITIES, NUMPY
-from ._tables import check_types, describe, reject_unknown
+from ._tables import check_sizes, check_types, describe, make, read_toml, reject_unknown, robot
 from ._layout import INPUTS, PARAMS, Structure, carry_layout
 from ._loop import initial_accumulators, pack_controller
 from .adaptive import Adaptation
 from .compensator import UPDATE_LAWS, init_rbf, project_weights
 from .controllers import CONTROLLER_KINDS, SWITCH_TOL, controller_params
 from .disturbances import Disturbances, Noise, Payload, Slip
-from .params import PAPER_GAINS, PIONEER_2DX, Gains, RobotParams, robot_from_table
+from .params import PAPER_GAINS, PIONEER_2DX, Gains, RobotParams
 from .plant import Friction
 from .trajectories import Trajectory
 
@@ -226,38 +224,6 @@ delay line when it is made (M = 1e8 neurons takes 40 s and gigabytes before any 
 run traces substeps RK4 steps per sample."""
 
 
-def _is_number(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
-def _from_table(cls, table, where, **fixed):
-    if not isinstance(table, dict):
-        raise ValueError(f"{where} must be a table; got {describe(table)}")
-    reject_unknown(table, [f.name for f in fields(cls)], f"{where}.")
-    check_types(cls, table, f"{where}.")
-    try:
-        return cls(**{**table, **fixed})
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{where}: {exc}") from None
-
-
-def _robot(value) -> RobotParams:
-    """The ``robot`` field: a preset name, or a table of a preset and RobotParams overrides."""
-    if isinstance(value, dict):
-        table = dict(value)
-        reject_unknown(table, ["preset"] + [f.name for f in fields(RobotParams)], "robot.")
-        if not isinstance(table.get("preset", ""), str):
-            raise ValueError(f"robot.preset must be a string; got {describe(table['preset'])}")
-        check_types(RobotParams, table, "robot.")
-    elif not isinstance(value, str):
-        raise ValueError(f"robot must be a preset name or a table; got {describe(value)}")
-    try:
-        return robot_from_table(value)
-    except (TypeError, ValueError) as exc:
-        text = str(exc)
-        raise ValueError(text if text.startswith("robot") else f"robot: {text}") from None
-
-
 def scenario_from_dict(data: dict) -> Scenario:
     """A :class:`Scenario` from a dict (the parsed TOML); unknown fields (with the nearest known
     name), values of the wrong type and values out of range raise.
@@ -320,25 +286,20 @@ def scenario_from_dict(data: dict) -> Scenario:
                           ("fidelity", FIDELITIES)):
         if key in data and data[key] not in accepted:
             raise ValueError(f"{key} must be one of {accepted}; got {data[key]!r}")
-    for name, limit in SIZE_LIMITS.items():
-        table, _, key = name.rpartition(".")
-        value = (data.get(table) if table else data)
-        value = value.get(key) if isinstance(value, dict) else None
-        if _is_number(value) and value > limit:
-            raise ValueError(f"{name} must be at most {limit}; got {value!r}")
-    kw = {"robot": _robot(data.pop("robot", "pioneer_2dx"))}
+    check_sizes(data, SIZE_LIMITS)
+    kw = {"robot": robot(data.pop("robot", "pioneer_2dx"))}
     duration = data["duration"]
     if math.isfinite(duration) and duration / kw["robot"].T0 > MAX_SAMPLES:
         raise ValueError(f"duration must be at most {MAX_SAMPLES * kw['robot'].T0:g} s; got "
                          f"{duration!r}")
-    kw["trajectory"] = _from_table(Trajectory, data.pop("trajectory"), "trajectory")
+    kw["trajectory"] = make(Trajectory, data.pop("trajectory"), "trajectory")
     gains = data.pop("gains", {})
     if not isinstance(gains, dict):
         raise ValueError(f"gains must be a table; got {describe(gains)}")
     reject_unknown(gains, [f.name for f in fields(Gains)], "gains.")
     merged = {f.name: getattr(PAPER_GAINS, f.name) for f in fields(Gains)}
     merged.update(gains)
-    kw["gains"] = _from_table(Gains, merged, "gains")
+    kw["gains"] = make(Gains, merged, "gains")
     dist = data.pop("disturbances", {})
     if not isinstance(dist, dict):
         raise ValueError(f"disturbances must be a table; got {describe(dist)}")
@@ -347,10 +308,10 @@ def scenario_from_dict(data: dict) -> Scenario:
     for name, cls in (("payload", Payload), ("friction", Friction), ("slip", Slip),
                       ("noise", Noise)):
         if name in dist:
-            dist[name] = _from_table(cls, dist[name], f"disturbances.{name}")
-    kw["disturbances"] = _from_table(Disturbances, dist, "disturbances")
+            dist[name] = make(cls, dist[name], f"disturbances.{name}")
+    kw["disturbances"] = make(Disturbances, dist, "disturbances")
     if "adaptation" in data:
-        kw["adaptation"] = _from_table(Adaptation, data.pop("adaptation"), "adaptation")
+        kw["adaptation"] = make(Adaptation, data.pop("adaptation"), "adaptation")
     kw.update(data)
     try:
         scenario = Scenario(**kw)
@@ -433,22 +394,7 @@ def load_scenario(path) -> Scenario:
     ValueError
         If the file cannot be read, is not TOML, or describes no valid scenario.
     """
-    if not str(path).strip():
-        raise ValueError("the scenario file's name is empty")
-    path = Path(path)
-    if path.is_dir():
-        raise ValueError(f"cannot read scenario file {path}: it is a folder")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"scenario file {path} is not UTF-8 text ({exc.reason} at byte "
-                         f"{exc.start})") from None
-    except OSError as exc:
-        raise ValueError(f"cannot read scenario file {path}: {exc.strerror or exc}") from None
-    try:
-        data = tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, RecursionError) as exc:
-        raise ValueError(f"scenario file {path} is not valid TOML: {exc}") from None
+    data = read_toml(path, "scenario")
     try:
         return scenario_from_dict(data)
     except ValueError as exc:

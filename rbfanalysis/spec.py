@@ -15,18 +15,17 @@ from __future__ import annotations
 
 import difflib
 import math
-import tomllib
 from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
-from pathlib import Path
 
 import numpy as np
 
 from ._checks import in_range, integer, nonnegative, positive
-from ._tables import check_types, describe, reject_unknown
+from ._tables import check_types, describe, make, read_toml, reject_unknown
+from ._tables import robot as read_robot
 from .compensator import UPDATE_LAWS
 from .disturbances import Payload, Slip, payload_theta
-from .params import PIONEER_2DX, RobotParams, robot_from_table
+from .params import PIONEER_2DX, RobotParams
 from .plant import Friction
 
 __all__ = ["OBJECTIVES", "CONDITION_FORMS", "PAPER_RATE", "DesignSpec", "DEFAULT_SPEC",
@@ -292,20 +291,7 @@ def spec_from_dict(data: dict) -> DesignSpec:
         hint = f" (did you mean [{close[0]}]?)" if close else ""
         raise ValueError(f"unknown table [{key}]{hint}; a design spec has the tables [robot] "
                          "and [design]")
-    robot_table = data.get("robot", "pioneer_2dx")
-    if isinstance(robot_table, dict):
-        reject_unknown(robot_table, ["preset"] + [f.name for f in fields(RobotParams)], "robot.")
-        if not isinstance(robot_table.get("preset", ""), str):
-            raise ValueError(f"robot.preset must be a string; got "
-                             f"{describe(robot_table['preset'])}")
-        check_types(RobotParams, robot_table, "robot.")
-    elif not isinstance(robot_table, str):
-        raise ValueError(f"robot must be a preset name or a table; got {describe(robot_table)}")
-    try:
-        robot = robot_from_table(robot_table)
-    except (TypeError, ValueError) as exc:
-        text = str(exc)
-        raise ValueError(text if text.startswith("robot") else f"robot: {text}") from None
+    robot = read_robot(data.get("robot", "pioneer_2dx"))
     design = data.get("design", {})
     if not isinstance(design, dict):
         raise ValueError(f"design must be a table; got {describe(design)}")
@@ -314,13 +300,7 @@ def spec_from_dict(data: dict) -> DesignSpec:
     check_types(DesignSpec, design, "design.")
     for key, cls in _TABLES.items():
         if key in design:
-            table = design[key]
-            reject_unknown(table, [f.name for f in fields(cls)], f"design.{key}.")
-            check_types(cls, table, f"design.{key}.")
-            try:
-                design[key] = cls(**table)
-            except (TypeError, ValueError) as exc:
-                raise ValueError(f"design.{key}: {exc}") from None
+            design[key] = make(cls, design[key], f"design.{key}")
     try:
         return DesignSpec(robot=robot, **design)
     except (TypeError, ValueError) as exc:
@@ -345,22 +325,7 @@ def load_spec(path) -> DesignSpec:
     ValueError
         If the file cannot be read, is not TOML, or describes no valid spec.
     """
-    if not str(path).strip():
-        raise ValueError("the spec file's name is empty")
-    path = Path(path)
-    if path.is_dir():
-        raise ValueError(f"cannot read spec file {path}: it is a folder")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"spec file {path} is not UTF-8 text ({exc.reason} at byte "
-                         f"{exc.start})") from None
-    except OSError as exc:
-        raise ValueError(f"cannot read spec file {path}: {exc.strerror or exc}") from None
-    try:
-        data = tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, RecursionError) as exc:
-        raise ValueError(f"spec file {path} is not valid TOML: {exc}") from None
+    data = read_toml(path, "spec")
     try:
         return spec_from_dict(data)
     except ValueError as exc:
