@@ -120,8 +120,9 @@ def main() -> None:
           f"start-up ({base['wall_s']:.2f} s)")
     ok = not long_run["killed"] and long_run["code"] == 0
     print(f"metrics-only {args.duration:g} s: {'finished' if ok else 'did NOT finish'}, peak "
-          f"{long_run['peak_gb']:.3f} GB (target < 1 GB), {long_run['peak_gb'] / base['peak_gb']:.2f}"
-          f" x the baseline's {base['peak_gb']:.3f} GB and "
+          f"{long_run['peak_gb']:.3f} GB (target < 1 GB), "
+          f"{long_run['peak_gb'] / base['peak_gb']:.2f} x the baseline's {base['peak_gb']:.3f} GB "
+          "and "
           f"{long_run['peak_gb'] / warm['peak_gb']:.2f} x the run ten times shorter; "
           f"{long_run['main_s']:.2f} s inside main")
     if ok:

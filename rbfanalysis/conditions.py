@@ -189,8 +189,8 @@ def check_gains(gains: Gains, robot: RobotParams = PIONEER_2DX,
     if n_steps is not None:
         out.append(_check(
             "cost", f"estimated run time < {COST_SECONDS:g} s", run_seconds(g.M, n_steps),
-            "<", COST_SECONDS, f"with M = {g.M} neurons the run will take minutes (about "
-            f"{TRACE_SECONDS_PER_NEURON * 1e3:g} ms per neuron to trace, "
+            "<", COST_SECONDS, f"the run of {n_steps} samples with M = {g.M} neurons will "
+            f"take minutes (about {TRACE_SECONDS_PER_NEURON * 1e3:g} ms per neuron to trace, "
             f"{RUN_SECONDS_PER_NEURON_SAMPLE * 1e6:g} us per neuron and sample to run)"))
     return tuple(out)
 

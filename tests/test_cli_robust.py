@@ -459,7 +459,8 @@ def test_version(capsys):
 
 
 def test_a_missing_required_field_says_which_are_required(tmp_path, capsys):
-    code, _, err = _run(capsys, ["simulate", _scenario(tmp_path, "[trajectory]\nkind = \"line\"\n")])
+    sc = _scenario(tmp_path, "[trajectory]\nkind = \"line\"\n")
+    code, _, err = _run(capsys, ["simulate", sc])
     assert code == 2 and "missing field: duration" in err and "trajectory.kind" in err
 
 

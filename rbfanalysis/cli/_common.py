@@ -17,10 +17,9 @@ from pathlib import Path
 
 __all__ = ["EXIT_OK", "EXIT_CHECK_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "BadInput",
            "emit_json", "json_text", "write_text_atomic", "temporary_name", "out_dir",
-           "add_common",
-           "add_memory_option", "parse_gains", "parse_numbers", "integer", "number",
-           "MEMORY_LIMIT_GB", "BASE_BYTES", "FOLD_BYTES_PER_SAMPLE", "FOLD_BYTES_PER_CARRY_SAMPLE",
-           "fold_bytes", "check_memory", "fits", "solver_output",
+           "add_common", "add_memory_option", "parse_gains", "parse_numbers", "integer",
+           "number", "MEMORY_LIMIT_GB", "BASE_BYTES", "FOLD_BYTES_PER_SAMPLE",
+           "FOLD_BYTES_PER_CARRY_SAMPLE", "fold_bytes", "check_memory", "fits", "solver_output",
            "progress_bar", "gain_warnings", "divergence_dict"]
 
 EXIT_OK = 0

@@ -26,12 +26,9 @@ def verdict(radius: float) -> str:
 
 
 def run(args) -> int:
-    from .. import Disturbances, Payload
-    from .. import OperatingPoint, analyze, pole_sweep
-    from .. import frequency_response, time_responses
-    from .. import floquet, stability_map, uncertainty_sweep
-    from .. import PIONEER_2DX
-    from .. import circle, line, setpoint
+    from .. import (PIONEER_2DX, Disturbances, OperatingPoint, Payload, analyze, circle, floquet,
+                    frequency_response, line, pole_sweep, setpoint, stability_map, time_responses,
+                    uncertainty_sweep)
 
     gains = parse_gains(args.gains)
     if args.a is not None and args.a == 0:

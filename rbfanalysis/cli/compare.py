@@ -78,9 +78,8 @@ def format_table(payload: dict) -> str:
 
 
 def run(args) -> int:
-    from .. import (COMPARE_CONTROLLERS, COMPARE_REFERENCES, DISTURBANCE_SETS, compare,
-                           compare_traces, last_lap_iae)
-    from .. import DivergenceError
+    from .. import (COMPARE_CONTROLLERS, COMPARE_REFERENCES, DISTURBANCE_SETS, DivergenceError,
+                    compare, compare_traces, last_lap_iae)
 
     controllers = _selection(args.controllers, COMPARE_CONTROLLERS, "--controllers")
     references = _selection(args.references, COMPARE_REFERENCES, "--references")

@@ -150,10 +150,8 @@ def _infeasible_text(payload: dict) -> str:
 
 
 def run(args) -> int:
-    from .. import falsify
-    from .. import pareto_figure, save_figure
-    from .. import DEFAULT_SPEC
-    from .. import GainDesign, pareto_front, synthesize
+    from .. import (DEFAULT_SPEC, GainDesign, falsify, pareto_figure, pareto_front, save_figure,
+                    synthesize)
 
     spec = load_spec_file(args.spec) if args.spec is not None else DEFAULT_SPEC
     out = out_dir(args, files=("design.json", "pareto.png"))

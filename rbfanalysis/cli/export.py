@@ -59,8 +59,7 @@ def load_design(path):
     except (tomllib.TOMLDecodeError, RecursionError) as exc:
         raise BadInput(f"DESIGN file {path} is neither JSON nor valid TOML: {exc}") from None
     if "design" in data and set(data) <= {"robot", "design"}:
-        from .. import spec_from_dict
-        from .. import synthesize
+        from .. import spec_from_dict, synthesize
         try:
             spec = spec_from_dict(data)
         except ValueError as exc:
@@ -73,8 +72,7 @@ def load_design(path):
 
 
 def run(args) -> int:
-    from .. import export_c
-    from .. import InfeasibleDesign
+    from .. import InfeasibleDesign, export_c
 
     if args.out is None:
         raise BadInput("--out DIR is required: the folder the C files are written to")

@@ -34,10 +34,8 @@ def batch_bytes(n_steps: int, carry_size: int, runs: int = 2) -> float:
 
 
 def run(args) -> int:
-    from .. import PAPER_T_ON, paper_scenario, reproduce
-    from .. import PIONEER_2DX
-    from .. import paper_figures
-    from .. import DivergenceError
+    from .. import (PAPER_T_ON, PIONEER_2DX, DivergenceError, paper_figures, paper_scenario,
+                    reproduce)
 
     if not args.duration > PAPER_T_ON:
         raise BadInput(f"--duration must exceed the switch-on time {PAPER_T_ON:g} s; got "

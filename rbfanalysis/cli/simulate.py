@@ -22,8 +22,8 @@ from ._common import (BASE_BYTES, EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_comm
                       write_text_atomic)
 
 __all__ = ["DEFAULT_OUT", "RESULT_BYTES_PER_SAMPLE", "METRICS_BYTES_PER_SAMPLE", "WINDOW",
-           "COMPILE_FROM",
-           "MAX_TRACE_SECONDS", "load", "refuse_costly", "run_bytes", "add_parser", "run"]
+           "COMPILE_FROM", "MAX_TRACE_SECONDS", "load", "refuse_costly", "run_bytes",
+           "add_parser", "run"]
 
 DEFAULT_OUT = "rbfanalysis-out"
 """Where ``simulate`` and ``reproduce`` write without ``--out`` (not with ``--json``)."""
@@ -141,7 +141,11 @@ def run(args) -> int:
     payload = {"scenario": str(args.scenario), "csv": None, "n_steps": N,
                "controller": scenario.controller, "metrics_only": bool(args.metrics_only),
                "backend": args.backend or "casadi", "memory": memory,
-               "warnings": gain_warnings(scenario.gains, scenario.robot, N, scenario.controller)}
+               # the time estimate is the virtual machine's: the compiled kernel costs only the
+               # trace
+               "warnings": gain_warnings(scenario.gains, scenario.robot,
+                                         0 if args.metrics_only and N >= COMPILE_FROM else N,
+                                         scenario.controller)}
     try:
         with solver_output():
             if args.metrics_only:
