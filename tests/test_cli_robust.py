@@ -322,6 +322,14 @@ def test_ctrl_c_exits_130_with_one_line(tmp_path, capsys, monkeypatch):
     assert err == "rbfanalysis simulate: interrupted\n"
 
 
+def test_a_closed_pipe_ends_the_command_quietly(tmp_path, capsys, monkeypatch):
+    def closed(*args, **kwargs):
+        raise BrokenPipeError
+    monkeypatch.setattr(rbf, "audit", closed)
+    code, _, err = _run(capsys, ["audit"])
+    assert code == 1 and err == ""
+
+
 def test_a_numerical_failure_is_reported_as_such(tmp_path, capsys, monkeypatch):
     def no_fixed_point(*args, **kwargs):
         raise ArithmeticError("no fixed point of the closed loop found")

@@ -11,6 +11,8 @@ project's DESIGN): extend, never rename. Each subcommand is a module of this pac
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import re
 import sys
 import warnings
@@ -86,6 +88,12 @@ def main(argv: list[str] | None = None) -> int:
     except (BadInput, ValueError) as exc:
         sys.stderr.write(f"{name}: error: {_one_line(exc)}\n")
         return EXIT_BAD_INPUT
+    except BrokenPipeError:
+        # the reader of stdout went away (``rbfanalysis audit | head``): nothing more to say to
+        # it, and Python's own flush at exit must not fail on the closed pipe either
+        with contextlib.suppress(OSError, ValueError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_CHECK_FAILED
     except Warning as exc:  # a warning turned into an error by the caller's filters
         return _failed(args, name, "warning treated as an error", exc)
     except (ArithmeticError, RuntimeError, MemoryError, OSError) as exc:
