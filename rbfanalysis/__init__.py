@@ -41,6 +41,7 @@ from .export import *  # noqa: F401,F403
 from .iosys import *  # noqa: F401,F403
 from .compare import *  # noqa: F401,F403
 from .last_lap import *  # noqa: F401,F403
+from .conditions import *  # noqa: F401,F403
 
 __version__ = "0.2.0"
 
@@ -49,7 +50,7 @@ PUBLIC_MODULES = ("params", "disturbances", "plant", "trajectories", "compensato
                   "linear", "responses", "robustness", "floquet", "spec", "model_error",
                   "certificate", "gain_design", "synthesis", "falsification", "montecarlo",
                   "worstcase", "validate", "campaign", "paper", "plots", "plots_linear", "export",
-                  "iosys", "adaptive", "compare", "last_lap")
+                  "iosys", "adaptive", "compare", "last_lap", "conditions")
 """The modules whose ``__all__`` make up the package's API (the names above, star-imported)."""
 
 __all__ = ["symbolic", "PUBLIC_MODULES", "__version__"] + [

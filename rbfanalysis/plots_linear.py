@@ -224,10 +224,15 @@ def plot_time_responses(resp) -> Figure:
         axs[0].plot(resp.t, dist, label=name)
     axs[0].set_ylabel("|position error| [m]")
     axs[0].set_title("Unit step of each disturbance")
-    axs[0].legend(fontsize=8)
+    axs[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     for i, name in enumerate(("rt_x", "rt_y", "e_v", "e_w")):
         axs[1].plot(resp.t, resp.initial[i], label=name)
     axs[1].set_xlabel("t [s]")
-    axs[1].set_title("Initial deviation " + np.array2string(resp.initial_state, precision=3))
-    axs[1].legend(fontsize=8)
+    axs[1].set_ylabel("rt [m], e [m/s, rad/s]")
+    labels = resp.initial_response.state_labels
+    units = {"r_x": "m", "r_y": "m", "psi": "rad", "v": "m/s", "w": "rad/s"}
+    dev = ", ".join(f"{name} = {value:.3g} {units.get(name, '')}".rstrip()
+                    for name, value in zip(labels, resp.initial_state) if value != 0)
+    axs[1].set_title(f"Initial deviation: {dev or 'none'}")
+    axs[1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     return fig

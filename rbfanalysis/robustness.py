@@ -72,6 +72,10 @@ class UncertaintyResult:
                 f"all_stable={w['all_stable']})")
 
 
+MAP_CHUNK = 2500
+"""Loops per batch of a sweep on a cluster or when it reports its progress."""
+
+
 def _radii(task) -> np.ndarray:
     """Spectral radii of a batch of loops at their fixed points, NaN where none was found (one
     chunk of a sweep: runs here or on a Dask worker)."""
@@ -82,15 +86,17 @@ def _radii(task) -> np.ndarray:
     return rho
 
 
-def _radii_chunked(op, params: dict, n: int, client, chunk: int | None) -> np.ndarray:
+def _radii_chunked(op, params: dict, n: int, client, chunk: int | None,
+                   progress=None) -> np.ndarray:
     """:func:`_radii` over the n loops of ``params``, in chunks of ``chunk`` loops (on a Dask
-    cluster when ``client``). Newton's method iterates a batch until all of it has converged,
-    so the last bits of a radius depend on its chunk: the same ``chunk`` gives the same bits,
-    in-process or on any cluster."""
+    cluster when ``client``), calling ``progress`` with the loops done after each chunk.
+    Newton's method iterates a batch until all of it has converged, so the last bits of a
+    radius depend on its chunk: the same ``chunk`` gives the same bits, in-process or on any
+    cluster."""
     if chunk is None:
-        if client is None:
+        if client is None and progress is None:
             return _radii((op, params, n))
-        chunk = 2500
+        chunk = MAP_CHUNK
     chunk = max(1, int(chunk))
     tasks = []
     for a in range(0, n, chunk):
@@ -98,7 +104,14 @@ def _radii_chunked(op, params: dict, n: int, client, chunk: int | None) -> np.nd
         sub = {k: (v[a:b] if np.ndim(v) and np.shape(v)[0] == n else v)
                for k, v in params.items()}
         tasks.append((op, sub, b - a))
-    return np.concatenate(map_chunks(_radii, tasks, client=client, name="rbf-radii"))
+    done = [0]
+
+    def count(index, _result):
+        done[0] += tasks[index][2]
+        if progress is not None:
+            progress(done[0])
+    return np.concatenate(map_chunks(_radii, tasks, client=client, name="rbf-radii",
+                                     on_result=count))
 
 
 def uncertainty_sweep(op: OperatingPoint, masses=(0.0, 3.0, 6.0, 9.0, 12.0),
@@ -248,7 +261,8 @@ def _certified(grid: dict, gains: Gains, tanh_sign: int) -> tuple[np.ndarray, np
 
 def stability_map(op: OperatingPoint, x_name: str = "k_x", y_name: str = "k_v",
                   x_values=None, y_values=None, n: int = 50,
-                  coupled: bool = True, client=None, chunk: int | None = None) -> StabilityMap:
+                  coupled: bool = True, client=None, chunk: int | None = None, *,
+                  progress=None) -> StabilityMap:
     """The spectral radius of the cascade over a grid of two gains (batched fixed points and
     eigenvalues), with the regions the Lyapunov conditions certify.
 
@@ -257,7 +271,10 @@ def stability_map(op: OperatingPoint, x_name: str = "k_x", y_name: str = "k_v",
     gives the same bits (default: one batch).
 
     The grid may leave the range that :class:`~rbfanalysis.Gains` accepts (default: (0, 1.6)),
-    so that the boundary of the true stability region shows.
+    so that the boundary of the true stability region shows. With ``progress`` (a callable), the
+    grid runs in chunks of :data:`MAP_CHUNK` points and ``progress`` is called with the number
+    of points done after each (Newton's method iterates a batch until all of it has converged,
+    so the last bits of a radius depend on the chunks).
 
     Parameters
     ----------
@@ -276,6 +293,8 @@ def stability_map(op: OperatingPoint, x_name: str = "k_x", y_name: str = "k_v",
         A Dask client or a scheduler address; None computes in this process.
     chunk : int, optional
         Grid points per task (>= 1); default one batch in-process, 2,500 on a cluster.
+    progress : callable, optional
+        Called with the number of grid points done after each chunk.
 
     Returns
     -------
@@ -303,7 +322,7 @@ def stability_map(op: OperatingPoint, x_name: str = "k_x", y_name: str = "k_v",
     X, Y = np.meshgrid(xs, ys)
     grid = _gain_grid(op, {x_name: X.ravel(), y_name: Y.ravel()}, coupled)
     params = loop_params(op, **grid)
-    rho = _radii_chunked(op, params, X.size, client, chunk)
+    rho = _radii_chunked(op, params, X.size, client, chunk, progress)
     paper, derived = _certified(grid, op.gains, op.tanh_sign)
     shape = X.shape
     return StabilityMap(op=op, x_name=x_name, y_name=y_name, x_values=xs, y_values=ys,

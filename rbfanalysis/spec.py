@@ -13,18 +13,19 @@ reference's steady ones and velocity changes per sample within the robot's
 
 from __future__ import annotations
 
+import difflib
 import math
-import tomllib
 from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
-from pathlib import Path
 
 import numpy as np
 
 from ._checks import in_range, integer, nonnegative, positive
+from ._tables import check_types, describe, make, read_toml, reject_unknown
+from ._tables import robot as read_robot
 from .compensator import UPDATE_LAWS
 from .disturbances import Payload, Slip, payload_theta
-from .params import PIONEER_2DX, RobotParams, robot_from_table
+from .params import PIONEER_2DX, RobotParams
 from .plant import Friction
 
 __all__ = ["OBJECTIVES", "CONDITION_FORMS", "PAPER_RATE", "DesignSpec", "DEFAULT_SPEC",
@@ -293,7 +294,8 @@ _TABLES = {"friction": Friction, "slip": Slip}
 def spec_from_dict(data: dict) -> DesignSpec:
     """A :class:`DesignSpec` from a plain dict: the TOML layout, a ``[robot]`` table (``preset``
     or ``theta`` and ``a, T0, v_max, w_max``) and a ``[design]`` table with the other fields
-    (``[design.friction]`` and ``[design.slip]`` as tables). Unknown keys are errors.
+    (``[design.friction]`` and ``[design.slip]`` as tables). Unknown keys (with the nearest
+    known name) and values of the wrong type are errors.
 
     Parameters
     ----------
@@ -307,7 +309,7 @@ def spec_from_dict(data: dict) -> DesignSpec:
     Raises
     ------
     ValueError
-        Naming the key that is unknown, missing or out of range.
+        Naming the key that is unknown, of the wrong type or out of range.
 
     Examples
     --------
@@ -316,31 +318,30 @@ def spec_from_dict(data: dict) -> DesignSpec:
     0
     """
     if not isinstance(data, dict):
-        raise ValueError(f"a design spec must be a table; got {type(data).__name__}")
+        raise ValueError(f"a design spec must be a table; got {describe(data)}")
     unknown = set(data) - {"robot", "design"}
     if unknown:
-        raise ValueError(f"unknown table(s) {sorted(unknown)}; expected 'robot' and 'design'")
-    robot = robot_from_table(data.get("robot", "pioneer_2dx"))
+        key = sorted(unknown, key=str)[0]
+        close = difflib.get_close_matches(str(key), ["robot", "design"], n=1)
+        hint = f" (did you mean [{close[0]}]?)" if close else ""
+        raise ValueError(f"unknown table [{key}]{hint}; a design spec has the tables [robot] "
+                         "and [design]")
+    robot = read_robot(data.get("robot", "pioneer_2dx"))
     design = data.get("design", {})
     if not isinstance(design, dict):
-        raise ValueError(f"design must be a table; got {type(design).__name__}")
+        raise ValueError(f"design must be a table; got {describe(design)}")
     design = dict(design)
-    bad = set(design) - _SPEC_KEYS
-    if bad:
-        raise ValueError(f"unknown design key(s) {sorted(bad)}; accepted: {sorted(_SPEC_KEYS)}")
+    reject_unknown(design, _SPEC_KEYS, label="design key")
+    check_types(DesignSpec, design, "design.")
     for key, cls in _TABLES.items():
         if key in design:
-            table = design[key]
-            if not isinstance(table, dict):
-                raise ValueError(f"design.{key} must be a table; got {type(table).__name__}")
-            try:
-                design[key] = cls(**table)
-            except TypeError as exc:
-                raise ValueError(f"design.{key}: {exc}") from None
+            design[key] = make(cls, design[key], f"design.{key}")
     try:
         return DesignSpec(robot=robot, **design)
-    except TypeError as exc:
-        raise ValueError(f"design: {exc}") from None
+    except (TypeError, ValueError) as exc:
+        text = str(exc)
+        raise ValueError(text if text.startswith(("design", "robot")) else
+                         f"design.{text}") from None
 
 
 def load_spec(path) -> DesignSpec:
@@ -359,13 +360,8 @@ def load_spec(path) -> DesignSpec:
     ValueError
         If the file cannot be read, is not TOML, or describes no valid spec.
     """
-    path = Path(path)
+    data = read_toml(path, "spec")
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ValueError(f"cannot read spec file {path}: {exc}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"spec file {path} is not valid TOML: {exc}") from None
-    return spec_from_dict(data)
+        return spec_from_dict(data)
+    except ValueError as exc:
+        raise ValueError(f"spec file {path}: {exc}") from None
