@@ -464,6 +464,10 @@ def test_simulate_json_on_divergence(tmp_path, capsys):
 def test_version(capsys):
     code, out, _ = _run(capsys, ["--version"])
     assert code == 0 and out.strip() == f"rbfanalysis {rbf.__version__}"
+    # one version: the installed distribution's metadata is the package's __version__
+    # (pyproject reads it with setuptools' dynamic version)
+    import importlib.metadata
+    assert importlib.metadata.version("rbfanalysis") == rbf.__version__
 
 
 def test_a_missing_required_field_says_which_are_required(tmp_path, capsys):
