@@ -138,3 +138,13 @@ def test_cli_validate_text_shows_the_counts(capsys):
 def test_cli_validate_bad_options_exit_2_before_work(capsys, argv, option):
     assert main(["validate", *argv]) == 2
     assert option in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("extra", [["--workers", "0"], ["--workers", "2", "--scheduler", "x"]])
+def test_cli_validate_cluster_options_are_checked_before_work(extra, capsys):
+    """``--workers``/``--scheduler`` (the Monte Carlo on Dask, as for ``campaign``): bad values
+    exit 2 naming the option, before any check runs."""
+    from rbfanalysis.cli import main
+    assert main(["validate", "--json", *extra]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and ("--workers" in captured.err or "--scheduler" in captured.err)

@@ -17,7 +17,8 @@ from pathlib import Path
 
 __all__ = ["EXIT_OK", "EXIT_CHECK_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "BadInput",
            "emit_json", "json_text", "write_text_atomic", "temporary_name", "out_dir",
-           "add_common", "add_memory_option", "parse_gains", "parse_numbers", "integer",
+           "add_common", "add_cluster_options", "cluster_client", "add_memory_option",
+           "parse_gains", "parse_numbers", "integer",
            "number", "MEMORY_LIMIT_GB", "BASE_BYTES", "FOLD_BYTES_PER_SAMPLE",
            "FOLD_BYTES_PER_CARRY_SAMPLE", "fold_bytes", "check_memory", "fits", "solver_output",
            "progress_bar", "gain_warnings", "divergence_dict"]
@@ -174,6 +175,34 @@ def add_common(p: argparse.ArgumentParser) -> None:
     """The options every subcommand takes: ``--json`` and ``--out DIR``."""
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--out", metavar="DIR", help="folder for the files this command writes")
+
+
+def add_cluster_options(p: argparse.ArgumentParser) -> None:
+    """``--workers N`` (a local Dask cluster) or ``--scheduler ADDRESS`` (a running one)."""
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, metavar="N",
+                       help="start a local Dask cluster of N worker processes")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="use a running Dask scheduler (tcp://host:8786)")
+
+
+def cluster_client(args):
+    """The Dask client of ``--scheduler`` / ``--workers`` as a context (a local cluster is
+    closed on exit), or a context of None: everything in this process."""
+    from .._distributed import local_client, require_distributed
+    if args.scheduler is not None and args.workers is not None:
+        raise BadInput("--scheduler and --workers exclude each other")
+    if args.scheduler is None and args.workers is None:
+        return contextlib.nullcontext(None)
+    try:
+        require_distributed()
+    except ImportError as exc:
+        raise BadInput(str(exc)) from None
+    if args.workers is not None:
+        if args.workers < 1:
+            raise BadInput(f"--workers must be >= 1; got {args.workers}")
+        return local_client(args.workers)
+    return contextlib.nullcontext(args.scheduler)
 
 
 def add_memory_option(p: argparse.ArgumentParser) -> None:

@@ -2,31 +2,14 @@
 
 from __future__ import annotations
 
-import contextlib
 import sys
 
-from ._common import (EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_common, emit_json, json_text,
-                      out_dir, write_text_atomic)
+from ._common import (
+    EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_cluster_options, add_common, cluster_client,
+    emit_json, json_text, out_dir, write_text_atomic,
+)
 
 __all__ = ["add_parser", "run"]
-
-
-def _client(args):
-    """The Dask client of ``--scheduler`` / ``--workers`` (a context), or None."""
-    from .._distributed import local_client, require_distributed
-    if args.scheduler is not None and args.workers is not None:
-        raise BadInput("--scheduler and --workers exclude each other")
-    if args.scheduler is None and args.workers is None:
-        return contextlib.nullcontext(None)
-    try:
-        require_distributed()
-    except ImportError as exc:
-        raise BadInput(str(exc)) from None
-    if args.workers is not None:
-        if args.workers < 1:
-            raise BadInput(f"--workers must be >= 1; got {args.workers}")
-        return local_client(args.workers)
-    return contextlib.nullcontext(args.scheduler)
 
 
 def run(args) -> int:
@@ -45,7 +28,7 @@ def run(args) -> int:
         raise BadInput(f"--workers must be >= 1; got {args.workers}")
     spec = load_spec(args.spec) if args.spec is not None else DEFAULT_SPEC
     out = out_dir(args)
-    client_context = _client(args)
+    client_context = cluster_client(args)
     design = synthesize(spec)
     if isinstance(design, InfeasibleDesign):  # nothing to run: the spec fails, as in ``design``
         sys.stderr.write("the spec is infeasible: " + "; ".join(
@@ -77,9 +60,5 @@ def add_parser(sub) -> None:
     p.add_argument("--runs", type=int, default=10_000, metavar="N", help="number of runs")
     p.add_argument("--chunk", type=int, default=1000, metavar="C", help="runs per chunk")
     p.add_argument("--seed", type=int, default=0, metavar="S", help="run i is seeded [S, i]")
-    where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, metavar="N",
-                       help="start a local Dask cluster of N worker processes")
-    where.add_argument("--scheduler", metavar="ADDRESS",
-                       help="use a running Dask scheduler (tcp://host:8786)")
+    add_cluster_options(p)
     p.set_defaults(func=run)

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import sys
 
-from ._common import (EXIT_CHECK_FAILED, EXIT_OK, add_common, emit_json, integer, json_text,
-                      out_dir, progress_bar, solver_output, write_text_atomic)
+from ._common import (
+    EXIT_CHECK_FAILED, EXIT_OK, add_cluster_options, add_common, cluster_client, emit_json,
+    integer, json_text, out_dir, progress_bar, solver_output, write_text_atomic,
+)
 
 __all__ = ["add_parser", "run"]
 
@@ -15,9 +17,10 @@ def run(args) -> int:
 
     out = out_dir(args, files=("validate.json",))
     # each run of the Monte Carlo is repeated with the gradient law: twice the runs
-    with progress_bar(2 * args.n_monte_carlo, "Monte Carlo runs", enabled=not args.json) as bar, \
-            solver_output():
-        report = validate(n_monte_carlo=args.n_monte_carlo, seed=args.seed, progress=bar)
+    bar = progress_bar(2 * args.n_monte_carlo, "Monte Carlo runs", enabled=not args.json)
+    with cluster_client(args) as client, bar as progress, solver_output():
+        report = validate(n_monte_carlo=args.n_monte_carlo, seed=args.seed, progress=progress,
+                          client=client)
     payload = report.to_dict()
     if out is not None:
         write_text_atomic(out / "validate.json", json_text(payload))
@@ -49,4 +52,5 @@ def add_parser(sub) -> None:
                         "each repeated with the gradient law for comparison)")
     p.add_argument("--seed", type=integer(0), default=0,
                    help="seed of the Monte Carlo draws (>= 0)")
+    add_cluster_options(p)
     p.set_defaults(func=run)
