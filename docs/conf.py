@@ -146,11 +146,18 @@ def _first_sentence(doc: str) -> str:
     """The first sentence of a docstring's first paragraph, ended by a period outside inline
     markup (a role or a literal may hold a period, and may run over a line break)."""
     text = " ".join((doc or "").strip().split("\n\n")[0].split())
-    ticks = 0
-    for i, char in enumerate(text):
-        ticks += char == "`"
-        if char == "." and ticks % 2 == 0 and (i + 1 == len(text) or text[i + 1] == " "):
+    literal = role = False  # inside ``...`` or inside `...`
+    i = 0
+    while i < len(text):
+        if text.startswith("``", i):
+            literal, i = not literal, i + 2
+            continue
+        if text[i] == "`" and not literal:
+            role = not role
+        elif (text[i] == "." and not literal and not role
+              and (i + 1 == len(text) or text[i + 1] == " ")):
             return text[:i + 1]
+        i += 1
     return text
 
 
