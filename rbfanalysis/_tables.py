@@ -11,6 +11,8 @@ import difflib
 import json
 from dataclasses import fields, is_dataclass
 
+from ._files import read_text
+
 __all__ = ["field_kinds", "reject_unknown", "check_types", "describe", "is_number", "make",
            "robot", "check_sizes", "read_toml"]
 
@@ -129,19 +131,7 @@ def read_toml(path, what: str) -> dict:
     """The parsed TOML of the file ``path``; ValueError naming the file (and ``what`` it holds)
     for an empty name, a folder, an unreadable file, bytes that are not UTF-8 or not TOML."""
     import tomllib
-    from pathlib import Path
-    if not str(path).strip():
-        raise ValueError(f"the {what} file's name is empty")
-    path = Path(path)
-    if path.is_dir():
-        raise ValueError(f"cannot read {what} file {path}: it is a folder")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"{what} file {path} is not UTF-8 text ({exc.reason} at byte "
-                         f"{exc.start})") from None
-    except OSError as exc:
-        raise ValueError(f"cannot read {what} file {path}: {exc.strerror or exc}") from None
+    path, text = read_text(path, what)
     try:
         return tomllib.loads(text)
     except (tomllib.TOMLDecodeError, RecursionError) as exc:

@@ -23,7 +23,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,6 +32,7 @@ import numpy as np
 
 from ._checks import integer, nonnegative
 from ._distributed import map_chunks
+from ._files import write_atomic
 from .gain_design import InfeasibleDesign
 from .metrics import simulate_metrics
 from .montecarlo import (
@@ -189,12 +189,7 @@ def _chunk_task(task) -> dict:
 
 def _write_npz(path: Path, data: dict) -> None:
     """``np.savez`` to a temporary name, then renamed: a crash never leaves a partial chunk."""
-    tmp = path.with_name(path.name + ".part")
-    with open(tmp, "wb") as fh:
-        np.savez(fh, **data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    write_atomic(path, lambda f: np.savez(f, **data), binary=True, fsync=True)
 
 
 def _read_chunk(path: Path, start: int, stop: int) -> dict | None:
@@ -229,9 +224,7 @@ def _open_out(out, token: dict) -> Path | None:
             raise ValueError(f"out {out} holds another campaign (differs in {', '.join(diff)}); "
                              "use another folder or the same parameters")
     else:
-        tmp = manifest.with_name("manifest.json.part")
-        tmp.write_text(json.dumps(token, indent=2), encoding="utf-8")
-        os.replace(tmp, manifest)
+        write_atomic(manifest, lambda f: f.write(json.dumps(token, indent=2)))
     return out
 
 

@@ -8,14 +8,12 @@ state), so it works under the Agg backend; :func:`save_figure` writes a PNG atom
 
 from __future__ import annotations
 
-import contextlib
-import os
-import secrets
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 
+from ._files import write_atomic
 from .simulate import SimulationResult
 
 __all__ = ["plot_speeds", "plot_positions", "plot_trajectory", "plot_distance_error",
@@ -255,19 +253,7 @@ def save_figure(fig: Figure, path) -> Path:
     pathlib.Path
         ``path``.
     """
-    path = Path(path)
-    # a unique temporary name in the same folder (opened with "x": the permissions of the
-    # user's umask, as the final file's), removed on any failure (or Ctrl-C)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-    try:
-        with open(tmp, "xb") as f:
-            fig.savefig(f, format="png", dpi=120)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    return path
+    return write_atomic(path, lambda f: fig.savefig(f, format="png", dpi=120), binary=True)
 
 
 def paper_figures(with_nn: SimulationResult, without_nn: SimulationResult, out_dir) -> list:

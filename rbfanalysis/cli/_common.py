@@ -10,10 +10,11 @@ import json
 import math
 import os
 import re
-import secrets
 import sys
 import tempfile
 from pathlib import Path
+
+from .._files import temporary_name, write_atomic
 
 __all__ = ["EXIT_OK", "EXIT_CHECK_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "BadInput",
            "emit_json", "json_text", "write_text_atomic", "temporary_name", "out_dir",
@@ -115,25 +116,9 @@ def emit_json(payload: dict) -> None:
 # --- files ------------------------------------------------------------------------------------
 
 def write_text_atomic(path: Path, text: str) -> Path:
-    """Write a text file so that no reader ever sees it half-written: a temporary file in the same
-    folder, then a rename; on any failure (or Ctrl-C) the temporary file is removed."""
-    path = Path(path)
-    tmp = temporary_name(path)
-    try:
-        with open(tmp, "x", encoding="utf-8", newline="") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    return path
-
-
-def temporary_name(path: Path) -> Path:
-    """A name beside ``path`` that no other writer uses (opened with ``"x"``, it gets the
-    permissions of the user's umask, as the final file should; ``mkstemp``'s are 0600)."""
-    return path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    """Write a text file so that no reader ever sees it half-written
+    (:func:`rbfanalysis._files.write_atomic`)."""
+    return write_atomic(path, lambda f: f.write(text))
 
 
 def out_dir(args, default: str | None = None, files=()) -> Path | None:

@@ -11,8 +11,8 @@ from __future__ import annotations
 import json
 import sys
 import tomllib
-from pathlib import Path
 
+from .._files import read_text
 from ._common import (EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_common, emit_json, out_dir,
                       solver_output)
 
@@ -29,18 +29,10 @@ def load_design(path):
     :class:`BadInput` naming the file and what is wrong."""
     from .. import scenario_from_dict
 
-    if not str(path).strip():
-        raise BadInput("DESIGN must name a file; got an empty string")
-    path = Path(path)
-    if path.is_dir():
-        raise BadInput(f"cannot read DESIGN file {path}: it is a folder")
     try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise BadInput(f"DESIGN file {path} is not UTF-8 text ({exc.reason} at byte "
-                       f"{exc.start})") from None
-    except OSError as exc:
-        raise BadInput(f"cannot read DESIGN file {path}: {exc.strerror or exc}") from None
+        path, text = read_text(path, "DESIGN")
+    except ValueError as exc:
+        raise BadInput(str(exc)) from None
     if path.suffix.lower() == ".json":
         try:
             data = json.loads(text)
