@@ -11,10 +11,10 @@ Prints, on the paper's experiment (2,500 samples, every disturbance on):
     comparison (1,000 runs);
 (c) the python-control build of one run (benchmarks/bench_simulate.py) against the 1,000-run
     compiled batch (``simulate_batch(lean=True, compile=True)``);
-(d) a campaign of 100,000 runs of 150 s (payload and theta draws; a stand-in Monte Carlo: the
-    package's own is validate's) on a local cluster of 1 and of 2 workers (the speed-up from 1
-    to 2 workers), with the peak resident memory of the process tree (this process and the
-    workers, sampled with psutil every 0.2 s).
+(d) a campaign of 100,000 runs of 150 s of the default design with its own Monte Carlo
+    (:func:`rbfanalysis.default_monte_carlo`) on a local cluster of 1 and of 2 workers (the
+    speed-up from 1 to 2 workers), with the peak resident memory of the process tree (this
+    process and the workers, sampled with psutil every 0.2 s).
 
 Times are wall-clock on a shared machine; every ratio is of two numbers measured in this run.
 Run on demand: ``python benchmarks/bench_campaign.py [--large 100000] [--campaign 100000]``.
@@ -26,34 +26,14 @@ import argparse
 import importlib.util
 import threading
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 import rbfanalysis as rbf
 from rbfanalysis import _soa
-from rbfanalysis.campaign import MonteCarlo
 
 HERE = Path(__file__).parent
-
-
-def mc_scenarios(design, indices, seed):
-    """Stand-in Monte Carlo: payload 0-12 kg and theta errors of 10 % on the paper's set-up."""
-    base = rbf.paper_scenario(duration=150.0, gains=design)
-    out = []
-    for i in indices:
-        rng = np.random.default_rng([seed, i])
-        dist = replace(base.disturbances,
-                       payload=rbf.Payload(mass=float(rng.uniform(0, 12)), offset=0.05),
-                       param_error=tuple(rng.uniform(-0.1, 0.1, 6)))
-        out.append(base.replace(disturbances=dist, seed=int(rng.integers(2**31))))
-    return out
-
-
-def mc_violations(design, metrics):
-    """A violation: the distance error after the transient above 5 cm."""
-    return metrics.distance_max > 0.05
 
 
 def _busy(n):
@@ -179,15 +159,17 @@ def main(argv=None):
         print(f"    {args.large} runs: 2 threads / 1 thread = "
               f"{rows[args.large, '1 thread'] / rows[args.large, '2 threads']:.2f}")
 
-    # (d) the campaign on a local cluster of 1, then 2 workers (scenarios made on the workers)
-    mc = MonteCarlo(mc_scenarios, mc_violations, metrics_from=20.0)
+    # (d) the campaign of the default design with its own Monte Carlo (the covered set: payload,
+    # theta, friction, slip, bounded noise, delay 0 or 1) on a local cluster of 1, then 2 workers
+    # (scenarios made on the workers)
+    design = rbf.synthesize()
     times = {}
     for workers in (1, 2):
         with local_client(workers) as client:
-            rbf.simulate_metrics(batch[:16], client=client, chunk=8)   # build / load the kernel
+            rbf.campaign(design, 16, chunk=8, client=client)   # build / load the kernels
             with PeakMemory() as mem:
-                t_c, res = timed(rbf.campaign, rbf.PAPER_GAINS, args.campaign, chunk=1000,
-                                 client=client, monte_carlo=mc)
+                t_c, res = timed(rbf.campaign, design, args.campaign, chunk=1000,
+                                 client=client)
         times[workers] = t_c
         print(f"(d) campaign of {res.runs} runs of 150 s on {workers} worker(s): {t_c:.1f} s "
               f"({res.runs * 1500 / t_c:.3e} scenario-steps/s, "
