@@ -245,9 +245,9 @@ def batch_parameters(scenarios, acc_start: int = 0) -> np.ndarray:
 
 def batch_initial_carries(scenarios) -> np.ndarray:
     """The initial carries of many scenarios, ``(nc, B)``: column j is
-    ``scenarios[j].initial_carry()``; per group of scenarios that differ only in the seed and the disturbances
-    (which the initial carry does not depend on), only the network (weights and centres from
-    ``default_rng([seed, 1])``) is drawn again.
+    ``scenarios[j].initial_carry()``; per group of scenarios that differ only in the seed and the
+    disturbances (which the initial carry does not depend on), only the network (weights and
+    centres from ``default_rng([seed, 1])``) is drawn again.
 
     Parameters
     ----------

@@ -8,8 +8,8 @@ so "below 1e-5" takes 300,000 runs.
 
 What is drawn and what counts as a violation belong to the design's Monte Carlo
 (:class:`MonteCarlo`; by default :func:`~rbfanalysis.monte_carlo_scenarios` and
-:func:`~rbfanalysis.any_violation` of :mod:`rbfanalysis.montecarlo`): run i is seeded from ``[seed, i]``, so a chunk of runs is
-reproducible on its own, in any process. The runs go in chunks through the compiled batch kernel
+:func:`~rbfanalysis.any_violation` of :mod:`rbfanalysis.montecarlo`): run i is seeded from
+``[seed, i]``, so a chunk of runs is reproducible on its own, in any process. The runs go in chunks through the compiled batch kernel
 with the metrics accumulated during the run (:func:`rbfanalysis.simulate_metrics`: no time
 series, memory per chunk), in-process or on a Dask cluster (``client``), and each finished chunk
 is written atomically to ``out`` (``chunk_00000.npz``, ... next to a ``manifest.json`` of the

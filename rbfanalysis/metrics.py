@@ -199,8 +199,8 @@ def simulate_metrics(scenarios, metrics_from: float = 0.0, n_threads: int = 2,
     if not 0 <= acc_start < N:
         raise ValueError(f"metrics_from must be in [0, {N * T0:g}) s (the run's length); "
                          f"got {metrics_from!r}")
-    C, _ = _batch.run_distributed(scenarios, "metrics", max(1, int(n_threads)), compile, cache_dir,
-                            acc_start, client, chunk)
+    C, _ = _batch.run_distributed(scenarios, "metrics", max(1, int(n_threads)), compile,
+                                  cache_dir, acc_start, client, chunk)
     return BatchMetrics.from_carries(C, st, T0, metrics_from, acc_start)
 
 

@@ -12,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-__all__ = ["plot_poles", "plot_stability_map", "plot_singular_values", "plot_bode", "plot_time_responses"]
+__all__ = ["plot_poles", "plot_stability_map", "plot_singular_values", "plot_bode",
+           "plot_time_responses"]
 
 
 def _unit_circle(ax):

@@ -425,8 +425,9 @@ def scenario_to_dict(scenario: Scenario) -> dict:
             "delay": d.delay}
     if d.payload is not None:
         dist["payload"] = _table(d.payload)
-    out = {"robot": _table(scenario.robot), "disturbances": dist, "trajectory": _table(scenario.trajectory),
-           "gains": _table(scenario.gains), "adaptation": _table(scenario.adaptation)}
+    out = {"robot": _table(scenario.robot), "disturbances": dist,
+           "trajectory": _table(scenario.trajectory), "gains": _table(scenario.gains),
+           "adaptation": _table(scenario.adaptation)}
     for f in fields(Scenario):
         if f.name in out:
             continue

@@ -462,8 +462,8 @@ def simulate_batch(scenarios, n_threads: int = 2, lean: bool = False, compile: b
     """
     scenarios, st, N = _batch.check_batch(scenarios)
     outputs = "lean" if lean else "full"
-    C, Y = _batch.run_distributed(scenarios, outputs, max(1, int(n_threads)), compile, cache_dir, 0,
-                            client, chunk)
+    C, Y = _batch.run_distributed(scenarios, outputs, max(1, int(n_threads)), compile,
+                                  cache_dir, 0, client, chunk)
     if lean:
         for j, s in enumerate(scenarios):
             check_lean_run(s, Y[:, j, :].T)

@@ -370,7 +370,7 @@ def _paper_experiment_checks(design: GainDesign) -> list[Check]:
     ]
 
 
-# --- the Monte Carlo of the certificate ------------------------------------------------------------
+# --- the Monte Carlo of the certificate -----------------------------------------------------
 
 def _monte_carlo_checks(design: GainDesign, n: int, seed: int, progress=None,
                         client=None) -> list[Check]:
