@@ -30,10 +30,17 @@ import numpy as np
 from ._bound_chain import (
     Settings, chain, chain_functions, command_bounds, least_fixed_point, nu_bound, slip_bound,
 )
-from .disturbances import Payload
+from .disturbances import Disturbances, Payload
+from .linear import linearize_loop
 from .model_error import SEARCH_TOL, ModelErrorBound, model_error_bound
+from .operating_point import OperatingPoint
+from .robustness import uncertainty_sweep
 from .spec import DesignSpec
+from .symbolic import bounded as bd
+from .symbolic import lyapunov as lyap
 from .symbolic.convert import to_numpy
+from .symbolic.symbols import eta
+from .trajectories import circle
 
 __all__ = ["BASES", "EQUALITY_TOL", "Condition", "Certificate", "certify", "Settings",
            "slip_bound", "nu_bound", "chain", "command_bounds"]
@@ -259,9 +266,6 @@ def lyapunov_ball(spec: DesignSpec, gains, u_bar) -> tuple[float, float]:
 
 @lru_cache(maxsize=None)
 def _ball_fn(M: int):
-    from .symbolic import bounded as bd
-    from .symbolic import lyapunov as lyap
-    from .symbolic.symbols import eta
     ch = lyap.channel_symbols(M)
     return to_numpy(bd.velocity_ball_index(M), [lyap.u_bar, ch.k, ch.Omega, eta, lyap.norm_xi_sq])
 
@@ -295,9 +299,6 @@ def command_noise(spec: DesignSpec, gains, tanh_sign: int, delay: int) -> tuple[
     """
     import control as ct
 
-    from .disturbances import Disturbances
-    from .linear import OperatingPoint, linearize_loop
-    from .trajectories import circle
     worst = [0.0, 0.0]
     for m in sorted(set(spec.payload_range)):
         op = OperatingPoint(robot=spec.robot, gains=gains, tanh_sign=tanh_sign,
@@ -356,10 +357,6 @@ def robust_radius(spec: DesignSpec, gains, tanh_sign: int, delay: int, n_random:
     ValueError
         For a ``tanh_sign`` other than +1 or -1, a bad ``delay`` or ``learning_gain``.
     """
-    from .disturbances import Disturbances
-    from .linear import OperatingPoint
-    from .robustness import uncertainty_sweep
-    from .trajectories import circle
     op = OperatingPoint(robot=spec.robot, gains=gains, tanh_sign=tanh_sign,
                         trajectory=circle(spec.radius, spec.rate),
                         disturbances=Disturbances(delay=delay), learning_gain=learning_gain)
