@@ -49,6 +49,7 @@ BASES = ("proven", "sampled", "rule")
 """What a condition of the certificate rests on (see the module docstring)."""
 EQUALITY_TOL = 1e-9
 """Tolerance within which the certificate accepts an equality (eq. 46) as holding."""
+_STRICT = {">=": ">", "<=": "<"}  # what margin > 0 means for each sense
 
 
 # --- results -----------------------------------------------------------------------------------
@@ -111,7 +112,7 @@ class Condition:
         --------
         >>> import rbfanalysis as rbf
         >>> print(rbf.Condition.check("velocity decay k_v <= target", 0.5, "<=", 0.95))
-        holds [rule] velocity decay k_v <= target: 0.5 <= 0.95 (margin 0.45)
+        holds [rule] velocity decay k_v <= target: 0.5 < 0.95 (margin 0.45)
         """
         value, limit = float(value), float(limit)
         if sense == "==":
@@ -137,9 +138,15 @@ class Condition:
                 "basis": self.basis}
 
     def __str__(self) -> str:
+        # the relation the check applies: margin > 0 is strict, an equality has a tolerance
         mark = "holds" if self.holds else "FAILS"
-        return (f"{mark:5s} [{self.basis}] {self.name}: {self.value:.4g} {self.sense} "
-                f"{self.limit:.4g} (margin {self.margin:.3g})")
+        if self.sense == "==":
+            rel = (f"== {self.limit:.4g} (within "
+                   f"{self.margin + abs(self.value - self.limit):.0e})")
+        else:
+            rel = f"{_STRICT[self.sense]} {self.limit:.4g}"
+        return (f"{mark:5s} [{self.basis}] {self.name}: {self.value:.4g} {rel} "
+                f"(margin {self.margin:.3g})")
 
 
 

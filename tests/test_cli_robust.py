@@ -22,7 +22,7 @@ import pytest
 import rbfanalysis as rbf
 from rbfanalysis.cli import main
 from rbfanalysis.cli._common import progress_bar, write_text_atomic
-from rbfanalysis.cli.design import _infeasible_text, condition_line, plain_status
+from rbfanalysis.cli.design import _infeasible_text, plain_status
 
 SHORT = 'duration = {duration}\ncontroller = "{controller}"\n[trajectory]\nkind = "circle"\n'
 
@@ -513,9 +513,9 @@ def test_time_response_title_names_the_deviation():
 
 def test_certificate_lines_print_the_relation_they_check():
     c = rbf.Condition.check("lyapunov_v: 1 - k_v^2 (1 + eta^2 M) > 0", 0.99, ">=", 0.0)
-    assert ": 0.99 > 0 (margin" in condition_line(c)
+    assert ": 0.99 > 0 (margin" in str(c)
     c = rbf.Condition.check("eq46_v", 0.3, "==", 0.3)
-    assert "== 0.3 (within 1e-09)" in condition_line(c)
+    assert "== 0.3 (within 1e-09)" in str(c)
 
 
 def test_a_pole_on_the_unit_circle_is_marginal(capsys):

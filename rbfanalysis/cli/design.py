@@ -13,7 +13,7 @@ import sys
 from ._common import (EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_common, emit_json, integer,
                       json_text, out_dir, progress_bar, solver_output, write_text_atomic)
 
-__all__ = ["IPOPT_STATUS", "plain_status", "condition_line", "reference_limits",
+__all__ = ["IPOPT_STATUS", "plain_status", "reference_limits",
            "load_spec_file", "add_parser", "run"]
 
 IPOPT_STATUS = {
@@ -32,25 +32,10 @@ IPOPT_STATUS = {
 }
 """IPOPT's return statuses in words (the advice of an infeasible design quotes them)."""
 
-# what a condition's margin > 0 means: the certificate's checks are strict
-_STRICT = {">=": ">", "<=": "<"}
-
-
 def plain_status(text: str) -> str:
     """``text`` with each IPOPT status name followed by its meaning."""
     return re.sub(r"\b(" + "|".join(IPOPT_STATUS) + r")\b",
                   lambda m: f"{m.group(1)}: {IPOPT_STATUS[m.group(1)]}", text)
-
-
-def condition_line(c) -> str:
-    """One certificate condition for the terminal, with the relation the check applies (a
-    condition holds when its margin is > 0: strictly)."""
-    mark = "holds" if c.holds else "FAILS"
-    if c.sense == "==":  # margin = tolerance - |value - limit|
-        rel = f"== {c.limit:.4g} (within {c.margin + abs(c.value - c.limit):.0e})"
-    else:
-        rel = f"{_STRICT.get(c.sense, c.sense)} {c.limit:.4g}"
-    return f"{mark:5s} [{c.basis}] {c.name}: {c.value:.4g} {rel} (margin {c.margin:.3g})"
 
 
 def reference_limits(spec) -> list[dict]:
@@ -83,7 +68,7 @@ def _text(design, fal, front) -> str:
              f"({cert.velocity_bound[0]:.4g} m/s, {cert.velocity_bound[1]:.4g} rad/s), "
              f"u_bar = f_bar + W sqrt(M) = ({cert.u_bar[0]:.4g}, {cert.u_bar[1]:.4g})",
              "conditions:"]
-    lines += [f"  {condition_line(c)}" for c in cert.conditions]
+    lines += [f"  {c}" for c in cert.conditions]
     lines += [f"choice: {key}: {why}" for key, why in design.choices.items()]
     lines.append(f"solver: {plain_status(design.solver.status)}, {design.solver.iterations} "
                  f"iterations, {design.solver.solves} solves, {design.solver.time:.3f} s")
