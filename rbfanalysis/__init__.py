@@ -6,7 +6,10 @@ module lists its public names in ``__all__`` and they are re-exported here (the 
 ``__all__`` is their union, so nothing else leaks).
 """
 
-from . import symbolic
+# before the modules: the campaign's manifest records it
+__version__ = "0.2.0"
+
+from . import symbolic  # noqa: E402
 from .params import *  # noqa: F401,F403 (each module's __all__ is its public API)
 from .disturbances import *  # noqa: F401,F403
 from .plant import *  # noqa: F401,F403
@@ -42,8 +45,6 @@ from .iosys import *  # noqa: F401,F403
 from .compare import *  # noqa: F401,F403
 from .last_lap import *  # noqa: F401,F403
 from .conditions import *  # noqa: F401,F403
-
-__version__ = "0.2.0"
 
 PUBLIC_MODULES = ("params", "disturbances", "plant", "trajectories", "compensator", "controllers",
                   "scenario", "batching", "simulate", "metrics", "experiment", "operating_point",

@@ -13,8 +13,9 @@ What is drawn and what counts as a violation belong to the design's Monte Carlo
 with the metrics accumulated during the run (:func:`rbfanalysis.simulate_metrics`: no time
 series, memory per chunk), in-process or on a Dask cluster (``client``), and each finished chunk
 is written atomically to ``out`` (``chunk_00000.npz``, ... next to a ``manifest.json`` of the
-campaign's parameters): a campaign started again with the same parameters skips the chunks it
-finds, and a folder holding another campaign is refused. Full time series are kept only for
+campaign's parameters and the package's version): a campaign started again with the same
+parameters skips the chunks it finds, and a folder holding another campaign, or one run by
+another version of the package (whose numbers may differ), is refused. Full time series are kept only for
 the runs asked for (:func:`campaign_runs`, which draws them again from their seeds).
 """
 
@@ -30,6 +31,7 @@ from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
+from . import __version__
 from ._checks import integer, nonnegative
 from ._distributed import map_chunks
 from ._files import write_atomic
@@ -167,7 +169,7 @@ def _token(design, mc: MonteCarlo, runs, chunk, seed) -> dict:
     return {"runs": runs, "chunk": chunk, "seed": seed, "metrics_from": mc.metrics_from,
             "scenarios": name(mc.scenarios), "violations": name(mc.violations),
             "design": hashlib.sha256(_design_text(design).encode()).hexdigest()[:32],
-            "format": 1}
+            "format": 1, "version": __version__}
 
 
 def _chunk_task(task) -> dict:

@@ -7,6 +7,7 @@ payload and theta errors drawn on a short paper scenario, a violation when the l
 error after the transient exceeds a threshold, so that violations are counted.
 """
 
+import json
 import os
 import signal
 import threading
@@ -111,6 +112,17 @@ def test_campaign_resumes_and_refuses_another_campaign(tmp_path):
     assert not list(out.glob("*.part"))
     with pytest.raises(ValueError, match="another campaign.*seed"):
         rbf.campaign(DESIGN, runs=14, chunk=5, seed=2, out=out, monte_carlo=MC)
+
+
+def test_campaign_refuses_chunks_of_another_package_version(tmp_path):
+    out = tmp_path / "c"
+    rbf.campaign(DESIGN, runs=5, chunk=5, seed=1, out=out, monte_carlo=MC)
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["version"] == rbf.__version__
+    manifest["version"] = "0.0.1"
+    (out / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(ValueError, match="another campaign.*version"):
+        rbf.campaign(DESIGN, runs=5, chunk=5, seed=1, out=out, monte_carlo=MC)
 
 
 @pytest.mark.parametrize("kw, name", [({"runs": 0}, "runs"), ({"runs": 5, "chunk": 0}, "chunk"),
