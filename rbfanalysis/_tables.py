@@ -14,7 +14,7 @@ from dataclasses import fields, is_dataclass
 from ._files import read_text
 
 __all__ = ["field_kinds", "reject_unknown", "check_types", "describe", "is_number", "make",
-           "robot", "check_sizes", "read_toml"]
+           "robot", "check_sizes", "read_toml", "load_toml"]
 
 _WORDS = {"number": "a number", "numbers": "an array of numbers", "str": "a string",
           "bool": "true or false", "table": "a table"}
@@ -136,3 +136,13 @@ def read_toml(path, what: str) -> dict:
         return tomllib.loads(text)
     except (tomllib.TOMLDecodeError, RecursionError) as exc:
         raise ValueError(f"{what} file {path} is not valid TOML: {exc}") from None
+
+
+def load_toml(path, what: str, from_dict):
+    """``from_dict`` of the TOML file ``path`` (:func:`read_toml`), its ValueError prefixed with
+    the file's name."""
+    data = read_toml(path, what)
+    try:
+        return from_dict(data)
+    except ValueError as exc:
+        raise ValueError(f"{what} file {path}: {exc}") from None

@@ -17,7 +17,8 @@ import numpy as np
 
 from ._checks import integer, nonnegative, numbers, positive
 from ._kernels import FIDELITIES, NUMPY
-from ._tables import check_sizes, check_types, describe, make, read_toml, reject_unknown, robot
+from ._tables import (check_sizes, check_types, describe, load_toml, make, reject_unknown,
+                      robot)
 from ._layout import INPUTS, PARAMS, Structure, carry_layout
 from ._loop import initial_accumulators, pack_controller
 from .adaptive import Adaptation
@@ -455,8 +456,4 @@ def load_scenario(path) -> Scenario:
     ValueError
         If the file cannot be read, is not TOML, or describes no valid scenario.
     """
-    data = read_toml(path, "scenario")
-    try:
-        return scenario_from_dict(data)
-    except ValueError as exc:
-        raise ValueError(f"scenario file {path}: {exc}") from None
+    return load_toml(path, "scenario", scenario_from_dict)

@@ -21,7 +21,7 @@ from functools import cached_property
 import numpy as np
 
 from ._checks import in_range, integer, nonnegative, positive
-from ._tables import check_types, describe, make, read_toml, reject_unknown
+from ._tables import check_types, describe, load_toml, make, reject_unknown
 from ._tables import robot as read_robot
 from .compensator import UPDATE_LAWS
 from .disturbances import Payload, Slip, payload_theta
@@ -360,8 +360,4 @@ def load_spec(path) -> DesignSpec:
     ValueError
         If the file cannot be read, is not TOML, or describes no valid spec.
     """
-    data = read_toml(path, "spec")
-    try:
-        return spec_from_dict(data)
-    except ValueError as exc:
-        raise ValueError(f"spec file {path}: {exc}") from None
+    return load_toml(path, "spec", spec_from_dict)
