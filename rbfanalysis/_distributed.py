@@ -2,12 +2,13 @@
 
 :func:`map_chunks` runs ``func(task)`` for each task and returns the results in task order. With
 ``client=None`` it runs them here, one after the other. With a ``distributed.Client`` (or a
-scheduler address, for which a client is opened and closed again) each task is one Dask task
-with its own key (``name``, a token of the call, the index): a worker that dies mid-task has its
-tasks rescheduled by the scheduler on another worker (and ``retries`` re-runs a task that
-raised), and the results are gathered by key, so every chunk is counted once. ``func`` must be a module-level function
-(pickled by reference) and deterministic in its task: the numbers are then the same, bit for
-bit, whichever worker runs a chunk (workers of one instruction set: see :mod:`rbfanalysis._soa`).
+scheduler address, for which a client is opened and closed again) each task is one Dask task with
+its own key (``name``, a token of the call, the index): a worker that dies mid-task has its tasks
+rescheduled by the scheduler on another worker (and ``retries`` re-runs a task that raised), and
+the results are gathered by key, so every chunk is counted once. ``func`` must be a module-level
+function (pickled by reference) and deterministic in its task: the numbers are then the same, bit
+for bit, whichever worker runs a chunk (workers of one instruction set: see
+:mod:`rbfanalysis._soa`).
 
 Workers keep what a task built in their process (the compiled batch kernel is loaded once per
 worker, :func:`rbfanalysis._soa.soa_kernel`). Dask is an optional extra

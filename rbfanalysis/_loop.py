@@ -9,13 +9,13 @@ runs it on floats.
 
 Accumulated metrics (from sample ``acc_start`` on; see :data:`rbfanalysis._layout.ACCUMULATORS`):
 the distance error's max, IAE, ITAE, ISE, ITSE (sums over the samples, times T0 where a time
-integral is meant: done by the reader), the largest true velocity error ``|v_c - v|``, the
-largest model error seen by the velocity loop ``|nu| = |v(k+1) - sigma_eff(k)|`` with
-``sigma_eff`` the nominal model's next velocity for the applied command without the
-compensator's share (the hypothesis of the certified bounds), the largest velocity change per
-sample that the applied command asks of the nominal model (``|sigma_eff - v|``) and that the
-controller's target of (16) asks (``|sigma - v|``, ``sigma = v_c(k+1) + K e``, before saturation
-and delay), the range of the body velocities, the largest weight norm per channel, saturated samples, the control energy
+integral is meant: done by the reader), the largest true velocity error ``|v_c - v|``, the largest
+model error seen by the velocity loop ``|nu| = |v(k+1) - sigma_eff(k)|`` with ``sigma_eff`` the
+nominal model's next velocity for the applied command without the compensator's share (the
+hypothesis of the certified bounds), the largest velocity change per sample that the applied
+command asks of the nominal model (``|sigma_eff - v|``) and that the controller's target of (16)
+asks (``|sigma - v|``, ``sigma = v_c(k+1) + K e``, before saturation and delay), the range of the
+body velocities, the largest weight norm per channel, saturated samples, the control energy
 ``sum ||command||^2``, the peak command, the sums of the commands and their squares (for their
 standard deviation), and the first sample at which the run left the sane range (-1 if none).
 """

@@ -9,14 +9,15 @@ so "below 1e-5" takes 300,000 runs.
 What is drawn and what counts as a violation belong to the design's Monte Carlo
 (:class:`MonteCarlo`; by default :func:`~rbfanalysis.monte_carlo_scenarios` and
 :func:`~rbfanalysis.any_violation` of :mod:`rbfanalysis.montecarlo`): run i is seeded from
-``[seed, i]``, so a chunk of runs is reproducible on its own, in any process. The runs go in chunks through the compiled batch kernel
-with the metrics accumulated during the run (:func:`rbfanalysis.simulate_metrics`: no time
-series, memory per chunk), in-process or on a Dask cluster (``client``), and each finished chunk
-is written atomically to ``out`` (``chunk_00000.npz``, ... next to a ``manifest.json`` of the
-campaign's parameters and the package's version): a campaign started again with the same
-parameters skips the chunks it finds, and a folder holding another campaign, or one run by
-another version of the package (whose numbers may differ), is refused. Full time series are kept only for
-the runs asked for (:func:`campaign_runs`, which draws them again from their seeds).
+``[seed, i]``, so a chunk of runs is reproducible on its own, in any process. The runs go in chunks
+through the compiled batch kernel with the metrics accumulated during the run
+(:func:`rbfanalysis.simulate_metrics`: no time series, memory per chunk), in-process or on a Dask
+cluster (``client``), and each finished chunk is written atomically to ``out``
+(``chunk_00000.npz``, ... next to a ``manifest.json`` of the campaign's parameters and the
+package's version): a campaign started again with the same parameters skips the chunks it finds,
+and a folder holding another campaign, or one run by another version of the package (whose numbers
+may differ), is refused. Full time series are kept only for the runs asked for
+(:func:`campaign_runs`, which draws them again from their seeds).
 """
 
 from __future__ import annotations

@@ -82,10 +82,10 @@ def design_scenario(design) -> Scenario:
     >>> import rbfanalysis as rbf
     >>> rbf.design_scenario(rbf.paper_scenario()).t_on
     83.0
-    >>> rbf.design_scenario(rbf.PAPER_GAINS)
+    >>> rbf.design_scenario(rbf.PAPER_GAINS)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ValueError: design must be a Scenario or have a scenario() method returning one; got Gains without scenario()
+    ValueError: design must be a Scenario or have a scenario() method ...; got Gains without ...
     """
     if isinstance(design, Scenario):
         return design

@@ -2,7 +2,8 @@
 
 Position loop: the Lyapunov difference of ``V = h~^T h~ / 2`` (51) along the derived (49) with the
 design's tanh sign, maximised over ``||h~|| >=`` the certified position bound and ``|e_v| <= E_v``,
-``|e_w| <= E_w`` (the certified velocity bounds); a printed, wrong bound (54) is exposed where ``Delta V > 0``.
+``|e_w| <= E_w`` (the certified velocity bounds); a printed, wrong bound (54) is exposed where
+``Delta V > 0``.
 
 Learning law: one channel of the velocity loop as the simulator runs it,
 ``e(k+1) = -k e(k) + m(k) - w(k)^T xi(k) / Omega + p(k)`` (the derived (37) with the model error

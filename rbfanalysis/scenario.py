@@ -289,13 +289,14 @@ def scenario_from_dict(data: dict) -> Scenario:
     """A :class:`Scenario` from a dict (the parsed TOML); unknown fields (with the nearest known
     name), values of the wrong type and values out of range raise.
 
-    Required: ``duration`` and a ``[trajectory]`` table with ``kind``; the other fields default
-    to those of :class:`Scenario`. ``robot`` is a preset name (``"pioneer_2dx"``, ...) or a
-    table (``preset`` plus overrides of RobotParams fields); ``[trajectory]`` overrides
-    :class:`rbfanalysis.Trajectory` fields; ``[gains]`` overrides :data:`rbfanalysis.PAPER_GAINS`; ``[disturbances]`` may hold
-    ``payload``, ``friction``, ``slip``, ``noise`` tables and ``param_error``, ``saturation``,
-    ``delay``; ``[adaptation]`` overrides :class:`rbfanalysis.Adaptation` fields. A ``t_on`` at
-    or after the end of the run of a learning controller is refused (it would never switch on).
+    Required: ``duration`` and a ``[trajectory]`` table with ``kind``; the other fields default to
+    those of :class:`Scenario`. ``robot`` is a preset name (``"pioneer_2dx"``, ...) or a table
+    (``preset`` plus overrides of RobotParams fields); ``[trajectory]`` overrides
+    :class:`rbfanalysis.Trajectory` fields; ``[gains]`` overrides :data:`rbfanalysis.PAPER_GAINS`;
+    ``[disturbances]`` may hold ``payload``, ``friction``, ``slip``, ``noise`` tables and
+    ``param_error``, ``saturation``, ``delay``; ``[adaptation]`` overrides
+    :class:`rbfanalysis.Adaptation` fields. A ``t_on`` at or after the end of the run of a learning
+    controller is refused (it would never switch on).
 
     Parameters
     ----------

@@ -1,5 +1,5 @@
-"""What a design must achieve and the set of conditions its certificate covers (:class:`DesignSpec`),
-and its TOML form.
+"""What a design must achieve and the set of conditions its certificate covers
+(:class:`DesignSpec`), and its TOML form.
 
 The covered set: the nominal robot with a payload in ``payload_range`` and each theta_i off by at
 most ``theta_rel_error``; Coulomb and viscous friction up to ``friction``; wheel slip up to

@@ -32,6 +32,7 @@ IPOPT_STATUS = {
 }
 """IPOPT's return statuses in words (the advice of an infeasible design quotes them)."""
 
+
 def plain_status(text: str) -> str:
     """``text`` with each IPOPT status name followed by its meaning."""
     return re.sub(r"\b(" + "|".join(IPOPT_STATUS) + r")\b",

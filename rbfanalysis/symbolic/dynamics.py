@@ -2,8 +2,8 @@
 (27)-(37), derived with sympy from the discrete model of :mod:`.model`.
 
 Conventions (derived, not assumed): ``Omega_tilde = Omega_nominal - Omega_true`` so that the law on
-the nominal model reads as eq. (27); ``e = v^c_ref - v`` (eq. 32); the lumped disturbance of eq. (29)
-is ``delta_29 = -D T0 delta`` in terms of the delta of eq. (2); the NN error is
+the nominal model reads as eq. (27); ``e = v^c_ref - v`` (eq. 32); the lumped disturbance of eq.
+(29) is ``delta_29 = -D T0 delta`` in terms of the delta of eq. (2); the NN error is
 ``w_tilde = w* - w`` and the compensator output is ``v_N = w^T xi`` (eq. 21).
 """
 
