@@ -17,7 +17,7 @@ import textwrap
 import numpy as np
 
 from ._layout import controller_state_layout
-from .controllers import SWITCH_TOL
+from .controllers import LEARNING_KINDS, SWITCH_TOL
 
 __all__ = ["STEP_FUNCTION", "CFLAGS", "SIGNALS", "MAIN_C", "silence_unused_parameters",
            "c_literal", "state_fields", "header_text", "interface_text", "makefile_text"]
@@ -133,7 +133,7 @@ def header_text(sc, settings: dict) -> str:
 #define RBF_NX {lay.size}          /* doubles in the flat state of rbf_controller_step */
 #define RBF_T0 {c_literal(sc.robot.T0)}         /* sample time, s */
 #define RBF_T_ON {c_literal(sc.t_on)}       /* switch-on time of the compensator, s */
-#define RBF_USES_NN {1 if sc.controller == "rbf" else 0}      /* kind {sc.controller!r} */
+#define RBF_LEARNS {1 if sc.controller in LEARNING_KINDS else 0}      /* kind {sc.controller!r} */
 
 #define RBF_OK 0
 #define RBF_ERR_NONFINITE 1       /* a command or state was not finite: nothing changed */
@@ -225,7 +225,7 @@ int rbf_step(rbf_state *s, const double y[5], const double r_ref[6], double v_re
     int i;
 
     /* the same switch-on test as the simulation's: k T0 >= t_on, to within {SWITCH_TOL:g} s */
-    on = (RBF_USES_NN && (double)s->k * RBF_T0 >= RBF_T_ON - {c_literal(SWITCH_TOL)})
+    on = (RBF_LEARNS && (double)s->k * RBF_T0 >= RBF_T_ON - {c_literal(SWITCH_TOL)})
         ? 1.0 : 0.0;
     pack(s, x);
     arg[0] = x;

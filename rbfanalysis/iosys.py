@@ -36,7 +36,7 @@ from ._checks import integer, positive
 from ._kernels import FIDELITIES, NUMPY, plant_step, saturate, world_slip
 from ._layout import controller_state_layout
 from ._loop import pack_controller, unpack_controller
-from .controllers import SWITCH_TOL, controller_step
+from .controllers import LEARNING_KINDS, SWITCH_TOL, controller_step
 from .disturbances import Disturbances
 from .export import design_scenario
 from .params import RobotParams
@@ -117,10 +117,11 @@ def controller_nlsys(design, name: str = "controller"):
     sc = design_scenario(design)
     st, p = sc.structure, sc.controller_parameters()
     lay = controller_state_layout(st)
-    nn = 1.0 if sc.controller == "rbf" else 0.0  # as Scenario.inputs: the flag only for "rbf"
+    # the switch-on flag as Scenario.switch_on: only the learning stacks have one
+    learns = sc.controller in LEARNING_KINDS
 
     def step(t, x, u):
-        on = nn if t >= sc.t_on - SWITCH_TOL else 0.0
+        on = 1.0 if learns and t >= sc.t_on - SWITCH_TOL else 0.0
         cs = unpack_controller(lay.unpack([float(c) for c in x]), st)
         y, r = [float(c) for c in u[:5]], [float(c) for c in u[5:11]]
         return controller_step(NUMPY, cs, y, r[0:2], r[2:4], r[4:6], on, p)

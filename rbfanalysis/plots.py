@@ -14,6 +14,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ._files import write_atomic
+from .controllers import LEARNING_KINDS
 from .simulate import SimulationResult
 
 __all__ = ["plot_speeds", "plot_positions", "plot_trajectory", "plot_distance_error",
@@ -22,7 +23,7 @@ __all__ = ["plot_speeds", "plot_positions", "plot_trajectory", "plot_distance_er
 
 def _switch_on(ax, res: SimulationResult):
     t_on = res.scenario.t_on
-    if res.scenario.controller == "rbf" and t_on > 0:
+    if res.scenario.controller in LEARNING_KINDS and t_on > 0:
         ax.axvline(t_on, color="0.5", ls=":", lw=1)
 
 

@@ -47,6 +47,8 @@ SETTINGS = {
                          gains=replace(rbf.PAPER_GAINS, M=4, t_a=1, t_b=3, epsilon=1e-3)),
     # the nominal inverse dynamics alone: the network is compiled in but never acts
     "inverse_dynamics": _paper(controller="inverse_dynamics"),
+    # the adaptive dynamic compensation: theta_hat adapts from the switch-on on
+    "adaptive": _paper(controller="adaptive"),
 }
 
 
@@ -83,6 +85,9 @@ def test_compiled_export_matches_the_python_controller(name, tmp_path):
     on = res.t >= sc.t_on
     if sc.controller == "rbf":
         assert np.abs(res.v_N[on]).max() > 1e-4 and res.adapted.sum() > 100
+    elif sc.controller == "adaptive":
+        assert not res.v_N.any() and res.adapted.sum() > 100
+        assert np.abs(res.theta_hat[-1] - res.theta_hat[0]).max() > 1e-2
     else:
         assert not res.v_N.any() and not res.adapted.any()
     assert np.all(res.v_N[~on] == 0.0)

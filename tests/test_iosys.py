@@ -50,6 +50,8 @@ CASES = {
         update_law="projection", gains=replace(rbf.PAPER_GAINS, weight_bound=(0.004, 0.006)),
         disturbances=replace(rbf.PAPER_DISTURBANCES, delay=1), fidelity="continuous").replace(
             t_on=5.0, duration=20.0, tanh_sign=-1, substeps=4),
+    # the adaptive dynamic compensation: theta_hat is the learning state
+    "adaptive": rbf.paper_scenario().replace(controller="adaptive", t_on=5.0, duration=30.0),
 }
 
 
@@ -57,7 +59,11 @@ CASES = {
 def test_interconnect_reproduces_simulate(name):
     sc = CASES[name]
     res = rbf.simulate(sc)
-    assert np.abs(res.v_N).max() > 1e-3  # the compensator acts in the compared window
+    # the learning acts in the compared window
+    if sc.controller == "rbf":
+        assert np.abs(res.v_N).max() > 1e-3
+    else:
+        assert np.abs(res.theta_hat[-1] - res.theta_hat[0]).max() > 1e-2
     loop, X0 = _loop(sc)
     # one sample more than the simulation, so the states at the end are those after its last
     # step (the input of that extra sample reaches no compared value)
@@ -71,10 +77,14 @@ def test_interconnect_reproduces_simulate(name):
         np.testing.assert_allclose(y[s], res.v_ref[:, i], rtol=0, atol=1e-9, err_msg=s)
     for i, s in enumerate(("v_N", "w_N")):
         np.testing.assert_allclose(y[s], res.v_N[:, i], rtol=0, atol=1e-9, err_msg=s)
-    # the network at the end: the controller's weight states
-    names = [f"controller_w{i}_{ch}" for i in range(1, sc.gains.M + 1) for ch in "vw"]
-    idx = [resp.state_labels.index(n) for n in names]
-    np.testing.assert_allclose(resp.states[idx, -1].reshape(-1, 2), res.weights, atol=1e-9)
+    # the learning state at the end: the network's weights, or the estimate theta_hat
+    if sc.controller == "rbf":
+        names = [f"controller_w{i}_{ch}" for i in range(1, sc.gains.M + 1) for ch in "vw"]
+        idx = [resp.state_labels.index(n) for n in names]
+        np.testing.assert_allclose(resp.states[idx, -1].reshape(-1, 2), res.weights, atol=1e-9)
+    else:
+        idx = [resp.state_labels.index(f"controller_theta_hat{i}") for i in range(1, 7)]
+        np.testing.assert_allclose(resp.states[idx, -1], res.theta_hat[-1], atol=1e-9)
 
 
 def test_signal_names_and_sample_time():

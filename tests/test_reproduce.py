@@ -64,3 +64,13 @@ def test_figures_are_written(default_run, tmp_path):
         with open(p, "rb") as fh:
             assert fh.read(8).startswith(b"\x89PNG")
     assert not list(tmp_path.glob("*.tmp"))
+
+
+@pytest.mark.parametrize("controller, marked", [("rbf", True), ("adaptive", True),
+                                                ("inverse_dynamics", False)])
+def test_speed_figure_marks_the_switch_on_of_each_learning_stack(controller, marked):
+    sc = rbf.paper_scenario().replace(controller=controller, t_on=1.0, duration=2.0)
+    ax = rbf.plot_speeds(rbf.simulate(sc)).axes[0]
+    # the switch-on marker: a vertical line at t_on (x data [t_on, t_on])
+    vertical = [ln for ln in ax.lines if list(ln.get_xdata()) == [1.0, 1.0]]
+    assert bool(vertical) == marked
