@@ -40,6 +40,7 @@ import numpy as np
 
 from ._csource import CFLAGS, MAIN_C, SIGNALS, STEP_FUNCTION, header_text, interface_text, \
     makefile_text, silence_unused_parameters
+from ._files import write_atomic
 from ._kernels import casadi_ops
 from ._layout import carry_layout, controller_state_layout
 from ._loop import pack_controller, unpack_controller
@@ -262,17 +263,6 @@ class CExport:
         return f"CExport(directory={self.directory!r}, files={len(self.files)})"
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def export_c(design, path, predictor: str | None = None) -> CExport:
     """Write the design's controller as C99 into the folder ``path`` (see the module docstring).
 
@@ -330,5 +320,5 @@ def export_c(design, path, predictor: str | None = None) -> CExport:
     texts["main.c"] = MAIN_C
     texts["Makefile"] = makefile_text()
     for name, text in texts.items():
-        _write_atomic(folder / name, text)
+        write_atomic(folder / name, lambda f, text=text: f.write(text))
     return CExport(directory=str(folder), files=tuple(texts), settings=settings)

@@ -8,7 +8,9 @@ seed). Tolerance 1e-12 on the commands (m/s, rad/s of order 0.1-1): only roundin
 """
 
 import json
+import os
 import shutil
+import stat
 import subprocess
 from dataclasses import replace
 
@@ -247,3 +249,16 @@ def test_cli_export_of_a_spec(tmp_path, capsys):
     payload = json.loads(out)
     assert payload["files"] and payload["settings"]["update_law"] == "projection"
     assert payload["settings"]["tanh_sign"] == -1
+
+
+def test_exported_files_have_the_umask_permissions(tmp_path):
+    # written atomically through a temporary name, but with the mode of a plain open() (a
+    # mkstemp file would be 0600: unreadable to the robot's other users)
+    old = os.umask(0o022)
+    try:
+        exported = rbf.export_c(SETTINGS["paper"], tmp_path / "c")
+    finally:
+        os.umask(old)
+    for name in exported.files:
+        assert stat.S_IMODE((tmp_path / "c" / name).stat().st_mode) == 0o644, name
+    assert sorted(p.name for p in (tmp_path / "c").iterdir()) == sorted(exported.files)
