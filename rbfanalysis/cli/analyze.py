@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
 
+from .._cascade import STABILITY_TOL
 from ._common import (EXIT_OK, BadInput, add_common, emit_json, integer, json_text, number,
                       out_dir, parse_gains, parse_numbers, progress_bar, solver_output,
                       write_text_atomic)
@@ -14,8 +16,9 @@ FIGURES = ("poles.png", "stability_map.png", "singular_values.png", "time_respon
 """The figures ``--out`` receives."""
 
 
-MARGINAL_TOL = 1e-9
-"""A spectral radius within this of 1 is marginal (a pole on the unit circle), not unstable."""
+MARGINAL_TOL = STABILITY_TOL
+"""A spectral radius within this of 1 is marginal (a pole on the unit circle), not unstable: the
+analyses' own stability tolerance."""
 
 
 def verdict(radius: float) -> str:
@@ -31,11 +34,10 @@ def run(args) -> int:
                     uncertainty_sweep)
 
     gains = parse_gains(args.gains)
-    if args.a is not None and args.a == 0:
-        raise BadInput("--a must be non-zero (the point of interest cannot sit on the wheel "
-                       "axle: the kinematic matrix of eq. (4) is then singular); got 0")
-    robot = PIONEER_2DX if args.a is None else PIONEER_2DX.__class__(
-        theta=PIONEER_2DX.theta, a=args.a, T0=PIONEER_2DX.T0, name=PIONEER_2DX.name)
+    try:  # the robot's own check of a (non-zero); its other fields kept
+        robot = PIONEER_2DX if args.a is None else replace(PIONEER_2DX, a=args.a)
+    except ValueError as exc:
+        raise BadInput(f"--a: {exc}") from None
     err = (0.0,) * 6 if args.param_error is None else parse_numbers(
         args.param_error, "--param-error", 6)
     try:
