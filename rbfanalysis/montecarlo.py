@@ -38,7 +38,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
 
 from ._checks import integer
 from .disturbances import Disturbances, Noise, Payload, Slip
@@ -223,6 +222,7 @@ def violation_upper_bound(violations: int, runs: int, confidence: float = CONFID
         return 1.0
     if k == 0:
         return float(1.0 - (1.0 - confidence) ** (1.0 / runs))
+    from scipy import stats  # here: importing it costs half of the package's import time
     return float(stats.beta.ppf(confidence, k + 1, runs - k))
 
 
