@@ -52,6 +52,27 @@ def law_sign(update_law: str) -> float:
     return -1.0 if update_law == "printed" else 1.0
 
 
+def learning_parameters(gains: Gains, update_law: str, centre_rate=None,
+                        centre_bound=(math.inf, math.inf)) -> dict:
+    """The learning law's numbers, checked (ValueError naming the setting): ``update_sign``
+    (:func:`law_sign`), ``eta_c`` (default ``0.1 * gains.eta``), and the projection's
+    ``weight_bound`` (finite, from the gains) and ``centre_bound`` (two numbers > 0), both
+    infinite for the laws without projection."""
+    sign = law_sign(update_law)
+    eta_c = 0.1 * gains.eta if centre_rate is None else nonnegative("centre_rate", centre_rate)
+    projected = update_law == "projection"
+    if projected and not all(math.isfinite(w) for w in gains.weight_bound):
+        raise ValueError("update_law 'projection' needs a finite gains.weight_bound; got "
+                         f"{gains.weight_bound!r}")
+    box = tuple(float(c) for c in centre_bound)
+    if len(box) != 2 or not all(c > 0 for c in box):
+        raise ValueError(f"centre_bound must be two numbers > 0; got {centre_bound!r}")
+    free = (math.inf, math.inf)
+    return {"update_sign": sign, "eta_c": eta_c,
+            "weight_bound": gains.weight_bound if projected else free,
+            "centre_bound": box if projected else free}
+
+
 
 # --- backend-generic kernels (see rbfanalysis._kernels) ---------------------------------------
 
@@ -246,15 +267,10 @@ class RBFCompensator:
     def __init__(self, gains: Gains, update_law: str = "gradient",
                  centre_rate: float | None = None, centre_bound=(math.inf, math.inf), seed=0,
                  weight_scale: float = 1e-3, centre_spread=(0.2, 0.5)):
-        self.gains = gains
-        self.sign = law_sign(update_law)
-        self.update_law = update_law
-        self.eta_c = 0.1 * gains.eta if centre_rate is None else nonnegative("centre_rate",
-                                                                              centre_rate)
-        self.weight_bound = (gains.weight_bound if update_law == "projection"
-                             else (math.inf, math.inf))
-        self.centre_bound = (tuple(float(c) for c in centre_bound) if update_law == "projection"
-                             else (math.inf, math.inf))
+        law = learning_parameters(gains, update_law, centre_rate, centre_bound)
+        self.gains, self.update_law, self.sign = gains, update_law, law["update_sign"]
+        self.eta_c = law["eta_c"]
+        self.weight_bound, self.centre_bound = law["weight_bound"], law["centre_bound"]
         W, C = init_rbf(gains, seed, weight_scale, centre_spread)
         self._W = project_weights(np, W.tolist(), self.weight_bound)
         self._C = C.tolist()

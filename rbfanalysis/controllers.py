@@ -62,7 +62,7 @@ from ._kernels import NUMPY, inverse_dynamics, kinematic_law, omega_of_theta, pr
     velocity_target
 from ._checks import nonnegative
 from .adaptive import Adaptation, adaptation_parameters, adaptive_regressor, adaptive_update
-from .compensator import init_rbf, law_sign, project_weights, rbf_activation, \
+from .compensator import init_rbf, learning_parameters, project_weights, rbf_activation, \
     rbf_output, rbf_update
 from .params import Gains, RobotParams
 
@@ -199,31 +199,23 @@ def controller_params(robot: RobotParams, gains: Gains, kind: str = "rbf", tanh_
     """
     if kind not in CONTROLLER_KINDS:
         raise ValueError(f"controller must be one of {CONTROLLER_KINDS}; got {kind!r}")
-    sign = law_sign(update_law)
-    eta_c = 0.1 * gains.eta if centre_rate is None else nonnegative("centre_rate", centre_rate)
     sgn = tuple(float(s) for s in sign_dv)
     if len(sgn) != 2 or any(s not in (1.0, -1.0) for s in sgn):
         raise ValueError(f"sign_dv must be two entries of +1 or -1; got {sign_dv!r}")
-    projected = update_law == "projection"
-    if projected and not all(math.isfinite(w) for w in gains.weight_bound):
-        raise ValueError("update_law 'projection' needs a finite gains.weight_bound; got "
-                         f"{gains.weight_bound!r}")
-    box = tuple(float(c) for c in centre_bound)
-    if len(box) != 2 or not all(c > 0 for c in box):
-        raise ValueError(f"centre_bound must be two numbers > 0; got {centre_bound!r}")
+    law = learning_parameters(gains, update_law, centre_rate, centre_bound)
     adaptive = adaptation_parameters(Adaptation() if adaptation is None else adaptation, robot,
                                      kind == "adaptive")
     return {
         "a": robot.a, "T0": robot.T0, "Omega": tuple(float(o) for o in robot.Omega),
         "k_x": gains.k_x, "k_y": gains.k_y, "l_x": gains.l_x, "l_y": gains.l_y,
-        "k_v": gains.k_v, "k_w": gains.k_w, "eta": gains.eta, "eta_c": eta_c,
+        "k_v": gains.k_v, "k_w": gains.k_w, "eta": gains.eta, "eta_c": law["eta_c"],
         "Gamma": gains.Gamma, "epsilon": gains.epsilon,
-        "tanh_sign": float(_check_sign("tanh_sign", tanh_sign)), "update_sign": sign,
+        "tanh_sign": float(_check_sign("tanh_sign", tanh_sign)),
+        "update_sign": law["update_sign"],
         "sign_dv": sgn,
         "use_dyn": 0.0 if kind == "kinematic" else 1.0,
         "use_nn": 1.0 if kind == "rbf" else 0.0,
-        "weight_bound": gains.weight_bound if projected else (math.inf, math.inf),
-        "centre_bound": box if projected else (math.inf, math.inf),
+        "weight_bound": law["weight_bound"], "centre_bound": law["centre_bound"],
         **adaptive,
     }
 

@@ -172,3 +172,20 @@ def test_controller_validation():
         rbf.ControllerStack(rbf.PIONEER_2DX, G, t_on=float("nan"))
     with pytest.raises(ValueError, match="weight_scale"):
         rbf.init_rbf(G, weight_scale=-1.0)
+
+
+
+@pytest.mark.parametrize("make", [
+    lambda gains, **kw: rbf.ControllerStack(rbf.PIONEER_2DX, gains, **kw),
+    lambda gains, **kw: rbf.RBFCompensator(gains, **kw)],
+    ids=["ControllerStack", "RBFCompensator"])
+def test_both_compensators_check_the_learning_settings_alike(make):
+    with pytest.raises(ValueError, match="weight_bound"):
+        make(G, update_law="projection")
+    with pytest.raises(ValueError, match="centre_bound"):
+        make(replace(G, weight_bound=(0.01, 0.01)), update_law="projection",
+             centre_bound=(-1.0, 0.0))
+    with pytest.raises(ValueError, match="centre_rate"):
+        make(G, centre_rate=-0.1)
+    with pytest.raises(ValueError, match="update_law"):
+        make(G, update_law="paper")
