@@ -2,9 +2,10 @@
 
 :func:`step_function` traces :func:`rbfanalysis._loop.loop_step` once into a ``casadi.Function``
 named ``closed_loop_step``; :func:`run_function` folds it over the samples of a run
-(``closed_loop_run``); :func:`batch_function` maps that over a batch of scenarios, in CasADi's
-virtual machine or, with ``library``, as C that CasADi's code generator wrote and gcc compiled
-(:func:`run_library`, kept in a cache directory under the hash of the source and the flags).
+(``closed_loop_run``); :func:`batch_function` maps that over a batch of scenarios in CasADi's
+virtual machine. :func:`compile_source` builds the C of the batch kernel
+(:mod:`rbfanalysis._soa`) once, kept in a cache directory under the hash of the source and the
+flags.
 """
 
 from __future__ import annotations
@@ -23,9 +24,8 @@ from ._kernels import casadi_ops
 from ._layout import INPUTS, LEAN_OUTPUTS, OUTPUTS, PARAMS, Structure, carry_layout
 from ._loop import loop_step
 
-__all__ = ["OUTPUT_MODES", "CHUNK", "CC_FLAGS", "CompileWarning", "output_size",
-           "step_function", "run_function", "compile_source", "run_library", "batch_function",
-           "evaluate", "cache_root"]
+__all__ = ["OUTPUT_MODES", "CHUNK", "CompileWarning", "output_size", "step_function",
+           "run_function", "compile_source", "batch_function", "evaluate", "cache_root"]
 
 OUTPUT_MODES = ("full", "lean", "metrics")
 """What a run returns per sample: every signal, three series, or nothing (metrics only)."""
@@ -34,9 +34,6 @@ CHUNK = 64
 """Scenarios per call of a mapped run function. CasADi builds (and hashes) the sparsity of a
 map's inputs, which grows with the batch (seconds for a map over 1,000 runs of 2,500 samples),
 so a batch runs as maps over chunks of at most this many scenarios."""
-
-CC_FLAGS = ("-O3", "-ffp-contract=off", "-shared", "-fPIC")
-"""gcc flags of the generated batch code: no FMA contraction, so the arithmetic is the VM's."""
 
 
 class CompileWarning(RuntimeWarning):
@@ -92,7 +89,7 @@ def cache_root(cache_dir=None) -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "rbfanalysis"
 
 
-def compile_source(src: str, name: str, cache_dir=None, flags=CC_FLAGS, libs=()) -> Path:
+def compile_source(src: str, name: str, cache_dir=None, *, flags, libs=()) -> Path:
     """A shared library built by gcc from the C source ``src``, kept under the cache directory
     as ``{name}_{hash}.so`` (hash of the source, the flags and the libraries ``libs``, linked
     after ``-lm``) and reused when present.
@@ -120,25 +117,10 @@ def compile_source(src: str, name: str, cache_dir=None, flags=CC_FLAGS, libs=())
 
 
 
-def run_library(st: Structure, n_steps: int, outputs: str, cache_dir=None) -> str:
-    """The shared library of ``closed_loop_run``: C from CasADi's code generator, compiled once
-    (:func:`compile_source`)."""
-    import casadi as ca
-    cg = ca.CodeGenerator("closed_loop_run.c", {"with_header": False})
-    cg.add(run_function(st, n_steps, outputs))
-    return str(compile_source(cg.dump(), "closed_loop_run", cache_dir))
-
-
 @functools.lru_cache(maxsize=32)
-def batch_function(st: Structure, n_steps: int, n_batch: int, n_threads: int, outputs: str,
-                   library: str | None = None):
-    """The ``map`` over a batch of ``closed_loop_run``: the VM's, or the compiled one loaded
-    from ``library`` with ``casadi.external``."""
-    import casadi as ca
-    if library is None:
-        run = run_function(st, n_steps, outputs)
-    else:
-        run = ca.external("closed_loop_run", library)
+def batch_function(st: Structure, n_steps: int, n_batch: int, n_threads: int, outputs: str):
+    """The ``map`` over a batch of ``closed_loop_run`` in CasADi's virtual machine."""
+    run = run_function(st, n_steps, outputs)
     if n_threads > 1:
         return run.map(n_batch, "thread", n_threads)
     return run.map(n_batch)

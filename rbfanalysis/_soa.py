@@ -38,7 +38,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from ._compiled import compile_source, step_function
+from ._compiled import OUTPUT_MODES, compile_source, output_size, step_function
 from ._layout import INPUTS, PARAMS, Structure, carry_layout
 
 __all__ = ["ISAS", "SOA_FLAGS", "CHUNK_LANES", "SoAKernel", "machine_isa", "soa_source",
@@ -59,9 +59,10 @@ SOA_FLAGS = ("-O2", "-std=gnu99", "-ffp-contract=off", "-shared", "-fPIC")
 """gcc flags of the kernel: no FMA contraction and no fast-math (the VM's arithmetic)."""
 
 
+@functools.cache
 def machine_isa() -> str:
-    """The widest of :data:`ISAS` this processor has (from ``/proc/cpuinfo``; ``"sse2"``, the
-    x86-64 baseline, when it cannot be read)."""
+    """The widest of :data:`ISAS` this processor has (from ``/proc/cpuinfo``, read once per
+    process; ``"sse2"``, the x86-64 baseline, when it cannot be read)."""
     flags: set[str] = set()
     try:
         with open("/proc/cpuinfo", encoding="ascii", errors="replace") as fh:
@@ -291,8 +292,7 @@ class SoAKernel:
     def __init__(self, st: Structure, outputs: str, isa: str, vector_math: bool, path: str):
         self.structure, self.outputs, self.isa = st, outputs, isa
         self.lanes, self.vector_math, self.path = ISAS[isa][1], vector_math, path
-        f = step_function(st, outputs)
-        self.n_outputs = f.nnz_out(1) if f.n_out() > 1 else 0
+        self.n_outputs = output_size(outputs)
         self.n_carry = carry_layout(st).size
         lib = ctypes.CDLL(path)
         fn = lib.rbf_soa_run
@@ -303,8 +303,9 @@ class SoAKernel:
         self._fn, self._lib = fn, lib
 
     def run(self, carry: np.ndarray, streams, p: np.ndarray, n_steps: int,
-            y: np.ndarray | None = None, n_threads: int = 1) -> None:
-        """Advance every lane by ``n_steps`` samples, in place.
+            y: np.ndarray | None = None) -> None:
+        """Advance every lane by ``n_steps`` samples, in place (``ctypes`` releases the GIL
+        during the call: :func:`run_batch` runs chunks on threads).
 
         Parameters
         ----------
@@ -317,8 +318,6 @@ class SoAKernel:
         n_steps : int
         y : ndarray (ny, B, n_steps), C-contiguous float64, optional
             Where the outputs go (required unless ``outputs == "metrics"``).
-        n_threads : int
-            Threads over the lane blocks (``ctypes`` releases the GIL during each call).
         """
         nc, B = carry.shape
         n = int(n_steps)
@@ -350,19 +349,8 @@ class SoAKernel:
                 stride.ctypes.data_as(lp), scale.ctypes.data_as(dp), bound.ctypes.data_as(dp),
                 p.ctypes.data_as(dp)]
         y_ptr = y.ctypes.data_as(dp) if self.n_outputs else ctypes.cast(None, dp)
-        blocks = B // self.lanes
-        n_threads = max(1, min(int(n_threads), blocks))
-        cuts = [self.lanes * (blocks * i // n_threads) for i in range(n_threads + 1)]
-
-        def call(lo, hi):
-            if self._fn(lo, hi, B, n, *ptrs, y_ptr, n):
-                raise RuntimeError("the batch kernel refused its lane range")
-        if n_threads == 1:
-            call(0, B)
-            return
-        with ThreadPoolExecutor(n_threads) as pool_:
-            for fut in [pool_.submit(call, lo, hi) for lo, hi in zip(cuts, cuts[1:])]:
-                fut.result()
+        if self._fn(0, B, B, n, *ptrs, y_ptr, n):
+            raise RuntimeError("the batch kernel refused its lane range")
 
 
 _LOCK = threading.Lock()
@@ -400,8 +388,8 @@ def soa_kernel(st: Structure, outputs: str = "metrics", vector_math: bool = True
     OSError
         When the cache is not writable.
     """
-    if outputs not in ("full", "lean", "metrics"):
-        raise ValueError(f"outputs must be 'full', 'lean' or 'metrics'; got {outputs!r}")
+    if outputs not in OUTPUT_MODES:
+        raise ValueError(f"outputs must be one of {OUTPUT_MODES}; got {outputs!r}")
     isa = machine_isa() if isa is None else isa
     if isa not in ISAS:
         raise ValueError(f"isa must be one of {tuple(ISAS)}; got {isa!r}")
