@@ -21,7 +21,7 @@ from ._checks import integer
 from ._compiled import CHUNK, CompileWarning, output_size
 from ._distributed import map_chunks
 from ._layout import INPUTS
-from .batching import batch_inputs
+from .batching import batch_initial_carries, batch_inputs, batch_parameters
 from .scenario import Scenario
 
 __all__ = ["check_batch", "batch_kernel", "vm_inputs", "run_vm", "run", "run_chunk",
@@ -71,8 +71,8 @@ def run_vm(st, N, outputs, n_threads, scenarios, acc_start=0):
     chunk; the inputs of the next chunk are drawn while CasADi runs the current one (it releases
     the GIL)."""
     B = len(scenarios)
-    P = np.column_stack([s.parameters(acc_start) for s in scenarios])
-    C0 = np.column_stack([s.initial_carry() for s in scenarios])
+    P = batch_parameters(scenarios, acc_start)
+    C0 = batch_initial_carries(scenarios)
     ny = output_size(outputs)
     C, Y = np.empty((B, C0.shape[0])).T, np.empty((B * N, ny)).T
     with ThreadPoolExecutor(1) as pool:
