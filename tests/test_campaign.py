@@ -240,12 +240,14 @@ def test_command_line_campaign_resumes(tmp_path, capsys):
     assert "another campaign" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("extra", [["--runs", "0"], ["--chunk", "0"], ["--workers", "0"],
+@pytest.mark.parametrize("extra", [["--runs", "0"], ["--chunk", "0"], ["--seed=-1"],
+                                   ["--workers", "0"],
                                    ["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"]])
 def test_command_line_bad_input(extra, capsys):
     from rbfanalysis.cli import main
     assert main(["campaign", "--json", *extra]) == 2
-    assert capsys.readouterr().out == ""
+    captured = capsys.readouterr()
+    assert captured.out == "" and extra[0].split("=")[0] in captured.err
 
 
 def _gradient_scenarios(design, indices, seed):

@@ -165,7 +165,7 @@ def add_common(p: argparse.ArgumentParser) -> None:
 def add_cluster_options(p: argparse.ArgumentParser) -> None:
     """``--workers N`` (a local Dask cluster) or ``--scheduler ADDRESS`` (a running one)."""
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, metavar="N",
+    where.add_argument("--workers", type=integer(1), metavar="N",
                        help="start a local Dask cluster of N worker processes")
     where.add_argument("--scheduler", metavar="ADDRESS",
                        help="use a running Dask scheduler (tcp://host:8786)")
@@ -175,8 +175,6 @@ def cluster_client(args):
     """The Dask client of ``--scheduler`` / ``--workers`` as a context (a local cluster is
     closed on exit), or a context of None: everything in this process."""
     from .._distributed import local_client, require_distributed
-    if args.scheduler is not None and args.workers is not None:
-        raise BadInput("--scheduler and --workers exclude each other")
     if args.scheduler is None and args.workers is None:
         return contextlib.nullcontext(None)
     try:
@@ -184,8 +182,6 @@ def cluster_client(args):
     except ImportError as exc:
         raise BadInput(str(exc)) from None
     if args.workers is not None:
-        if args.workers < 1:
-            raise BadInput(f"--workers must be >= 1; got {args.workers}")
         return local_client(args.workers)
     return contextlib.nullcontext(args.scheduler)
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import sys
 
 from ._common import (
-    EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_cluster_options, add_common, cluster_client,
-    emit_json, json_text, out_dir, write_text_atomic,
+    EXIT_CHECK_FAILED, EXIT_OK, add_cluster_options, add_common, cluster_client,
+    emit_json, integer, json_text, out_dir, write_text_atomic,
 )
 
 __all__ = ["add_parser", "run"]
@@ -18,14 +18,6 @@ def run(args) -> int:
     from ..spec import DEFAULT_SPEC, load_spec
     from ..synthesis import synthesize
 
-    if args.runs < 1:
-        raise BadInput(f"--runs must be >= 1; got {args.runs}")
-    if args.chunk < 1:
-        raise BadInput(f"--chunk must be >= 1; got {args.chunk}")
-    if args.seed < 0:
-        raise BadInput(f"--seed must be >= 0; got {args.seed}")
-    if args.workers is not None and args.workers < 1:
-        raise BadInput(f"--workers must be >= 1; got {args.workers}")
     spec = load_spec(args.spec) if args.spec is not None else DEFAULT_SPEC
     out = out_dir(args)
     client_context = cluster_client(args)
@@ -57,8 +49,9 @@ def add_parser(sub) -> None:
     p.add_argument("spec", nargs="?", metavar="SPEC.toml",
                    help="design spec (default: the built-in one)")
     add_common(p)
-    p.add_argument("--runs", type=int, default=10_000, metavar="N", help="number of runs")
-    p.add_argument("--chunk", type=int, default=1000, metavar="C", help="runs per chunk")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="run i is seeded [S, i]")
+    p.add_argument("--runs", type=integer(1), default=10_000, metavar="N", help="number of runs")
+    p.add_argument("--chunk", type=integer(1), default=1000, metavar="C", help="runs per chunk")
+    p.add_argument("--seed", type=integer(0), default=0, metavar="S",
+                   help="run i is seeded [S, i]")
     add_cluster_options(p)
     p.set_defaults(func=run)
