@@ -301,7 +301,6 @@ def _robust_solve(spec, settings, robust, max_rounds, extra=(), eta_min=None):
 def _printed_certificate(spec, gains, settings, robust) -> Certificate:
     """The certificate of the printed conditions: each printed form re-evaluated in numpy, the
     robust conditions as for the corrected ones, the printed balls (48) and bound (54)."""
-    forms, _ = _compiled(spec, settings)
     base = certify(spec, gains, settings, robust)
     z = {n: getattr(gains, n) for n in GAIN_NAMES}
     z.update(k_max=max(gains.k_x, gains.k_y), c_n=1.0, R=0.0)
@@ -312,8 +311,8 @@ def _printed_certificate(spec, gains, settings, robust) -> Certificate:
     for f in printed:
         conds.append(Condition.check(f.name, float(to_numpy(f.expr, _ARGS)(*vals)), f.sense,
                                      f.limit, "rule"))
-    bound = float(to_numpy(printed[-1].expr, _ARGS)(*vals))
-    return replace(base, conditions=tuple(conds), position_bound=bound)
+    # the last printed form is the bound (54) itself
+    return replace(base, conditions=tuple(conds), position_bound=conds[-1].value)
 
 
 def synthesize(spec: DesignSpec = DEFAULT_SPEC, robust: bool = True,
