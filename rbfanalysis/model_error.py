@@ -20,6 +20,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from ._kernels import omega_of_theta
 from .disturbances import Payload, payload_theta
 from .spec import DesignSpec
 from .symbolic import dynamics as dyn
@@ -56,9 +57,9 @@ def _compensation_fn():
 
 
 def _omega(theta, T0):
+    """:func:`rbfanalysis._kernels.omega_of_theta` on an array of thetas (last axis 6)."""
     t = np.asarray(theta, dtype=float)
-    return np.stack([t[..., 0] / T0, t[..., 1] / T0, t[..., 2], t[..., 0] / T0 - t[..., 3],
-                     t[..., 4], t[..., 1] / T0 - t[..., 5]], axis=-1)
+    return np.stack(omega_of_theta(np.moveaxis(t, -1, 0), T0), axis=-1)
 
 
 def _ranges(lo, hi):
@@ -168,8 +169,7 @@ def _casadi_max(spec: DesignSpec, seed: int) -> np.ndarray:
             err = opti.variable(6)                    # relative theta errors
             fric = opti.variable(4)                   # friction coefficients
             th = (ca.DM(th0) + ca.DM(per_kg) * m) * (1 + err)
-            Om_t = ca.vertcat(th[0] / T0, th[1] / T0, th[2], th[0] / T0 - th[3], th[4],
-                              th[1] / T0 - th[5])
+            Om_t = ca.vertcat(*omega_of_theta([th[i] for i in range(6)], T0))
             Om_n = spec.robot.Omega
             vals = [x[0], x[1], x[0] + acc[0], x[1] + acc[1], *[Om_t[i] for i in range(6)],
                     *[Om_n[i] - Om_t[i] for i in range(6)],
