@@ -11,11 +11,36 @@ import numpy as np
 from ._layout import OUTPUTS
 from ._loop import STATE_BOUND
 
-__all__ = ["DivergenceError", "check_run", "check_lean_run"]
+__all__ = ["DivergenceError", "diverged", "check_run", "check_lean_run"]
 
 
 class DivergenceError(RuntimeError):
-    """A simulation left the sane range; the message names the step and the reason."""
+    """A simulation left the sane range; the message names the step and the reason.
+
+    Parameters
+    ----------
+    message : str
+        The whole message.
+    step : int, optional
+        The first sample out of range, for one run (:func:`diverged`); None for an error about
+        many runs.
+    time : float, optional
+        Its time, s.
+    reason : str, optional
+        What left the range (the message after the step).
+    """
+
+    def __init__(self, message: str, step: int | None = None, time: float | None = None,
+                 reason: str | None = None):
+        super().__init__(message)
+        self.step, self.time, self.reason = step, time, reason
+
+
+def diverged(step: int, T0: float, reason: str) -> DivergenceError:
+    """The :class:`DivergenceError` of a run that left the sane range at sample ``step``."""
+    t = step * T0
+    return DivergenceError(f"simulation diverged at step {step} (t = {t:.1f} s): {reason}",
+                           step, t, reason)
 
 
 def check_run(scenario, Y):
@@ -41,9 +66,8 @@ def check_run(scenario, Y):
             first = (int(idx[0]), reason)
     if first is not None:
         k, reason = first
-        raise DivergenceError(
-            f"simulation diverged at step {k} (t = {k * scenario.robot.T0:.1f} s): {reason} "
-            f"(controller={scenario.controller!r}, update_law={scenario.update_law!r})")
+        raise diverged(k, scenario.robot.T0, f"{reason} (controller={scenario.controller!r}, "
+                                             f"update_law={scenario.update_law!r})")
 
 
 def check_lean_run(scenario, Y):
@@ -52,8 +76,7 @@ def check_lean_run(scenario, Y):
         | (Y[:, 1] > STATE_BOUND["weights"])
     idx = np.flatnonzero(bad)
     if idx.size:
-        k = int(idx[0])
-        raise DivergenceError(f"simulation diverged at step {k} (t = {k * scenario.robot.T0:.1f} "
-                              f"s): a non-finite value, the distance error beyond "
-                              f"{STATE_BOUND['position']:g} m or the weight norm beyond "
-                              f"{STATE_BOUND['weights']:g} (seed={scenario.seed})")
+        raise diverged(int(idx[0]), scenario.robot.T0,
+                       f"a non-finite value, the distance error beyond "
+                       f"{STATE_BOUND['position']:g} m or the weight norm beyond "
+                       f"{STATE_BOUND['weights']:g} (seed={scenario.seed})")

@@ -106,10 +106,14 @@ def test_divergence_is_reported_with_the_step():
     sc = rbf.Scenario(controller="kinematic", fidelity="kinematic", duration=60.0,
                       disturbances=rbf.Disturbances(delay=1, saturation=False),
                       initial_state=(0.0, 0.7, 0.0, 0.0, 0.0))
-    with pytest.raises(rbf.DivergenceError, match=r"diverged at step \d+"):
+    with pytest.raises(rbf.DivergenceError, match=r"diverged at step \d+") as full:
         rbf.simulate(sc)
-    with pytest.raises(rbf.DivergenceError, match="step"):
+    with pytest.raises(rbf.DivergenceError, match="step") as lean:
         rbf.simulate_batch([sc], lean=True)
+    # the error carries what its message says: the step, its time and the reason
+    for exc in (full.value, lean.value):
+        assert f"at step {exc.step} (t = {exc.time:.1f} s): {exc.reason}" in str(exc)
+        assert exc.time == exc.step * sc.robot.T0 and "beyond" in exc.reason
     # the other sign tolerates the delay (roots of z^2 - z + 1 - k inside the unit circle)
     res = rbf.simulate(sc.replace(tanh_sign=-1))
     assert res.distance[-1] < 1e-3

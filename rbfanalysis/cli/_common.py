@@ -9,7 +9,6 @@ import io
 import json
 import math
 import os
-import re
 import sys
 import tempfile
 from pathlib import Path
@@ -331,17 +330,13 @@ def gain_warnings(gains, robot, n_steps: int | None, controller: str) -> list[di
     return [c.to_dict() for c in warn_gains(gains, robot, n_steps, stacklevel=3)]
 
 
-_DIVERGED = re.compile(r"diverged at step (\d+) \(t = ([-+0-9.eE]+) s\): (.*)")
-
-
 def divergence_dict(exc) -> dict:
-    """The step, time and reason of a :class:`rbfanalysis.DivergenceError`, JSON-ready."""
+    """The step, time and reason of a :class:`rbfanalysis.DivergenceError`, JSON-ready (the
+    reason is the whole message for an error about many runs)."""
     message = str(exc)
-    m = _DIVERGED.search(message)
-    if m is None:
+    if exc.step is None:
         return {"step": None, "time": None, "reason": message, "message": message}
-    return {"step": int(m.group(1)), "time": float(m.group(2)), "reason": m.group(3),
-            "message": message}
+    return {"step": exc.step, "time": exc.time, "reason": exc.reason, "message": message}
 
 
 # --- progress ---------------------------------------------------------------------------------

@@ -15,6 +15,7 @@ import sys
 import warnings
 from pathlib import Path
 
+from .._divergence import diverged
 from .._layout import carry_layout
 from ..simulate import TIME_CHUNK
 from ._common import (BASE_BYTES, EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_common,
@@ -152,11 +153,10 @@ def run(args) -> int:
             if args.metrics_only:
                 m = _run_metrics(scenario)
                 if m.diverged[0]:
-                    k = int(m.first_bad[0])
-                    raise DivergenceError(
-                        f"simulation diverged at step {k} (t = {k * m.T0:.1f} s): a state, "
-                        "command or weight norm beyond rbfanalysis.STATE_BOUND or a non-finite "
-                        f"value (controller={scenario.controller!r})")
+                    raise diverged(int(m.first_bad[0]), m.T0,
+                                   "a state, command or weight norm beyond "
+                                   "rbfanalysis.STATE_BOUND or a non-finite value "
+                                   f"(controller={scenario.controller!r})")
             else:
                 res = simulate(scenario, backend=args.backend or "casadi")
     except DivergenceError as exc:
