@@ -112,15 +112,11 @@ def _state_text(state: dict) -> str:
 
 
 def load_spec_file(path):
-    """The design spec of ``path``, or :class:`BadInput` naming the file and the field."""
+    """The design spec of ``path``; an error naming the file and the field."""
     from .. import load_spec
     if not str(path).strip():
         raise BadInput("SPEC.toml must name a file; got an empty string")
-    try:
-        return load_spec(path)
-    except ValueError as exc:
-        text = str(exc)
-        raise BadInput(text if str(path) in text else f"spec file {path}: {text}") from None
+    return load_spec(path)  # its ValueError names the file and the field (exit 2 in main)
 
 
 def _infeasible_text(payload: dict) -> str:

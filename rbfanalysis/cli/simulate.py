@@ -47,15 +47,11 @@ MAX_TRACE_SECONDS = 120.0
 
 
 def load(path):
-    """The scenario of ``path``, or :class:`BadInput` naming the file and the field."""
+    """The scenario of ``path``; an error naming the file and the field."""
     from .. import load_scenario
     if not str(path).strip():
         raise BadInput("SCENARIO.toml must name a file; got an empty string")
-    try:
-        return load_scenario(path)
-    except ValueError as exc:
-        text = str(exc)
-        raise BadInput(text if str(path) in text else f"scenario file {path}: {text}") from None
+    return load_scenario(path)  # its ValueError names the file and the field (exit 2 in main)
 
 
 def refuse_costly(gains, field: str, limit_gb: float) -> float:
