@@ -65,16 +65,13 @@ def local_client(n_workers: int, threads_per_worker: int = 1):
         yield client
 
 
-def progress_bar(total: int, enabled: bool, desc: str):
-    """A tqdm bar on stderr (a no-op object when disabled, tqdm is missing or stderr is not a
-    terminal)."""
+def progress_bar(total: int, enabled: bool, desc: str, unit: str = "chunk",
+                 leave: bool = True):
+    """A tqdm bar on stderr (a no-op object with ``update`` and ``close`` when disabled or
+    stderr is not a terminal: never in ``--json`` output or a log)."""
     if enabled and sys.stderr.isatty():
-        try:
-            from tqdm import tqdm
-        except ImportError:
-            tqdm = None
-        if tqdm is not None:
-            return tqdm(total=total, desc=desc, file=sys.stderr, unit="chunk")
+        from tqdm import tqdm
+        return tqdm(total=total, desc=desc, file=sys.stderr, unit=unit, leave=leave)
     return _NoBar()
 
 

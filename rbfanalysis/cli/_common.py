@@ -13,10 +13,11 @@ import sys
 import tempfile
 from pathlib import Path
 
-from .._files import temporary_name, write_atomic
+from .._distributed import progress_bar as terminal_bar
+from .._files import write_atomic
 
 __all__ = ["EXIT_OK", "EXIT_CHECK_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "BadInput",
-           "emit_json", "json_text", "write_text_atomic", "temporary_name", "out_dir",
+           "emit_json", "json_text", "write_text_atomic", "out_dir",
            "add_common", "add_cluster_options", "cluster_client", "add_memory_option",
            "parse_gains", "parse_numbers", "integer",
            "number", "MEMORY_LIMIT_GB", "BASE_BYTES", "FOLD_BYTES_PER_SAMPLE",
@@ -356,19 +357,14 @@ class progress_bar:
     """
 
     def __init__(self, total: int, desc: str, enabled: bool = True):
-        self._bar = None
-        self._offset = 0
-        self._last = 0
-        if enabled and sys.stderr.isatty():
-            from tqdm import tqdm
-            self._bar = tqdm(total=total, desc=desc, file=sys.stderr, leave=False)
+        self._total, self._shown, self._offset, self._last = total, 0, 0, 0
+        self._bar = terminal_bar(total, enabled, desc, unit="it", leave=False)
 
     def __enter__(self):
         return self
 
     def __exit__(self, *exc):
-        if self._bar is not None:
-            self._bar.close()
+        self._bar.close()
         return False
 
     def __call__(self, done: int) -> None:
@@ -376,6 +372,6 @@ class progress_bar:
         if done < self._last:
             self._offset += self._last
         self._last = done
-        if self._bar is not None:
-            self._bar.n = min(self._bar.total, self._offset + done)
-            self._bar.refresh()
+        position = min(self._total, self._offset + done)
+        self._bar.update(position - self._shown)
+        self._shown = position
