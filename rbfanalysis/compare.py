@@ -396,26 +396,22 @@ def compare(controllers=tuple(COMPARE_CONTROLLERS), references=tuple(COMPARE_REF
     cells = [(c, r, d) for r in references for d in disturbances for c in controllers]
     scenarios = {cell: compare_scenarios(*cell, runs=runs, seed=seed, duration=duration,
                                          t_on=t_on, design=base) for cell in cells}
-    # one batch per structure (the command delay of "full" changes the carried state)
-    groups: dict = {}
-    for cell in cells:
-        groups.setdefault(scenarios[cell][0].structure, []).append(cell)
+    # one call: simulate_metrics runs each structure (the command delay of "full" changes the
+    # carried state) as its own batch and returns the runs in order
+    m = simulate_metrics([s for cell in cells for s in scenarios[cell]], metrics_from=start,
+                         n_threads=n_threads, compile=compile, cache_dir=cache_dir)
+    idx = _index_values(m)
     values = {}
-    for group in groups.values():
-        batch = [s for cell in group for s in scenarios[cell]]
-        m = simulate_metrics(batch, metrics_from=start, n_threads=n_threads, compile=compile,
-                             cache_dir=cache_dir)
-        idx = _index_values(m)
-        for j, cell in enumerate(group):
-            sl = slice(j * runs, (j + 1) * runs)
-            bad = m.diverged[sl].copy()
-            v = {name: np.where(bad, np.nan, arr[sl]) for name, arr in idx.items()}
-            v["diverged"] = bad
-            if cell[0] == "adaptive":
-                true = np.array([s.true_robot.theta for s in scenarios[cell]])
-                err = np.linalg.norm(m.theta_hat[sl] - true, axis=1) / np.linalg.norm(true, axis=1)
-                v["theta_hat_error"] = np.where(bad, np.nan, err)
-            values[cell] = v
+    for j, cell in enumerate(cells):
+        sl = slice(j * runs, (j + 1) * runs)
+        bad = m.diverged[sl].copy()
+        v = {name: np.where(bad, np.nan, arr[sl]) for name, arr in idx.items()}
+        v["diverged"] = bad
+        if cell[0] == "adaptive":
+            true = np.array([s.true_robot.theta for s in scenarios[cell]])
+            err = np.linalg.norm(m.theta_hat[sl] - true, axis=1) / np.linalg.norm(true, axis=1)
+            v["theta_hat_error"] = np.where(bad, np.nan, err)
+        values[cell] = v
     return Comparison(controllers=controllers, references=references, disturbances=disturbances,
                       runs=runs, seed=seed, duration=float(duration), t_on=float(t_on),
                       metrics_from=float(start), values=values, design=base)
