@@ -68,6 +68,7 @@ from ._cells import (
 )
 from ._checks import integer
 from .experiment import PAPER_DURATION
+from .export import design_scenario
 from .params import PAPER_GAINS, PIONEER_2DX
 from .scenario import Scenario
 from .metrics import BatchMetrics, simulate_metrics
@@ -82,18 +83,6 @@ INDICES = {"iae": "m s", "itae": "m s^2", "ise": "m^2 s", "itse": "m^2 s^2", "en
            "distance_max": "m"}
 """The indices reported per cell and their units (``energy`` mixes the channels' units as
 ``sum (v_ref^2 + w_ref^2) T0``, as Martins' package does)."""
-
-
-def _design_base(design) -> Scenario:
-    """The scenario of a design's whole controller: a Scenario, or ``design.scenario()`` (a
-    :class:`rbfanalysis.GainDesign`, duck-typed)."""
-    base = design if isinstance(design, Scenario) else getattr(design, "scenario", None)
-    if callable(base):
-        base = base()
-    if not isinstance(base, Scenario):
-        raise ValueError("design must be a Scenario or have a scenario() method returning one "
-                         f"(a GainDesign); got {type(design).__name__}")
-    return base
 
 
 def compare_scenarios(controller: str, reference: str, disturbance: str, runs: int = 100,
@@ -134,7 +123,7 @@ def compare_scenarios(controller: str, reference: str, disturbance: str, runs: i
                                  list(DISTURBANCE_SETS).index(disturbance)])
     traj = COMPARE_REFERENCES[reference]
     x0 = start_state(traj, PIONEER_2DX.T0)
-    base = _design_base(design) if controller == "design" else None
+    base = design_scenario(design) if controller == "design" else None
     out = []
     for _ in range(runs):
         dist, sign = draw_disturbances(disturbance, rng)
@@ -382,7 +371,7 @@ def compare(controllers=tuple(COMPARE_CONTROLLERS), references=tuple(COMPARE_REF
     >>> [row["controller"] for row in cmp.to_dict()["results"]]
     ['inverse_dynamics', 'rbf']
     """
-    base = None if design is None else _design_base(design)
+    base = None if design is None else design_scenario(design)
     if base is not None and "design" not in controllers:
         controllers = tuple(controllers) + ("design",)
     controllers = selection("controllers", controllers,
