@@ -197,7 +197,7 @@ def adaptation_parameters(adaptation: Adaptation, robot: RobotParams, adaptive: 
     if not adaptation.leakage * robot.T0 < 1:
         raise ValueError(f"leakage must be < 1/T0 = {1 / robot.T0:g} 1/s; got "
                          f"{adaptation.leakage!r}")
-    return {"use_adaptive": 1.0 if adaptive else 0.0, "gamma": adaptation.gamma,
+    return {"use_adaptive": 1.0, "gamma": adaptation.gamma,
             "leakage": adaptation.leakage, "theta_min": adaptation.theta_min,
             "theta_max": adaptation.theta_max, "theta_0": theta}
 
