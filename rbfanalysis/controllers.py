@@ -219,6 +219,11 @@ def controller_params(robot: RobotParams, gains: Gains, kind: str = "rbf", tanh_
         **adaptive,
     }
 
+SIGNAL_KEYS = {"v_c": "vc", "v_c_next": "vc_next", "e": "e", "v_d": "vd", "v_N": "vN",
+               "command": "cmd", "adapted": "gate"}
+"""The signals of one controller step by name (:meth:`ControllerStack.step`, the exported C's
+log) and their keys in :func:`controller_step`'s signals."""
+
 # --- numpy objects -------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
@@ -443,8 +448,6 @@ class ControllerStack:
                                    list(refs[2]), on, self.params)
         self.state = {key: (np.asarray(val, dtype=float).tolist()
                             if key != "prev_on" else float(val)) for key, val in new.items()}
-        out = {name: np.asarray(sig[key], dtype=float) for name, key in
-               (("v_c", "vc"), ("v_c_next", "vc_next"), ("e", "e"), ("v_d", "vd"),
-                ("v_N", "vN"), ("command", "cmd"))}
+        out = {name: np.asarray(sig[key], dtype=float) for name, key in SIGNAL_KEYS.items()}
         out["adapted"] = bool(float(sig["gate"]) > 0)
         return out

@@ -44,7 +44,7 @@ from ._files import write_atomic
 from ._kernels import casadi_ops
 from ._layout import carry_layout, controller_state_layout
 from ._loop import pack_controller, unpack_controller
-from .controllers import controller_step
+from .controllers import SIGNAL_KEYS, controller_step
 from .scenario import Scenario
 
 __all__ = ["PREDICTORS", "STEP_FUNCTION", "CFLAGS", "SIGNALS", "CExport", "controller_function",
@@ -53,10 +53,6 @@ __all__ = ["PREDICTORS", "STEP_FUNCTION", "CFLAGS", "SIGNALS", "CExport", "contr
 PREDICTORS = ("none",)
 """Command-delay predictors the export knows: ``"none"`` (the controller predicts only
 ``v^c(k+1)``, from the nominal kinematics; no delay predictor exists in the package)."""
-
-_SIG_KEYS = {"v_c": "vc", "v_c_next": "vc_next", "e": "e", "v_d": "vd", "v_N": "vN",
-             "adapted": "gate"}
-
 
 def design_scenario(design) -> Scenario:
     """The scenario that carries a design's controller: ``design`` itself if it is a
@@ -144,7 +140,7 @@ def controller_function(design):
     new, sig = controller_step(casadi_ops(), cs, split(y), ref[0:2], ref[2:4], ref[4:6], on,
                                sc.controller_parameters())
     outs = [ca.vertcat(*lay.pack(pack_controller(new))), ca.vertcat(*sig["cmd"])]
-    outs += [ca.vertcat(*(sig[_SIG_KEYS[n]] if m > 1 else [sig[_SIG_KEYS[n]]]))
+    outs += [ca.vertcat(*(sig[SIGNAL_KEYS[n]] if m > 1 else [sig[SIGNAL_KEYS[n]]]))
              for n, m in SIGNALS]
     return ca.Function(STEP_FUNCTION, [x, y, r, on], outs, ["state", "y", "r_ref", "on"],
                        ["state_next", "v_ref"] + [n for n, _ in SIGNALS], {"cse": True})
