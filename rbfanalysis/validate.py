@@ -38,7 +38,7 @@ from .controllers import InverseDynamicsController, KinematicController
 from .disturbances import Disturbances, Payload
 from .gain_design import GainDesign
 from .experiment import LAP, PAPER_DURATION, paper_scenario
-from .linear import analyze, linearize_loop
+from .linear import analyze
 from .operating_point import OperatingPoint
 from .montecarlo import SETTLE_TIME, monte_carlo, violation_upper_bound
 from .params import PAPER_GAINS, Gains, RobotParams
@@ -257,11 +257,12 @@ def _decay_checks(robot: RobotParams, gains_list) -> list[Check]:
 
 # --- linear predictions against nonlinear runs ---------------------------------------------------
 
-def _deviation_rate(op: OperatingPoint, k1: int = 30, k2: int = 130, size: float = 1e-4):
+def _deviation_rate(op: OperatingPoint, z_eq, k1: int = 30, k2: int = 130,
+                    size: float = 1e-4):
     """Decay (or growth) rate per sample of a small deviation from the steady orbit, measured
-    in the nonlinear simulation: the same scenario started on and next to the fixed point."""
-    lin = linearize_loop(op)
-    z0 = lin.z_eq[:5]
+    in the nonlinear simulation: the same scenario started on and next to the fixed point
+    ``z_eq`` (of the linearized loop)."""
+    z0 = np.asarray(z_eq)[:5]
     base = Scenario(robot=op.robot, disturbances=op.disturbances, trajectory=op.trajectory,
                     controller="inverse_dynamics", gains=op.gains, duration=(k2 + 1) * op.robot.T0,
                     initial_state=tuple(z0), tanh_sign=op.tanh_sign)
@@ -291,7 +292,7 @@ def _linear_checks(robot: RobotParams, gains: Gains) -> list[Check]:
     for label, dist in cases:
         op = OperatingPoint(robot=robot, gains=gains, trajectory=circle(), disturbances=dist)
         res = analyze(op)
-        rate = _deviation_rate(op)
+        rate = _deviation_rate(op, res.loop.z_eq)
         out.append(Check(f"linear spectral radius vs nonlinear decay, circle, {label}",
                          res.spectral_radius, rate, abs(rate - res.spectral_radius) <= 0.01,
                          "corrected", "rate of a 1e-4 deviation between samples 30 and 130"))
@@ -300,7 +301,7 @@ def _linear_checks(robot: RobotParams, gains: Gains) -> list[Check]:
     dist = Disturbances(param_error=(-0.1, 0.1, -0.1, 0.1, -0.1, -0.1))
     op = OperatingPoint(robot=robot, gains=unstable, trajectory=circle(), disturbances=dist)
     res = analyze(op)
-    rate = _deviation_rate(op, k1=5, k2=40)
+    rate = _deviation_rate(op, res.loop.z_eq, k1=5, k2=40)
     out.append(Check("linear verdict 'unstable' vs nonlinear run (k_v = 0.9, theta error 10 %)",
                      res.spectral_radius, rate, (not res.stable) and rate > 1.0, "corrected",
                      "the deviation must grow where the linearized loop is unstable"))
@@ -332,7 +333,7 @@ def _designed_linear_checks(design: GainDesign) -> list[Check]:
         op = OperatingPoint(robot=spec.robot, gains=g, trajectory=circle(spec.radius, spec.rate),
                             disturbances=Disturbances(delay=d), tanh_sign=design.settings.tanh_sign)
         res = analyze(op)
-        rate = _deviation_rate(op, k1=60, k2=260)
+        rate = _deviation_rate(op, res.loop.z_eq, k1=60, k2=260)
         out.append(Check(f"linear spectral radius vs nonlinear decay, designed gains, delay {d}",
                          res.spectral_radius, rate, abs(rate - res.spectral_radius) <= 0.01,
                          "corrected", "rate of a 1e-4 deviation between samples 60 and 260"))
