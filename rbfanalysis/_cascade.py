@@ -19,7 +19,7 @@ from .symbolic.convert import to_numpy
 from .symbolic.loop import INPUT_NAMES, closed_loop_jacobians, closed_loop_map, loop_symbols
 
 __all__ = ["DIST", "POS", "STABILITY_TOL", "structure", "functions", "evaluate",
-           "reference_frame", "loop_params", "fixed_points", "jacobians", "spectral_radius",
+           "reference_frame", "loop_params", "fixed_points", "fixed_point", "jacobians", "spectral_radius",
            "is_stable"]
 
 DIST = slice(0, 4)
@@ -155,6 +155,16 @@ def fixed_points(op, params: dict, n: int, tol: float = 1e-12,
             step = np.einsum("nij,nj->ni", np.linalg.pinv(J, rcond=1e-10), r)
             z = z - step
     return z, np.isfinite(res) & (res < 1e-9)
+
+
+def fixed_point(op, params: dict) -> np.ndarray:
+    """The closed loop's fixed point at ``op`` (:func:`fixed_points`); ArithmeticError when
+    Newton's method finds none."""
+    z, ok = fixed_points(op, params, 1)
+    if not ok[0]:
+        raise ArithmeticError(f"no fixed point of the closed loop found for {op.trajectory.kind} "
+                              f"({op.direction}); the loop may have no steady state there")
+    return z[0]
 
 
 def jacobians(op, z, params: dict):

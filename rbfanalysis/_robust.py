@@ -15,11 +15,10 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from ._cascade import loop_params
+from ._cascade import fixed_point, loop_params
 from .certificate import command_noise, robust_radius
 from .disturbances import Disturbances, Payload
 from .gain_design import GAIN_NAMES
-from .linear import linearize_loop
 from .operating_point import OperatingPoint
 from .symbolic.convert import casadi_function
 from .symbolic.loop import closed_loop_jacobians, loop_symbols
@@ -52,9 +51,9 @@ def linear_point(spec, gains, settings, mass, param_error, delay, share=None):
                                                   else None, param_error=tuple(param_error),
                                                   delay=delay),
                         learning_gain=None if share is None else share * gains.eta * spec.M)
-    z_eq = linearize_loop(op).z_eq
-    fns, syms = jacobian_functions(settings.tanh_sign, delay, share is not None)
     params = loop_params(op)
+    z_eq = fixed_point(op, params)
+    fns, syms = jacobian_functions(settings.tanh_sign, delay, share is not None)
     n = len(syms.state)
 
     def value(z, name):

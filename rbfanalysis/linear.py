@@ -42,7 +42,7 @@ import numpy as np
 from .compensator import rbf_activation, rbf_output
 from .controllers import InverseDynamicsController, KinematicController
 from ._cascade import (
-    DIST, POS, evaluate, fixed_points, functions, is_stable, jacobians, loop_params,
+    DIST, POS, evaluate, fixed_point, functions, is_stable, jacobians, loop_params,
     reference_frame, structure,
 )
 from .operating_point import OperatingPoint
@@ -130,10 +130,7 @@ def linearize_loop(op: OperatingPoint) -> LinearLoop:
     """
     import control as ct
     params = loop_params(op)
-    z, ok = fixed_points(op, params, 1)
-    if not ok[0]:
-        raise ArithmeticError(f"no fixed point of the closed loop found for {op.trajectory.kind} "
-                              f"({op.direction}); the loop may have no steady state there")
+    z = fixed_point(op, params)[None, :]
     A, B, C, D = (m[0] for m in jacobians(op, z, params))
     fns = functions(*structure(op))
     y = evaluate(fns, "G", z, np.zeros((1, len(INPUT_NAMES))), params)[0, :, 0]
