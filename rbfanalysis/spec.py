@@ -20,7 +20,7 @@ from functools import cached_property
 
 import numpy as np
 
-from ._checks import in_range, integer, nonnegative, positive
+from ._checks import in_range, integer, nonnegative, numbers, positive
 from ._tables import check_types, describe, load_toml, make, reject_unknown
 from ._tables import robot as read_robot
 from .compensator import UPDATE_LAWS
@@ -37,16 +37,6 @@ CONDITION_FORMS = ("corrected", "printed")
 """The derivation's conditions, or the paper's as printed (for comparison)."""
 PAPER_RATE = 0.03 * math.pi
 """The angular rate of the paper's circle (59), rad/s (a lap of 66.7 s)."""
-
-
-def _pair(name, value, check):
-    try:
-        pair = tuple(float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be two numbers; got {value!r}") from None
-    if len(pair) != 2:
-        raise ValueError(f"{name} must be two numbers; got {value!r}")
-    return tuple(check(f"{name}[{i}]", v) for i, v in enumerate(pair))
 
 
 @dataclass(frozen=True)
@@ -148,7 +138,7 @@ class DesignSpec:
     def __post_init__(self):
         if not isinstance(self.robot, RobotParams):
             raise ValueError(f"robot must be a RobotParams; got {type(self.robot).__name__}")
-        lo, hi = _pair("payload_range", self.payload_range, nonnegative)
+        lo, hi = numbers("payload_range", self.payload_range, 2, nonnegative)
         if hi < lo:
             raise ValueError(f"payload_range[1] must be >= payload_range[0] = {lo:g}; got {hi!r}")
         object.__setattr__(self, "payload_range", (lo, hi))
@@ -166,7 +156,7 @@ class DesignSpec:
         if self.conditions not in CONDITION_FORMS:
             raise ValueError(f"conditions must be one of {CONDITION_FORMS}; got "
                              f"{self.conditions!r}")
-        lo_k, hi_k = _pair("position_gain_range", self.position_gain_range, nonnegative)
+        lo_k, hi_k = numbers("position_gain_range", self.position_gain_range, 2, nonnegative)
         in_range("position_gain_range[0]", lo_k, 0.0, 1.0, low_open=False)
         in_range("position_gain_range[1]", hi_k, lo_k, 1.0, high_open=False)
         object.__setattr__(self, "position_gain_range", (lo_k, hi_k))
@@ -181,7 +171,7 @@ class DesignSpec:
             raise ValueError(f"update_law must be one of {UPDATE_LAWS}; got {self.update_law!r}")
         if self.weight_bound is not None:
             object.__setattr__(self, "weight_bound",
-                               _pair("weight_bound", self.weight_bound, positive))
+                               numbers("weight_bound", self.weight_bound, 2, positive))
         if self.tanh_sign not in (None, 1, -1):
             raise ValueError(f"tanh_sign must be +1, -1 or none (the synthesis chooses); got "
                              f"{self.tanh_sign!r}")
@@ -192,7 +182,7 @@ class DesignSpec:
                                                                self.position_noise))
         object.__setattr__(self, "noise_bound", positive("noise_bound", self.noise_bound))
         for name in ("command_noise_limit", "velocity_margin", "acceleration_limits"):
-            object.__setattr__(self, name, _pair(name, getattr(self, name), positive))
+            object.__setattr__(self, name, numbers(name, getattr(self, name), 2, positive))
         if not isinstance(self.friction, Friction):
             raise ValueError(f"friction must be a Friction; got {type(self.friction).__name__}")
         if not isinstance(self.slip, Slip) or not math.isfinite(self.slip.bound):
