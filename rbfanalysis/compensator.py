@@ -169,6 +169,14 @@ def init_rbf(gains: Gains, seed=0, weight_scale: float = 1e-3, centre_spread=(0.
                         np.tile(spread, P // 2))
 
 
+def initial_network(gains: Gains, seed, weight_scale, centre_spread, weight_bound):
+    """The network a run starts from: :func:`init_rbf`'s, its weights projected onto the balls
+    ``weight_bound`` (the projection law's set; infinite bounds leave them): ``(W, C)``, W a
+    list of M ``[w_v, w_w]``, C an ndarray (M, P)."""
+    W, C = init_rbf(gains, seed, weight_scale, centre_spread)
+    return project_weights(np, W.tolist(), weight_bound), C
+
+
 def check_network(weight_scale, centre_spread) -> tuple[float, np.ndarray]:
     """The network settings of :func:`init_rbf`, checked.
 
@@ -271,8 +279,7 @@ class RBFCompensator:
         self.gains, self.update_law, self.sign = gains, update_law, law["update_sign"]
         self.eta_c = law["eta_c"]
         self.weight_bound, self.centre_bound = law["weight_bound"], law["centre_bound"]
-        W, C = init_rbf(gains, seed, weight_scale, centre_spread)
-        self._W = project_weights(np, W.tolist(), self.weight_bound)
+        self._W, C = initial_network(gains, seed, weight_scale, centre_spread, self.weight_bound)
         self._C = C.tolist()
 
     @property

@@ -62,8 +62,8 @@ from ._kernels import NUMPY, inverse_dynamics, kinematic_law, omega_of_theta, pr
     velocity_target
 from ._checks import nonnegative
 from .adaptive import Adaptation, adaptation_parameters, adaptive_regressor, adaptive_update
-from .compensator import init_rbf, learning_parameters, project_weights, rbf_activation, \
-    rbf_output, rbf_update
+from .compensator import initial_network, learning_parameters, rbf_activation, rbf_output, \
+    rbf_update
 from .params import Gains, RobotParams
 
 __all__ = [
@@ -218,6 +218,18 @@ def controller_params(robot: RobotParams, gains: Gains, kind: str = "rbf", tanh_
         "weight_bound": law["weight_bound"], "centre_bound": law["centre_bound"],
         **adaptive,
     }
+
+def initial_controller_state(sizes, W, C, theta) -> dict:
+    """The controller's state at k = 0 (the ``cs`` of :func:`controller_step`): the network
+    ``W``, ``C``, empty activations, pattern and histories, the estimate ``theta``.
+
+    ``sizes`` has ``M``, ``pattern_size``, ``t_a``, ``t_b`` (a Gains or a Structure).
+    """
+    return {"W": W, "C": C, "xi": [0.0] * sizes.M, "S": [0.0] * sizes.pattern_size,
+            "prev_on": 0.0, "vN_hist": [[0.0, 0.0] for _ in range(sizes.t_a - 1)],
+            "v_hist": [[0.0, 0.0] for _ in range(sizes.t_b - 1)], "theta_hat": list(theta),
+            "regressor": [0.0] * 6, "sigma_prev": [0.0, 0.0]}
+
 
 SIGNAL_KEYS = {"v_c": "vc", "v_c_next": "vc_next", "e": "e", "v_d": "vd", "v_N": "vN",
                "command": "cmd", "adapted": "gate"}
@@ -392,21 +404,15 @@ class ControllerStack:
         self.params = controller_params(robot, gains, kind, tanh_sign, update_law, centre_rate,
                                         sign_dv, centre_bound, adaptation)
         self.t_on = nonnegative("t_on", t_on)
-        W0, self.C0 = init_rbf(gains, seed, weight_scale, centre_spread)
-        self.W0 = np.array(project_weights(NUMPY, W0.tolist(), self.params["weight_bound"]))
+        W0, self.C0 = initial_network(gains, seed, weight_scale, centre_spread,
+                                      self.params["weight_bound"])
+        self.W0 = np.array(W0)
         self.reset()
 
     def reset(self) -> None:
         """Back to the initial network and empty histories."""
-        g = self.gains
-        self.state = {
-            "W": self.W0.tolist(), "C": self.C0.tolist(), "xi": [0.0] * g.M,
-            "S": [0.0] * g.pattern_size, "prev_on": 0.0,
-            "vN_hist": [[0.0, 0.0] for _ in range(g.t_a - 1)],
-            "v_hist": [[0.0, 0.0] for _ in range(g.t_b - 1)],
-            "theta_hat": list(self.params["theta_0"]), "regressor": [0.0] * 6,
-            "sigma_prev": [0.0, 0.0],
-        }
+        self.state = initial_controller_state(self.gains, self.W0.tolist(), self.C0.tolist(),
+                                              self.params["theta_0"])
 
     @property
     def theta_hat(self) -> np.ndarray:

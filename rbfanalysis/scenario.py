@@ -16,14 +16,15 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 
 from ._checks import integer, nonnegative, numbers, positive
-from ._kernels import FIDELITIES, NUMPY
+from ._kernels import FIDELITIES
 from ._tables import (check_sizes, check_types, describe, load_toml, make, reject_unknown,
                       robot)
 from ._layout import INPUTS, PARAMS, Structure, carry_layout
 from ._loop import initial_accumulators, pack_controller
 from .adaptive import Adaptation
-from .compensator import UPDATE_LAWS, check_network, init_rbf, project_weights
-from .controllers import CONTROLLER_KINDS, LEARNING_KINDS, SWITCH_TOL, controller_params
+from .compensator import UPDATE_LAWS, check_network, initial_network
+from .controllers import (CONTROLLER_KINDS, LEARNING_KINDS, SWITCH_TOL, controller_params,
+                          initial_controller_state)
 from .disturbances import Disturbances, Noise, Payload, Slip
 from .params import PAPER_GAINS, PIONEER_2DX, Gains, RobotParams
 from .plant import Friction
@@ -260,13 +261,9 @@ class Scenario:
             (seeded initial network), accumulators.
         """
         st = self.structure
-        W, C = init_rbf(self.gains, [self.seed, 1], self.weight_scale, self.centre_spread)
-        W = project_weights(NUMPY, W.tolist(), self.controller_parameters()["weight_bound"])
-        P = st.pattern_size
-        cs = {"W": W, "C": C.tolist(), "xi": [0.0] * st.M, "S": [0.0] * P, "prev_on": 0.0,
-              "vN_hist": [[0.0, 0.0]] * (st.t_a - 1), "v_hist": [[0.0, 0.0]] * (st.t_b - 1),
-              "theta_hat": list(self.robot.theta), "regressor": [0.0] * 6,
-              "sigma_prev": [0.0, 0.0]}
+        W, C = initial_network(self.gains, [self.seed, 1], self.weight_scale,
+                               self.centre_spread, self.controller_parameters()["weight_bound"])
+        cs = initial_controller_state(st, W, C.tolist(), self.robot.theta)
         acc = {f"acc_{name}": value for name, value in initial_accumulators().items()}
         return np.array(carry_layout(st).pack({
             "x": self.initial_state, "buf_cmd": [0.0] * (2 * st.delay),
