@@ -321,8 +321,8 @@ def printed_equations() -> dict[str, sp.Basic]:
         "44": -q * e**2 + 2 * e * k * u / Om + rho - 2 * eta * e * u + eta**2 * e**2 * xi_sq,
         "45": q * e**2 - (2 * e * k * u / Om + rho - 2 * eta * e * u + eta**2 * e**2 * xi_sq),
         "46": k / Om,
-        "47": q * lyap._abs_e**2 - lyap.u_bar**2 / Om**2
-        - eta**2 * lyap.norm_xi_sq * lyap._abs_e**2,
+        "47": q * lyap.abs_e**2 - lyap.u_bar**2 / Om**2
+        - eta**2 * lyap.norm_xi_sq * lyap.abs_e**2,
         "48": sp.sqrt(lyap.u_bar / (q - eta**2)) / Om,
         "49": -_L + H * e_vec,
         "50": -K_xy * h_vec + H * e_vec,

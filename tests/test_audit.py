@@ -381,7 +381,7 @@ def test_eq46_cancels_the_cross_terms_with_the_printed_sign_of_26(rng):
 
 
 def check_47(rng):
-    P, D = forms("47", [lyap._abs_e, CH.k, CH.Omega, eta, lyap.u_bar, lyap.norm_xi_sq])
+    P, D = forms("47", [lyap.abs_e, CH.k, CH.Omega, eta, lyap.u_bar, lyap.norm_xi_sq])
     ok_p = ok_d = True
     for _ in range(400):
         c = _channel_sample(rng)

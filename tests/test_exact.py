@@ -276,7 +276,7 @@ def test_cross_terms_and_eq46():
 
 def test_sufficient_condition_eq47():
     """(1 - k^2 - eta^2 ||xi||^2) |e|^2 - 2 (k/Omega + eta) |e| ubar - ubar^2/Omega^2."""
-    ae, ub, s = lyap._abs_e, lyap.u_bar, lyap.norm_xi_sq
+    ae, ub, s = lyap.abs_e, lyap.u_bar, lyap.norm_xi_sq
     book = (1 - k**2 - eta**2 * s) * ae**2 - 2 * (k / Om + eta) * ae * ub - ub**2 / Om**2
     assert_zero(lyap.velocity_sufficient_condition(M) - book)
 
@@ -303,7 +303,7 @@ def test_alternating_error_reaches_the_bound_without_learning():
 def test_eq48_does_not_follow_from_the_printed_eq47():
     """(48) is a mistake of its own: from the printed (47), q |e|^2 >= ubar^2/Omega^2 +
     eta^2 M |e|^2, the radius is ubar / (Omega sqrt(q - eta^2 M)), not the printed one."""
-    ae, ub = lyap._abs_e, lyap.u_bar
+    ae, ub = lyap.abs_e, lyap.u_bar
     printed_47 = paper.printed_equations()["47"].subs(lyap.norm_xi_sq, M)
     (root,) = [r for r in sp.solve(sp.Eq(printed_47, 0), ae)
                if r.subs({ub: 1, k: sp.Rational(1, 2), Om: 3, eta: sp.Rational(1, 10)}) > 0]

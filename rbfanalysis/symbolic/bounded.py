@@ -41,7 +41,8 @@ from functools import lru_cache
 
 import sympy as sp
 
-from .lyapunov import channel_symbols, norm_xi_sq, u_bar, velocity_error_step
+from .lyapunov import (abs_e, channel_symbols, lyapunov_velocity, norm_xi_sq, u_bar,
+                       velocity_error_step)
 from .symbols import T0, a, eta
 
 __all__ = [
@@ -92,8 +93,7 @@ def lyapunov_difference_index(M: int = 3) -> sp.Expr:
     ch = channel_symbols(M)
     e_next = velocity_error_step(ch)
     w_next = ch.w_tilde - eta * e_next * ch.xi
-    V = (lambda e, w: e**2 + (w.T * w)[0, 0])
-    return sp.expand(V(e_next, w_next) - V(ch.e, ch.w_tilde))
+    return sp.expand(lyapunov_velocity(ch, e_next, w_next) - lyapunov_velocity(ch))
 
 
 def _coefficients(M: int):
@@ -113,8 +113,7 @@ def velocity_sufficient_condition_index(M: int = 3) -> sp.Expr:
     """``Delta V < 0`` of the simulator's index wherever this is positive (``|u| <= u_bar``,
     ``||xi||^2 <= norm_xi_sq``): ``q |e|^2 - 2 b |e| u_bar - c u_bar^2``."""
     q, b, c = _coefficients(M)
-    e = sp.Symbol("|e|", nonnegative=True)
-    return q * e**2 - 2 * b * e * u_bar - c * u_bar**2
+    return q * abs_e**2 - 2 * b * abs_e * u_bar - c * u_bar**2
 
 
 @lru_cache(maxsize=None)

@@ -28,15 +28,15 @@ __all__ = [
     "ChannelSymbols", "channel_symbols", "gaussian", "weight_gradient_update",
     "centre_gradient_update", "velocity_error_step", "lyapunov_velocity",
     "lyapunov_difference_velocity", "cross_term_coefficient", "eq46_solution",
-    "u_bar", "norm_xi_sq", "velocity_sufficient_condition", "velocity_ball_radius",
+    "u_bar", "norm_xi_sq", "abs_e", "velocity_sufficient_condition", "velocity_ball_radius",
     "velocity_ultimate_bound",
 ]
 
 #: Bound symbols: ``|w_tilde^T xi| <= u_bar``, ``||xi||^2 <= norm_xi_sq`` (<= M since
-#: 0 < xi_i <= 1).
+#: 0 < xi_i <= 1), and ``abs_e`` for ``|e|`` in the sufficient conditions.
 u_bar = sp.Symbol("ubar", positive=True)
 norm_xi_sq = sp.Symbol("|xi|^2", positive=True)
-_abs_e = sp.Symbol("|e|", nonnegative=True)
+abs_e = sp.Symbol("|e|", nonnegative=True)
 
 
 class ChannelSymbols:
@@ -228,8 +228,8 @@ def velocity_sufficient_condition(M: int = 3, sign: int = 1) -> sp.Expr:
     """
     ch = channel_symbols(M)
     cross = -cross_term_coefficient(M, sign) / 2  # = k/Omega + sign eta
-    return ((1 - ch.k**2 - eta**2 * norm_xi_sq) * _abs_e**2
-            - 2 * sp.Abs(cross) * _abs_e * u_bar - u_bar**2 / ch.Omega**2)
+    return ((1 - ch.k**2 - eta**2 * norm_xi_sq) * abs_e**2
+            - 2 * sp.Abs(cross) * abs_e * u_bar - u_bar**2 / ch.Omega**2)
 
 
 def velocity_ball_radius(M: int = 3, sign: int = 1) -> sp.Expr:
@@ -252,7 +252,7 @@ def velocity_ball_radius(M: int = 3, sign: int = 1) -> sp.Expr:
         The radius on ``|e|``, in ``u_bar``, k, Omega, eta and ``norm_xi_sq``.
     """
     f = velocity_sufficient_condition(M, sign)
-    roots = sp.solve(sp.Eq(f, 0), _abs_e)
+    roots = sp.solve(sp.Eq(f, 0), abs_e)
     ch = channel_symbols(M)
     probe = {u_bar: 1, ch.k: sp.Rational(1, 2), ch.Omega: 3, eta: sp.Rational(1, 10),
              norm_xi_sq: 1}
