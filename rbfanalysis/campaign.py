@@ -337,5 +337,5 @@ def campaign_runs(design, indices, seed: int = 0, monte_carlo: MonteCarlo | None
         raise ValueError("indices must name at least one run")
     mc = default_monte_carlo() if monte_carlo is None else monte_carlo
     design = _as_design(design)
-    scenarios = [mc.scenarios(design, [i], integer("seed", seed, 0))[0] for i in indices]
+    scenarios = mc.scenarios(design, indices, integer("seed", seed, 0))  # each from [seed, i]
     return simulate_batch(scenarios)

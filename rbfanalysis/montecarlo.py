@@ -174,7 +174,12 @@ def any_violation(design, metrics: BatchMetrics) -> np.ndarray:
     -------
     ndarray of bool, shape (B,)
     """
-    return np.any(np.column_stack(list(violations(design, metrics).values())), axis=1)
+    return _any_check(violations(design, metrics))
+
+
+def _any_check(checks: dict) -> np.ndarray:
+    """Runs that fail any of the checks (a dict of boolean arrays of one length)."""
+    return np.any(np.column_stack(list(checks.values())), axis=1)
 
 
 def violation_upper_bound(violations: int, runs: int, confidence: float = CONFIDENCE) -> float:
@@ -364,7 +369,7 @@ def monte_carlo(design, runs: int = 10000, seed: int = 0, update_law: str | None
         v = violations(design, m)
         for name in CHECKS:
             counts[name] += int(np.count_nonzero(v[name]))
-        any_count += int(np.count_nonzero(np.any(np.column_stack(list(v.values())), axis=1)))
+        any_count += int(np.count_nonzero(_any_check(v)))
         worst = _merge(worst, _worst(m))
         if progress is not None:
             progress(min(runs, start + chunk))
