@@ -17,12 +17,9 @@ import numpy as np
 
 from ._cascade import fixed_point, loop_params
 from .certificate import command_noise, robust_radius
-from .disturbances import Disturbances, Payload
 from .gain_design import GAIN_NAMES
-from .operating_point import OperatingPoint
 from .symbolic.convert import casadi_function
 from .symbolic.loop import closed_loop_jacobians, loop_symbols
-from .trajectories import circle
 
 STABILITY_POWER = 256
 """Power of the state matrix in the robust-stability constraint: rho(A) <= ||A^m||_F^(1/m) (a
@@ -45,12 +42,9 @@ def linear_point(spec, gains, settings, mass, param_error, delay, share=None):
     """The symbolic Jacobians at the fixed point of the current design at one point of the
     uncertainty set, as functions of the named decision variables (with the quasi-static
     learning law of gain ``share * eta M`` when ``share`` is given)."""
-    op = OperatingPoint(robot=spec.robot, gains=gains, tanh_sign=settings.tanh_sign,
-                        trajectory=circle(spec.radius, spec.rate),
-                        disturbances=Disturbances(payload=Payload(mass=mass) if mass > 0
-                                                  else None, param_error=tuple(param_error),
-                                                  delay=delay),
-                        learning_gain=None if share is None else share * gains.eta * spec.M)
+    op = spec.operating_point(gains, settings.tanh_sign, delay=delay, mass=mass,
+                              param_error=param_error,
+                              learning_gain=None if share is None else share * gains.eta * spec.M)
     params = loop_params(op)
     z_eq = fixed_point(op, params)
     fns, syms = jacobian_functions(settings.tanh_sign, delay, share is not None)
@@ -162,5 +156,5 @@ def robust_constraints(spec, gains, settings, seed_points: int = 0) -> list:
         for ch in range(2):
             if not noise[ch] < spec.command_noise_limit[ch] * (1 - spec.margin):
                 out += [noise_constraint(spec, gains, settings, m, d, ch)
-                        for m in sorted(set(spec.payload_range))]
+                        for m in spec.payload_ends]
     return out

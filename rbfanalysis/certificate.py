@@ -30,17 +30,14 @@ import numpy as np
 from ._bound_chain import (
     Settings, chain, chain_functions, command_bounds, least_fixed_point, nu_bound, slip_bound,
 )
-from .disturbances import Disturbances, Payload
 from .linear import linearize_loop
 from .model_error import SEARCH_TOL, ModelErrorBound, model_error_bound
-from .operating_point import OperatingPoint
 from .robustness import uncertainty_sweep
 from .spec import DesignSpec
 from .symbolic import bounded as bd
 from .symbolic import lyapunov as lyap
 from .symbolic.convert import to_numpy
 from .symbolic.symbols import eta
-from .trajectories import circle
 
 __all__ = ["BASES", "EQUALITY_TOL", "Condition", "Certificate", "certify", "Settings",
            "slip_bound", "nu_bound", "chain", "command_bounds"]
@@ -307,11 +304,8 @@ def command_noise(spec: DesignSpec, gains, tanh_sign: int, delay: int) -> tuple[
     import control as ct
 
     worst = [0.0, 0.0]
-    for m in sorted(set(spec.payload_range)):
-        op = OperatingPoint(robot=spec.robot, gains=gains, tanh_sign=tanh_sign,
-                            trajectory=circle(spec.radius, spec.rate),
-                            disturbances=Disturbances(payload=Payload(mass=m) if m > 0 else None,
-                                                      delay=delay))
+    for m in spec.payload_ends:
+        op = spec.operating_point(gains, tanh_sign, delay=delay, mass=m)
         try:
             sys = linearize_loop(op).sys
         except ArithmeticError:
@@ -364,10 +358,8 @@ def robust_radius(spec: DesignSpec, gains, tanh_sign: int, delay: int, n_random:
     ValueError
         For a ``tanh_sign`` other than +1 or -1, a bad ``delay`` or ``learning_gain``.
     """
-    op = OperatingPoint(robot=spec.robot, gains=gains, tanh_sign=tanh_sign,
-                        trajectory=circle(spec.radius, spec.rate),
-                        disturbances=Disturbances(delay=delay), learning_gain=learning_gain)
-    return uncertainty_sweep(op, masses=tuple(sorted(set(spec.payload_range))),
+    op = spec.operating_point(gains, tanh_sign, delay=delay, learning_gain=learning_gain)
+    return uncertainty_sweep(op, masses=spec.payload_ends,
                              rel_error=spec.theta_rel_error, n_random=n_random, seed=seed)
 
 

@@ -24,9 +24,11 @@ from ._checks import in_range, integer, nonnegative, numbers, positive
 from ._tables import check_types, describe, load_toml, make, reject_unknown
 from ._tables import robot as read_robot
 from .compensator import UPDATE_LAWS
-from .disturbances import Payload, Slip, payload_theta
+from .disturbances import Disturbances, Payload, Slip, payload_theta
+from .operating_point import OperatingPoint
 from .params import PIONEER_2DX, RobotParams
 from .plant import Friction
+from .trajectories import circle
 
 __all__ = ["OBJECTIVES", "CONDITION_FORMS", "PAPER_RATE", "DesignSpec", "DEFAULT_SPEC",
            "spec_from_dict", "load_spec"]
@@ -231,6 +233,40 @@ class DesignSpec:
         """
         return [(m, th) for m, th in zip(*self.uncertainty_vertices)]
 
+    @property
+    def payload_ends(self) -> tuple[float, ...]:
+        """The distinct ends of ``payload_range``, ascending, kg."""
+        return tuple(sorted(set(self.payload_range)))
+
+    def operating_point(self, gains, tanh_sign: int, delay: int = 0, mass: float = 0.0,
+                        param_error=(0.0,) * 6, learning_gain: float | None = None):
+        """The linearization point of the spec's circle for ``gains``.
+
+        Parameters
+        ----------
+        gains : Gains
+        tanh_sign : int
+            Sign of the tanh term of (7), +1 or -1.
+        delay : int
+            Command delay, samples.
+        mass : float
+            Payload, kg (0: none).
+        param_error : tuple of 6 float
+            Relative errors of the true theta.
+        learning_gain : float, optional
+            Gain of the quasi-static learning law (None: compensator off).
+
+        Returns
+        -------
+        OperatingPoint
+        """
+        return OperatingPoint(robot=self.robot, gains=gains, tanh_sign=tanh_sign,
+                              trajectory=circle(self.radius, self.rate),
+                              disturbances=Disturbances(
+                                  payload=Payload(mass=mass) if mass > 0 else None,
+                                  param_error=tuple(param_error), delay=delay),
+                              learning_gain=learning_gain)
+
     @cached_property
     def uncertainty_vertices(self) -> tuple[np.ndarray, np.ndarray]:
         """Payload masses (n,) and true thetas (n, 6) at the vertices of the uncertainty set:
@@ -238,7 +274,7 @@ class DesignSpec:
         th0 = np.asarray(self.robot.theta)
         corners = np.array(np.meshgrid(*[[-1.0, 1.0]] * 6)).reshape(6, -1).T
         masses, thetas = [], []
-        for m in sorted(set(self.payload_range)):
+        for m in self.payload_ends:
             base = payload_theta(th0, Payload(mass=m)) if m > 0 else th0
             for c in corners:
                 masses.append(m)

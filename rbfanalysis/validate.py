@@ -330,8 +330,7 @@ def _designed_linear_checks(design: GainDesign) -> list[Check]:
     spec, g = design.spec, design.gains
     out = []
     for d in range(min(spec.delay_steps, 1) + 1):
-        op = OperatingPoint(robot=spec.robot, gains=g, trajectory=circle(spec.radius, spec.rate),
-                            disturbances=Disturbances(delay=d), tanh_sign=design.settings.tanh_sign)
+        op = spec.operating_point(g, design.settings.tanh_sign, delay=d)
         res = analyze(op)
         rate = _deviation_rate(op, res.loop.z_eq, k1=60, k2=260)
         out.append(Check(f"linear spectral radius vs nonlinear decay, designed gains, delay {d}",
