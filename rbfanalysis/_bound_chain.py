@@ -20,7 +20,7 @@ from .symbolic import dynamics as dyn
 from .symbolic.convert import to_numpy
 from .symbolic.symbols import Omega, omega, omega_c, omega_c_next, v, v_c, v_c_next
 
-__all__ = ["K_MAX", "C_N", "Settings", "slip_bound", "nu_bound", "chain", "chain_functions",
+__all__ = ["K_MAX", "C_N", "Settings", "slip_bound", "u_bound", "nu_bound", "chain", "chain_functions",
            "MAX_ITERATIONS", "R_DIVERGED", "least_fixed_point", "command_bounds"]
 
 
@@ -79,6 +79,14 @@ class Settings:
     tanh_sign: int
     weight_bound: tuple[float, float]
     update_law: str = "projection"
+
+
+def u_bound(spec: DesignSpec, weight_bound) -> tuple[float, float]:
+    """``u_bar = f_bar + W sqrt(M)`` per channel: the hypothesis ``|w~^T xi| <= u_bar`` of the
+    bounds, from the largest ideal compensation (:func:`rbfanalysis.model_error_bound`) and the
+    projection's ``|w^T xi| <= W ||xi||``, ``||xi||^2 <= M`` (command units, m/s and rad/s)."""
+    b = model_error_bound(spec)
+    return tuple(b.f_bar[i] + weight_bound[i] * math.sqrt(spec.M) for i in range(2))
 
 
 def nu_bound(spec: DesignSpec, weight_bound) -> tuple[float, float]:

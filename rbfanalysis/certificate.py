@@ -29,6 +29,7 @@ import numpy as np
 # part of this module's API, as they were before the split
 from ._bound_chain import (
     Settings, chain, chain_functions, command_bounds, least_fixed_point, nu_bound, slip_bound,
+    u_bound,
 )
 from .linear import linearize_loop
 from .model_error import SEARCH_TOL, ModelErrorBound, model_error_bound
@@ -394,8 +395,7 @@ def certify(spec: DesignSpec, gains, settings: Settings, robust: bool = True) ->
     """
     b = model_error_bound(spec)
     W = settings.weight_bound
-    sq = math.sqrt(spec.M)
-    u_bar = (b.f_bar[0] + W[0] * sq, b.f_bar[1] + W[1] * sq)
+    u_bar = u_bound(spec, W)
     nu = nu_bound(spec, W)
     fp = least_fixed_point(chain_functions(spec, settings), gains)
     Om = spec.robot.Omega

@@ -32,7 +32,7 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from ._bound_chain import C_N, K_MAX, Settings, chain
+from ._bound_chain import C_N, K_MAX, Settings, chain, u_bound
 from ._distributed import map_chunks
 from ._robust import (
     SEED_POINTS, STABILITY_POWER, STABILITY_RADIUS, rebuild_constraint, robust_constraints,
@@ -42,7 +42,6 @@ from .gain_design import (
     GAIN_NAMES, GainDesign, InfeasibleDesign, SolverInfo, default_weight_bound,
     explain_infeasible, predictor_choice, tanh_choice, unmet_certificate,
 )
-from .model_error import model_error_bound
 from .paper import printed_equations
 from .params import Gains
 from .spec import DEFAULT_SPEC, DesignSpec
@@ -95,9 +94,7 @@ def _printed_forms(spec: DesignSpec, settings: Settings) -> list[_Form]:
     """The paper's conditions as printed (for comparison): the printed (48) with the derived
     ``u_bar`` feeding the printed (54), ``q - eta^2 > 0`` and ``k/l < 1``."""
     ch = lyap.channel_symbols(spec.M)
-    b = model_error_bound(spec)
-    W = settings.weight_bound
-    u = [b.f_bar[i] + W[i] * math.sqrt(spec.M) for i in range(2)]
+    u = u_bound(spec, settings.weight_bound)
     Om = spec.robot.Omega
     balls = [printed_equations()["48"].subs({ch.k: k, ch.Omega: Om[i], lyap.u_bar: u[i]})
              for i, k in enumerate((kv_s, kw_s))]
