@@ -60,27 +60,19 @@ def batch_inputs(scenarios, out: np.ndarray | None = None) -> np.ndarray:
     >>> U.shape, bool(np.array_equal(U[:, 1].T, scs[1].inputs()))
     ((14, 2, 50), True)
     """
-    scenarios = list(scenarios)
-    if not scenarios:
-        raise ValueError("scenarios must not be empty")
-    B, N = len(scenarios), scenarios[0].n_steps
-    for j, s in enumerate(scenarios):
-        if not isinstance(s, Scenario):
-            raise ValueError(f"scenarios must be Scenario objects; got {type(s).__name__}")
-        if s.n_steps != N:
-            raise ValueError(f"scenario {j}: duration gives {s.n_steps} samples, scenario 0 {N}")
+    scenarios, N = _same_length(scenarios)
+    B = len(scenarios)
     if out is None:
         out = np.empty((INPUTS.size, B, N))
     elif out.shape[0] != INPUTS.size or out.shape[1] < B or out.shape[2] != N:
         raise ValueError(f"out must have the shape ({INPUTS.size}, >= {B}, {N}); got {out.shape}")
     U = out[:, :B]
     sl = INPUTS.slices
-    for key, members in _groups(scenarios, lambda s: (s.trajectory, s.robot.T0)).items():
+    for key, members in _groups(scenarios, _reference_key).items():
         ref = key[0].samples(N, key[1])
         for j, name in enumerate(("ref0", "ref1", "ref2")):
             U[sl[name], members] = ref[j:N + j].T[:, None, :]
-    for key, members in _groups(scenarios, lambda s: (s.controller in LEARNING_KINDS, s.t_on,
-                                                      s.robot.T0)).items():
+    for key, members in _groups(scenarios, _switch_on_key).items():
         U[sl["on"], members] = scenarios[members[0]].switch_on(N)
     for j, s in enumerate(scenarios):
         s.disturbances.draw(np.random.default_rng([s.seed, 0]), N, U[sl["noise"], j],
@@ -130,16 +122,11 @@ def input_streams(scenarios) -> InputStreams:
     >>> bool(np.array_equal(v, rbf.batch_inputs(scs)[6, 1]))
     True
     """
-    scenarios = list(scenarios)
-    if not scenarios:
-        raise ValueError("scenarios must not be empty")
-    B, N = len(scenarios), scenarios[0].n_steps
-    for j, s in enumerate(scenarios):
-        if s.n_steps != N:
-            raise ValueError(f"scenario {j}: duration gives {s.n_steps} samples, scenario 0 {N}")
+    scenarios, N = _same_length(scenarios)
+    B = len(scenarios)
     sl = INPUTS.slices
-    refs = _groups(scenarios, lambda s: (s.trajectory, s.robot.T0))
-    ons = _groups(scenarios, lambda s: (s.controller in LEARNING_KINDS, s.t_on, s.robot.T0))
+    refs = _groups(scenarios, _reference_key)
+    ons = _groups(scenarios, _switch_on_key)
     # the random channels of every scenario: standard deviations (B, 7) and clipping levels,
     # noise [r_x, r_y, psi, v, w] then slip [longitudinal, lateral], each block drawn (n, k)
     std, clip, seen = np.empty((B, 7)), np.empty((B, 7)), {}
@@ -270,8 +257,9 @@ def batch_initial_carries(scenarios) -> np.ndarray:
     scenarios = list(scenarios)
     if not scenarios:
         raise ValueError("scenarios must not be empty")
-    sl = carry_layout(scenarios[0].structure).slices
-    out = np.empty((carry_layout(scenarios[0].structure).size, len(scenarios)))
+    layout = carry_layout(scenarios[0].structure)
+    sl = layout.slices
+    out = np.empty((layout.size, len(scenarios)))
     known: dict = {}
     for j, s in enumerate(scenarios):
         # what the initial carry depends on besides the seed (not the disturbances)
@@ -292,6 +280,30 @@ def batch_initial_carries(scenarios) -> np.ndarray:
         out[sl["W"], j] = W.ravel()
         out[sl["C"], j] = C.ravel()
     return out
+
+
+def _same_length(scenarios) -> tuple[list, int]:
+    """The scenarios as a list, checked to be Scenarios of one number of samples N; and N."""
+    scenarios = list(scenarios)
+    if not scenarios:
+        raise ValueError("scenarios must not be empty")
+    N = scenarios[0].n_steps if isinstance(scenarios[0], Scenario) else None
+    for j, s in enumerate(scenarios):
+        if not isinstance(s, Scenario):
+            raise ValueError(f"scenarios must be Scenario objects; got {type(s).__name__}")
+        if s.n_steps != N:
+            raise ValueError(f"scenario {j}: duration gives {s.n_steps} samples, scenario 0 {N}")
+    return scenarios, N
+
+
+def _reference_key(s: Scenario):
+    """What a scenario's reference sequence depends on (computed once per key)."""
+    return s.trajectory, s.robot.T0
+
+
+def _switch_on_key(s: Scenario):
+    """What a scenario's switch-on flag depends on (:meth:`Scenario.switch_on`)."""
+    return s.controller in LEARNING_KINDS, s.t_on, s.robot.T0
 
 
 def _groups(items, key) -> dict:
