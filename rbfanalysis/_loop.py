@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 
-from ._kernels import nominal_velocity_step, plant_step, saturate, world_slip
+from ._kernels import nominal_velocity_step, plant_step, saturate, velocity_target, world_slip
 from ._layout import ACCUMULATORS, INPUTS, PARAMS, Structure, carry_layout, \
     controller_state_layout
 from .controllers import controller_step
@@ -71,12 +71,12 @@ def initial_accumulators() -> dict:
     return acc
 
 
-def _accumulate(xp, acc, k, p, sig, x, x_next, cmd, saturated, applied, vN_applied, wnorm):
-    """The accumulators after sample k (see the module docstring)."""
+def _accumulate(xp, acc, k, p, sig, x, x_next, cmd, saturated, applied, vN_applied, wnorm,
+                d):
+    """The accumulators after sample k (see the module docstring); ``d`` is the distance
+    error at k."""
     on = xp.if_else(xp.ge(k, p["acc_start"]), 1.0, 0.0)
     t = (k - p["acc_start"]) * p["T0"]
-    rt = [sig["ref0"][0] - x[0], sig["ref0"][1] - x[1]]
-    d = xp.sqrt(rt[0] * rt[0] + rt[1] * rt[1])
     sigma_eff = nominal_velocity_step(x[3], x[4], [applied[i] - vN_applied[i] for i in range(2)],
                                       p["Omega"])
     new = dict(acc)
@@ -86,8 +86,7 @@ def _accumulate(xp, acc, k, p, sig, x, x_next, cmd, saturated, applied, vN_appli
     new["itae"] = acc["itae"] + on * t * d
     new["ise"] = acc["ise"] + on * d * d
     new["itse"] = acc["itse"] + on * t * d * d
-    gains = (p["k_v"], p["k_w"])
-    sigma = [sig["vc_next"][i] + gains[i] * sig["e"][i] for i in range(2)]
+    sigma = velocity_target(sig["vc_next"], sig["e"], p["k_v"], p["k_w"])
     for name, values in (("e_max", [sig["vc"][i] - x[3 + i] for i in range(2)]),
                          ("nu_max", [x_next[3 + i] - sigma_eff[i] for i in range(2)]),
                          ("accel_max", [sigma_eff[i] - x[3 + i] for i in range(2)]),
@@ -147,7 +146,6 @@ def loop_step(xp, carry, u, p, st: Structure, outputs: str = "full"):
     y_meas = [xi + ni for xi, ni in zip(x, inp["noise"])]
     cs_new, sig = controller_step(xp, cs, y_meas, inp["ref0"], inp["ref1"], inp["ref2"],
                                   inp["on"], P)
-    sig["ref0"] = inp["ref0"]
 
     # the robot: saturation at its limits, then the command delay (the compensator's share is
     # delayed alongside, for the model-error metric)
@@ -167,16 +165,16 @@ def loop_step(xp, carry, u, p, st: Structure, outputs: str = "full"):
     for w in cs_new["W"]:
         wn2 = [wn2[0] + w[0] * w[0], wn2[1] + w[1] * w[1]]
     wnorm = [xp.sqrt(wn2[0]), xp.sqrt(wn2[1])]
+    rt = [inp["ref0"][0] - x[0], inp["ref0"][1] - x[1]]
+    distance = xp.sqrt(rt[0] * rt[0] + rt[1] * rt[1])
     acc = _accumulate(xp, acc, c["k"], P, sig, x, x_next, cmd, saturated, applied, vN_applied,
-                      wnorm)
+                      wnorm, distance)
 
     parts = {"x": x_next, "buf_cmd": [v for b in buf_cmd for v in b],
              "buf_vN": [v for b in buf_vN for v in b], "k": c["k"] + 1,
              **pack_controller(cs_new), **{f"acc_{n}": acc[n] for n in ACCUMULATORS.names}}
     carry_next = lay.pack(parts)
 
-    rt = [inp["ref0"][0] - x[0], inp["ref0"][1] - x[1]]
-    distance = xp.sqrt(rt[0] * rt[0] + rt[1] * rt[1])
     w_norm = xp.sqrt(wn2[0] + wn2[1])
     if outputs == "full":
         y = (list(x) + sig["vc"] + sig["vc_next"] + sig["e"] + sig["vd"] + sig["vN"]
