@@ -14,7 +14,7 @@ from dataclasses import fields, is_dataclass
 from ._files import read_text
 
 __all__ = ["field_kinds", "reject_unknown", "check_types", "describe", "is_number", "make",
-           "robot", "check_sizes", "read_toml", "load_toml"]
+           "robot", "check_sizes", "read_toml", "load_toml", "nearest"]
 
 _WORDS = {"number": "a number", "numbers": "an array of numbers", "str": "a string",
           "bool": "true or false", "table": "a table"}
@@ -53,6 +53,13 @@ def describe(value) -> str:
     return repr(value)
 
 
+def nearest(name, known) -> str | None:
+    """The name in ``known`` closest to ``name`` (difflib's ratio >= 0.6), or None: the hint of
+    a misspelt field, table or option."""
+    close = difflib.get_close_matches(str(name), list(known), n=1, cutoff=0.6)
+    return close[0] if close else None
+
+
 def reject_unknown(table: dict, known, where: str = "", label: str = "field") -> None:
     """ValueError for the first key of ``table`` not in ``known``, with the nearest known name;
     ``where`` prefixes the names (``"gains."``), ``label`` says what a key is."""
@@ -60,8 +67,8 @@ def reject_unknown(table: dict, known, where: str = "", label: str = "field") ->
     for key in table:
         if key in known:
             continue
-        close = difflib.get_close_matches(str(key), known, n=1, cutoff=0.6)
-        hint = f" (did you mean {where}{close[0]}?)" if close else ""
+        close = nearest(key, known)
+        hint = f" (did you mean {where}{close}?)" if close else ""
         raise ValueError(f"unknown {label} {where}{key}{hint} (accepted: {', '.join(known)})")
 
 

@@ -13,7 +13,6 @@ reference's steady ones and velocity changes per sample within the robot's
 
 from __future__ import annotations
 
-import difflib
 import math
 from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
@@ -21,7 +20,7 @@ from functools import cached_property
 import numpy as np
 
 from ._checks import in_range, integer, nonnegative, numbers, positive
-from ._tables import check_types, describe, load_toml, make, reject_unknown
+from ._tables import check_types, describe, load_toml, make, nearest, reject_unknown
 from ._tables import robot as read_robot
 from .compensator import UPDATE_LAWS
 from .disturbances import Disturbances, Payload, Slip, payload_theta
@@ -348,8 +347,8 @@ def spec_from_dict(data: dict) -> DesignSpec:
     unknown = set(data) - {"robot", "design"}
     if unknown:
         key = sorted(unknown, key=str)[0]
-        close = difflib.get_close_matches(str(key), ["robot", "design"], n=1)
-        hint = f" (did you mean [{close[0]}]?)" if close else ""
+        close = nearest(key, ["robot", "design"])
+        hint = f" (did you mean [{close}]?)" if close else ""
         raise ValueError(f"unknown table [{key}]{hint}; a design spec has the tables [robot] "
                          "and [design]")
     robot = read_robot(data.get("robot", "pioneer_2dx"))

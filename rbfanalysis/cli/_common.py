@@ -15,6 +15,7 @@ from pathlib import Path
 
 from .._distributed import progress_bar as terminal_bar
 from .._files import write_atomic
+from .._tables import nearest
 
 __all__ = ["EXIT_OK", "EXIT_CHECK_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "BadInput",
            "emit_json", "json_text", "write_text_atomic", "out_dir",
@@ -207,8 +208,9 @@ def parse_gains(text: str | None):
         name, sep, value = item.partition("=")
         name = name.strip()
         if not sep or name not in known:
+            close = nearest(name, known)
             raise BadInput(f"--gains: expected NAME=VALUE with NAME among {', '.join(known)}; "
-                           f"got {item!r}{_suggest(name, known)}")
+                           f"got {item!r}" + (f" (did you mean {close}?)" if close else ""))
         if name in changes:
             raise BadInput(f"--gains: {name} is given twice")
         try:
@@ -225,12 +227,6 @@ def parse_gains(text: str | None):
         return replace(PAPER_GAINS, **changes)
     except ValueError as exc:
         raise BadInput(f"--gains: {exc}") from None
-
-
-def _suggest(name: str, known) -> str:
-    import difflib
-    close = difflib.get_close_matches(name, list(known), n=1)
-    return f" (did you mean {close[0]}?)" if close else ""
 
 
 def parse_numbers(text: str, option: str, n: int) -> tuple[float, ...]:
