@@ -402,6 +402,7 @@ def certify(spec: DesignSpec, gains, settings: Settings, robust: bool = True) ->
     cmd = command_bounds(spec, W)
     lo, hi = spec.position_gain_range
     chk = Condition.check
+    v_c0, w_c0 = _initial_command(spec, gains)
     conds = [
         chk("eq46_v: eta = k_v/Omega_1", gains.eta, "==", gains.k_v / Om[0]),
         chk("eq46_w: eta = k_w/Omega_2", gains.eta, "==", gains.k_w / Om[1]),
@@ -426,21 +427,19 @@ def certify(spec: DesignSpec, gains, settings: Settings, robust: bool = True) ->
         chk("velocity decay k_v <= target", gains.k_v, "<=", spec.decay_target),
         chk("velocity decay k_w <= target", gains.k_w, "<=", spec.decay_target),
         chk("command |v_c| <= v_max (7) for the largest initial error",
-            _initial_command(spec, gains)[0], "<=", spec.robot.v_max, "proven"),
+            v_c0, "<=", spec.robot.v_max, "proven"),
         chk("command |w_c| <= w_max (7) for the largest initial error",
-            _initial_command(spec, gains)[1], "<=", spec.robot.w_max, "proven"),
+            w_c0, "<=", spec.robot.w_max, "proven"),
     ]
     if robust:
         for d in range(spec.delay_steps + 1):
-            rho = robust_radius(spec, gains, settings.tanh_sign, d).spectral_radius
-            worst = float(np.max(rho)) if np.all(np.isfinite(rho)) else math.inf
+            worst = _worst_radius(robust_radius(spec, gains, settings.tanh_sign, d))
             conds.append(chk(f"linearized loop stable over the uncertainty set, delay {d}: max "
                              "spectral radius < 1", worst, "<=", 1.0, "sampled"))
             worst = 0.0
             for share in LEARNING_SHARES:
-                rho = robust_radius(spec, gains, settings.tanh_sign, d,
-                                    learning_gain=share * gains.eta * spec.M).spectral_radius
-                worst = max(worst, float(np.max(rho)) if np.all(np.isfinite(rho)) else math.inf)
+                worst = max(worst, _worst_radius(robust_radius(
+                    spec, gains, settings.tanh_sign, d, learning_gain=share * gains.eta * spec.M)))
             conds.append(chk(f"learning loop (quasi-static, G = eta M and eta M/4) stable over "
                              f"the uncertainty set, delay {d}: max spectral radius < 1", worst,
                              "<=", 1.0, "sampled"))
@@ -451,6 +450,13 @@ def certify(spec: DesignSpec, gains, settings: Settings, robust: bool = True) ->
     ball = lyapunov_ball(spec, gains, u_bar)
     return Certificate(tuple(conds), fp["R"], (fp["E_v"], fp["E_w"]), ball, u_bar, nu,
                        (fp["p_v"], fp["p_w"]), fp["c_n"], b, settings)
+
+
+def _worst_radius(sweep) -> float:
+    """The largest spectral radius of a sweep; infinite where a point has none (no fixed
+    point)."""
+    rho = sweep.spectral_radius
+    return float(np.max(rho)) if np.all(np.isfinite(rho)) else math.inf
 
 
 def _initial_command(spec: DesignSpec, gains) -> tuple[float, float]:
