@@ -146,9 +146,8 @@ def robust_constraints(spec, gains, settings, seed_points: int = 0) -> list:
             res = robust_radius(spec, gains, settings.tanh_sign, d, learning_gain=None
                                 if share is None else share * gains.eta * spec.M)
             rho = res.spectral_radius
-            bad = np.flatnonzero(~(rho < STABILITY_RADIUS))
-            if seed_points:
-                bad = np.arange(rho.size)
+            bad = (np.arange(rho.size) if seed_points
+                   else np.flatnonzero(~(rho < STABILITY_RADIUS)))
             order = bad[np.argsort(-np.nan_to_num(rho[bad], nan=np.inf))][:seed_points or 3]
             out += [stability_constraint(spec, gains, settings, float(res.masses[i]),
                                           res.param_errors[i], d, share) for i in order]

@@ -245,7 +245,7 @@ def _gain_grid(op: OperatingPoint, names: dict, coupled: bool) -> dict:
     return out
 
 
-def _certified(grid: dict, gains: Gains, tanh_sign: int) -> tuple[np.ndarray, np.ndarray]:
+def _certified(grid: dict, gains: Gains) -> tuple[np.ndarray, np.ndarray]:
     kin_ok_paper = np.ones(grid["k_x"].shape, bool)
     kin_ok_derived = np.ones(grid["k_x"].shape, bool)
     for k, l in (("k_x", "l_x"), ("k_y", "l_y")):
@@ -323,7 +323,7 @@ def stability_map(op: OperatingPoint, x_name: str = "k_x", y_name: str = "k_v",
     grid = _gain_grid(op, {x_name: X.ravel(), y_name: Y.ravel()}, coupled)
     params = loop_params(op, **grid)
     rho = _radii_chunked(op, params, X.size, client, chunk, progress)
-    paper, derived = _certified(grid, op.gains, op.tanh_sign)
+    paper, derived = _certified(grid, op.gains)
     shape = X.shape
     return StabilityMap(op=op, x_name=x_name, y_name=y_name, x_values=xs, y_values=ys,
                         coupled=coupled, spectral_radius=rho.reshape(shape),
