@@ -188,13 +188,14 @@ R_DIVERGED = 10.0
 def least_fixed_point(fns, g) -> dict:
     """The chain at the least R with ``R >= R_needed(R)``, by iterating from 0 (``R_needed``
     grows with R, so the iterates increase to the least fixed point); R = inf if none."""
-    k_max = max(g.k_x, g.k_y)
+    args = [g.k_x, g.k_y, g.l_x, g.l_y, g.k_v, g.k_w, max(g.k_x, g.k_y)]
+
+    def c_n_at(R):  # the noise factor of the position loop at the bound R
+        return max(float(fns["noise_factor_x"](*args, 1.0, R)),
+                   float(fns["noise_factor_y"](*args, 1.0, R)))
     R = 0.0
     for _ in range(MAX_ITERATIONS):
-        args = [g.k_x, g.k_y, g.l_x, g.l_y, g.k_v, g.k_w, k_max]
-        c_n = max(float(fns["noise_factor_x"](*args, 1.0, R)),
-                  float(fns["noise_factor_y"](*args, 1.0, R)))
-        R_new = float(fns["R_needed"](*args, c_n, R))
+        R_new = float(fns["R_needed"](*args, c_n_at(R), R))
         if not math.isfinite(R_new) or R_new > R_DIVERGED:
             R = math.inf
             break
@@ -204,12 +205,10 @@ def least_fixed_point(fns, g) -> dict:
         R = R_new
     else:
         R = math.inf
-    args = [g.k_x, g.k_y, g.l_x, g.l_y, g.k_v, g.k_w, k_max]
     if not math.isfinite(R):
         return {"R": math.inf, "c_n": math.nan, "E_v": math.nan, "E_w": math.nan,
                 "p_v": math.nan, "p_w": math.nan}
-    c_n = max(float(fns["noise_factor_x"](*args, 1.0, R)), float(fns["noise_factor_y"](*args,
-                                                                                        1.0, R)))
+    c_n = c_n_at(R)
     return {"R": R, "c_n": c_n,
             **{k: float(fns[k](*args, c_n, R)) for k in ("E_v", "E_w", "p_v", "p_w")}}
 
