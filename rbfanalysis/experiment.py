@@ -62,6 +62,7 @@ __all__ = [
     "PAPER_DURATION",
     "PAPER_T_ON",
     "LAP",
+    "last_lap_window",
     "paper_scenario",
     "ReproduceResult",
     "reproduce",
@@ -75,6 +76,29 @@ LAP = 2 * math.pi / (0.03 * math.pi)
 
 PAPER_DURATION = 250.0
 """Length of the reproduced run, s: 2.5 laps after the switch-on."""
+
+def last_lap_window(duration: float = PAPER_DURATION) -> tuple[float, float]:
+    """The window of the last lap of a run of the paper's experiment, where its errors are
+    compared (not before the switch-on).
+
+    Parameters
+    ----------
+    duration : float
+        Length of the run, s.
+
+    Returns
+    -------
+    tuple of 2 float
+        ``(max(PAPER_T_ON, duration - LAP), duration)``, s.
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> [round(t, 1) for t in rbf.last_lap_window()]
+    [183.3, 250.0]
+    """
+    return (max(PAPER_T_ON, duration - LAP), float(duration))
+
 
 PAPER_DISTURBANCES = Disturbances(
     payload=Payload(mass=6.0, offset=0.05),
@@ -258,5 +282,5 @@ def reproduce(update_law: str = "gradient", duration: float = PAPER_DURATION,
     without_sc = paper_scenario(False, update_law, gains, disturbances, duration, seed,
                                 fidelity, design)
     with_r, without_r = simulate_batch([with_sc, without_sc])
-    window = (max(PAPER_T_ON, duration - LAP), float(duration))
+    window = last_lap_window(duration)
     return ReproduceResult(with_nn=with_r, without_nn=without_r, window=window)

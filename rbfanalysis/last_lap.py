@@ -14,7 +14,7 @@ import numpy as np
 from ._cells import selection, summary_stats
 from ._checks import integer
 from .disturbances import Disturbances
-from .experiment import LAP, PAPER_DISTURBANCES, PAPER_DURATION, PAPER_T_ON, paper_scenario
+from .experiment import PAPER_DISTURBANCES, last_lap_window, paper_scenario
 from .metrics import simulate_metrics
 from .simulate import DivergenceError
 
@@ -123,7 +123,7 @@ def last_lap_iae(runs: int = 10, seed: int = 0, disturbances: Disturbances = PAP
     controllers = selection("controllers", controllers, ("inverse_dynamics", "rbf", "adaptive"))
     if not {"inverse_dynamics", "rbf"} <= set(controllers):
         raise ValueError("controllers must include 'inverse_dynamics' and 'rbf'")
-    window = (max(PAPER_T_ON, PAPER_DURATION - LAP), PAPER_DURATION)
+    window = last_lap_window()
     base = paper_scenario(disturbances=disturbances)
     batch = [base.replace(controller=c, seed=s) for c in controllers
              for s in range(seed, seed + runs)]

@@ -37,7 +37,7 @@ from ._checks import integer
 from .controllers import InverseDynamicsController, KinematicController
 from .disturbances import Disturbances, Payload
 from .gain_design import GainDesign
-from .experiment import LAP, PAPER_DURATION, paper_scenario
+from .experiment import last_lap_window, paper_scenario
 from .linear import analyze
 from .operating_point import OperatingPoint
 from .montecarlo import SETTLE_TIME, monte_carlo, violation_upper_bound
@@ -349,7 +349,7 @@ def _paper_experiment_checks(design: GainDesign) -> list[Check]:
     with_nn, without = simulate_batch([paper_scenario(True, design=design),
                                        paper_scenario(False, design=design)])
     after = with_nn.t >= SETTLE_TIME
-    window = (PAPER_DURATION - LAP, PAPER_DURATION)
+    window = last_lap_window()
     ratio = with_nn.distance_stats(window)["mean"] / without.distance_stats(window)["mean"]
     std = np.std(with_nn.v_ref[after], axis=0)
     note = (f"delay {spec.delay_steps}, position noise {spec.position_noise:g} m bounded at "
