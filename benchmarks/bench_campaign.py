@@ -121,8 +121,8 @@ def main(argv=None):
     print(f"(a) one step: {ops['instructions']} instructions, {ops['arithmetic']} arithmetic "
           f"({ops['transcendental']} sin/cos/exp/tanh, {ops['sqrt']} sqrt, "
           f"{ops['by_op'].get('div', 0)} div), {ops['loads']} loads, {ops['stores']} stores")
-    print(f"    kernel alone ({kernel.isa}, {kernel.lanes} lanes, libmvec): "
-          f"{limit * 1e9:.0f} ns per scenario-step, one core "
+    print(f"    kernel alone ({kernel.isa}, {kernel.lanes} lanes, libmvec, shared "
+          f"reciprocals): {limit * 1e9:.0f} ns per scenario-step, one core "
           f"({limit * 1e9 / ops['arithmetic'] * kernel.lanes:.2f} ns per vector operation)")
 
     # (b) simulate_metrics: in-process 1 and 2 threads, then a LocalCluster of 2 workers (started

@@ -192,7 +192,8 @@ def main(argv=None):
     print(f"ratio a/b = {time_a / time_b:.1f}  (must be >= 50)")
     print(f"ratio a/c = {time_a / time_c:.2f}  (must be >= 3)")
     print(f"ratio a/d = {time_a / time_d:.2f}  (VM, for comparison)")
-    # the kernel's sin/cos/exp/tanh come from libmvec (within 4 ulp): round-off, not 1e-9
+    # the kernel's sin/cos/exp/tanh come from libmvec (within 4 ulp), its shared reciprocals
+    # within 1 ulp of the divisions: round-off, not 1e-9
     agree = agree and same < 1e-9
     return 0 if agree else 1
 

@@ -7,21 +7,22 @@ own instruction list of the traced step (:func:`rbfanalysis._compiled.step_funct
 implementation of the loop (1)-(2), (4)-(5), (7), (14)-(17), (19)-(26)): a block of scenarios side
 by side in one vector (structure of arrays: 8 lanes with AVX-512, 4 with AVX2, 2 with SSE2), each
 instruction of the step one vector statement (gcc's vector extensions), the transcendental
-functions from glibc's vector math library (``libmvec``) when ``vector_math``. A block's carry
+functions from glibc's vector math library (``libmvec``) unless ``exact``. A block's carry
 and parameters are copied into contiguous local vectors while it runs all its samples (in the
 ``(nc, B)`` arrays their rows lie B doubles apart and fall into a few cache sets: that conflict
 cost 1.6 times the arithmetic); the inputs are read from their streams
 (:func:`rbfanalysis.input_streams`: each reference once, each scenario's normals as drawn,
 clipped and scaled here) and the outputs written to ``(ny, B, n)``, in tiles of 64 samples.
 
-Arithmetic is instruction for instruction the VM's (the same operations in the same order, no
-FMA contraction, no fast-math; comparisons, selections, fmin and fmax with the VM's values, NaN
-included), so with ``vector_math=False`` (glibc's scalar sin, cos, exp, tanh per lane) the numbers
-are the VM's bit for bit. With ``vector_math=True`` those four come from ``libmvec`` (within 4 ulp
-of the correctly rounded value, glibc's scalar functions within 1): the runs then differ from the
-VM's by that round-off as the loop carries it (measured in ``tests/test_soa.py``). A lane's
-numbers do not depend on its neighbours or on its place in the batch, so a scenario gives the
-same numbers in any batch, chunk or worker of the same instruction set.
+Comparisons, selections, fmin and fmax keep the VM's values, NaN included; no FMA contraction,
+no fast-math. With ``exact=True`` every instruction is the VM's, in its order, with glibc's scalar
+sin, cos, exp, tanh per lane: the VM's numbers bit for bit. The fast default takes those four from
+``libmvec`` (within 4 ulp of the correctly rounded value, glibc's within 1) and inverts a divisor
+used several times once (``x * (1 / y)``: 44 of the step's 50 divisions share 10 divisors, 9 % of
+the kernel's time; within an ulp of ``x / y`` unless ``1 / y`` overflows or is subnormal), so its
+runs differ from the VM's by round-off as the loop carries it (``tests/test_soa.py``). A lane's
+numbers never depend on its neighbours or its place, so a scenario gives the same numbers in any
+batch, chunk or worker of the same instruction set.
 
 The library is built by :func:`rbfanalysis._compiled.compile_source` (cached on disk under the
 hash of the source and the flags) and loaded with ``ctypes`` once per process; ``ctypes``
@@ -42,10 +43,10 @@ from ._compiled import OUTPUT_MODES, compile_source, output_size, step_function
 from ._layout import INPUTS, PARAMS, Structure, carry_layout
 
 __all__ = ["ISAS", "SOA_FLAGS", "CHUNK_LANES", "SoAKernel", "machine_isa", "soa_source",
-           "soa_kernel", "operation_count", "run_batch"]
+           "soa_kernel", "operation_count", "shared_divisors", "run_batch"]
 
 _TRANSCENDENTAL = ("sin", "cos", "exp", "tanh")
-"""The functions taken from the vector math library when ``vector_math``."""
+"""The functions taken from the vector math library unless ``exact``."""
 
 ISAS = {
     # name: gcc flags, lanes (doubles per vector), libmvec prefix, sqrt intrinsic
@@ -142,8 +143,36 @@ def operation_count(st: Structure, outputs: str = "metrics") -> dict:
             "stores": by_op.get("output", 0), "by_op": dict(sorted(by_op.items()))}
 
 
+def shared_divisors(f) -> dict[int, int]:
+    """The divisions of a CasADi Function's instruction list by a divisor (a work variable
+    between two assignments) that divides more than once: instruction index -> divisor (0, 1, ...).
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from rbfanalysis._soa import shared_divisors
+    >>> x, y = ca.SX.sym("x"), ca.SX.sym("y")
+    >>> f = ca.Function("f", [x, y], [x / y + (x + 1) / y, y / x])
+    >>> shared_divisors(f)          # the two divisions by y (instructions 2 and 5), not y / x
+    {2: 0, 5: 0}
+    """
+    import casadi as ca
+    version: dict[int, int] = {}                   # assignments of each work variable so far
+    uses: dict[tuple[int, int], list[int]] = {}    # (divisor, its version) -> its divisions
+    for k in range(f.n_instructions()):
+        op = f.instruction_id(k)
+        if op == ca.OP_DIV:
+            y = f.instruction_input(k)[1]
+            uses.setdefault((y, version.get(y, 0)), []).append(k)
+        if op != ca.OP_OUTPUT:
+            out = f.instruction_output(k)[0]
+            version[out] = version.get(out, 0) + 1
+    shared = [ks for ks in uses.values() if len(ks) > 1]
+    return {k: n for n, ks in enumerate(sorted(shared)) for k in ks}
+
+
 @functools.lru_cache(maxsize=16)
-def soa_source(st: Structure, outputs: str, isa: str = "avx2", vector_math: bool = True) -> str:
+def soa_source(st: Structure, outputs: str, isa: str = "avx2", exact: bool = False) -> str:
     """C source of the batch driver of the step (see the module docstring).
 
     One ``vd`` holds a block of lanes (the instruction set's doubles per vector); the exported
@@ -151,7 +180,7 @@ def soa_source(st: Structure, outputs: str, isa: str = "avx2", vector_math: bool
     lanes ``b_lo .. b_hi - 1`` (whole blocks) by ``n_steps`` samples: ``carry`` is ``(nc, B)``
     and ``p`` ``(np, B)`` row-major, the inputs are the streams of
     :class:`rbfanalysis.InputStreams` (``off``, ``str``, ``scl``, ``bnd`` each ``(14, B)``) and
-    ``y`` is ``(ny, B, ys)``.
+    ``y`` is ``(ny, B, ys)``. ``exact`` selects the VM's arithmetic (see the module docstring).
     """
     import casadi as ca
     if isa not in ISAS:
@@ -165,6 +194,7 @@ def soa_source(st: Structure, outputs: str, isa: str = "avx2", vector_math: bool
     ny = f.nnz_out(1) if f.n_out() > 1 else 0
     names = {getattr(ca, n): n for n in dir(ca) if n.startswith("OP_")}
     body, used = [], set()
+    inverse, inverted = ({} if exact else shared_divisors(f)), set()
     for k in range(f.n_instructions()):
         op = f.instruction_id(k)
         out, arg = f.instruction_output(k), f.instruction_input(k)
@@ -178,6 +208,12 @@ def soa_source(st: Structure, outputs: str, isa: str = "avx2", vector_math: bool
                         f"STORE_Y({out[1]},w{arg[0]});")
         elif op == ca.OP_CONST:
             body.append(f"w{out[0]}=SPLAT({_literal(f.instruction_constant(k))});")
+        elif k in inverse:
+            # a divisor used again: inverted at its first division, multiplied by after
+            if (r := inverse[k]) not in inverted:
+                inverted.add(r)
+                body.append(f"r{r}=ONE/w{arg[1]};")
+            body.append(f"w{out[0]}=w{arg[0]}*r{r};")
         elif op in ops:
             body.append(f"w{out[0]}=" + ops[op].format(*[f"w{a}" for a in arg]) + ";")
         else:
@@ -189,7 +225,8 @@ def soa_source(st: Structure, outputs: str, isa: str = "avx2", vector_math: bool
         else:
             loads.append(f"const vd {src}{n}={src}b[{n}];")
     stores = [f"cb[{j}]=n{j};" for j in range(nc)]
-    if vector_math:
+    work = [f"w{i}" for i in range(max(f.sz_w(), 1))] + [f"r{r}" for r in sorted(inverted)]
+    if not exact:
         # libmvec's variants, called directly (glibc declares them for the vectoriser only under
         # -ffast-math, which would also change the arithmetic)
         math_decl = [f"extern vd {mvec}{fn}(vd);" for fn in _TRANSCENDENTAL] \
@@ -200,7 +237,7 @@ def soa_source(st: Structure, outputs: str, isa: str = "avx2", vector_math: bool
                      for fn in _TRANSCENDENTAL]
     nl = "\n"
     return f"""/* rbfanalysis batch kernel (generated from the CasADi step Function; do not edit)
-   isa={isa}, lanes={W}, outputs={outputs}, ny={ny}, vector_math={int(vector_math)},
+   isa={isa}, lanes={W}, outputs={outputs}, ny={ny}, exact={int(exact)},
    structure={tuple(st)}, instructions={f.n_instructions()} */
 #include <math.h>
 #include <immintrin.h>
@@ -253,7 +290,7 @@ int rbf_soa_run(ll b_lo, ll b_hi, ll B, ll n_steps, double* restrict carry,
           }}
         }}
       for (ll t = 0; t < kt; ++t) {{
-      vd {",".join(f"w{i}" for i in range(max(f.sz_w(), 1)))};
+      vd {",".join(work)};
       vd {",".join(f"n{j}" for j in range(nc))};
 {nl.join("      " + s for s in loads)}
 {nl.join("      " + s for s in body)}
@@ -282,16 +319,17 @@ class SoAKernel:
     isa : str
     lanes : int
         Scenarios per vector: a batch is padded to a multiple of it.
-    vector_math : bool
+    exact : bool
+        The VM's arithmetic bit for bit (see the module docstring).
     n_outputs : int
         Outputs per sample (0 for ``"metrics"``).
     path : str
         The shared library.
     """
 
-    def __init__(self, st: Structure, outputs: str, isa: str, vector_math: bool, path: str):
+    def __init__(self, st: Structure, outputs: str, isa: str, exact: bool, path: str):
         self.structure, self.outputs, self.isa = st, outputs, isa
-        self.lanes, self.vector_math, self.path = ISAS[isa][1], vector_math, path
+        self.lanes, self.exact, self.path = ISAS[isa][1], exact, path
         self.n_outputs = output_size(outputs)
         self.n_carry = carry_layout(st).size
         lib = ctypes.CDLL(path)
@@ -357,14 +395,14 @@ _LOCK = threading.Lock()
 
 
 @functools.lru_cache(maxsize=32)
-def _load(st, outputs, isa, vector_math, cache_dir):
-    src = soa_source(st, outputs, isa, vector_math)
+def _load(st, outputs, isa, exact, cache_dir):
+    src = soa_source(st, outputs, isa, exact)
     path = compile_source(src, "rbf_soa", cache_dir, flags=SOA_FLAGS + ISAS[isa][0],
-                          libs=("-lmvec",) if vector_math else ())
-    return SoAKernel(st, outputs, isa, vector_math, str(path))
+                          libs=() if exact else ("-lmvec",))
+    return SoAKernel(st, outputs, isa, exact, str(path))
 
 
-def soa_kernel(st: Structure, outputs: str = "metrics", vector_math: bool = True,
+def soa_kernel(st: Structure, outputs: str = "metrics", exact: bool = False,
                isa: str | None = None, cache_dir=None) -> SoAKernel:
     """The batch kernel of a structure and output mode, loaded once per process (and built once
     per machine: :func:`rbfanalysis._compiled.compile_source`).
@@ -374,8 +412,9 @@ def soa_kernel(st: Structure, outputs: str = "metrics", vector_math: bool = True
     st : Structure
     outputs : str
         ``"full"``, ``"lean"`` or ``"metrics"``.
-    vector_math : bool
-        sin, cos, exp, tanh from libmvec (fast) or glibc's scalar functions (the VM's numbers).
+    exact : bool
+        The VM's arithmetic and glibc's scalar sin, cos, exp, tanh: the VM's numbers bit for
+        bit. Default: the fast kernel (libmvec, shared reciprocals; round-off apart).
     isa : str, optional
         One of :data:`ISAS` (default: :func:`machine_isa`).
     cache_dir : path, optional
@@ -394,7 +433,7 @@ def soa_kernel(st: Structure, outputs: str = "metrics", vector_math: bool = True
     if isa not in ISAS:
         raise ValueError(f"isa must be one of {tuple(ISAS)}; got {isa!r}")
     with _LOCK:
-        return _load(st, outputs, isa, bool(vector_math),
+        return _load(st, outputs, isa, bool(exact),
                      None if cache_dir is None else str(cache_dir))
 
 
@@ -430,8 +469,7 @@ def run_batch(kernel: SoAKernel, scenarios, acc_start: int = 0, n_threads: int =
     """
     from .batching import InputStreams, batch_initial_carries, batch_parameters, input_streams
     scenarios = list(scenarios)
-    B, N = len(scenarios), scenarios[0].n_steps
-    W = kernel.lanes
+    B, N, W = len(scenarios), scenarios[0].n_steps, kernel.lanes
     chunk = max(W, int(chunk) // W * W)
     C = np.empty((kernel.n_carry, B))
     Y = np.empty((kernel.n_outputs, B, N)) if kernel.n_outputs else None

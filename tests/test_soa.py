@@ -30,7 +30,7 @@ def _run(kernel, scenarios, acc_start=0):
 @pytest.mark.parametrize("outputs", ["metrics", "lean", "full"])
 def test_scalar_math_kernel_is_the_vm_bit_for_bit(tmp_path, outputs):
     # the same instructions in the same order, glibc's scalar sin/cos/exp/tanh: equal bits
-    k = _soa.soa_kernel(SHORT.structure, outputs, vector_math=False, cache_dir=tmp_path)
+    k = _soa.soa_kernel(SHORT.structure, outputs, exact=True, cache_dir=tmp_path)
     C, Y = _run(k, MIXED, acc_start=50)
     from rbfanalysis._batch import run_vm  # the VM path of the package, as the reference
     Cv, Yv = run_vm(SHORT.structure, SHORT.n_steps, outputs, 1, MIXED, 50)
@@ -39,16 +39,33 @@ def test_scalar_math_kernel_is_the_vm_bit_for_bit(tmp_path, outputs):
         np.testing.assert_array_equal(Y, Yv)
 
 
-def test_vector_math_kernel_agrees_with_the_numpy_backend(tmp_path):
-    # libmvec rounds sin/cos/exp/tanh within 4 ulp; over 300 samples of the closed loop that
-    # stays below 1e-12 m on the state (measured 1e-14): 1e-10 leaves margin, and is far below
-    # anything a metric resolves (the distances are millimetres)
-    k = _soa.soa_kernel(SHORT.structure, "full", vector_math=True, cache_dir=tmp_path)
+def test_fast_kernel_agrees_with_the_numpy_backend(tmp_path):
+    # libmvec rounds sin/cos/exp/tanh within 4 ulp, a shared reciprocal within 1; over 300
+    # samples of the closed loop that stays below 1e-12 m on the state (measured 1e-14): 1e-10
+    # leaves margin, and is far below anything a metric resolves (the distances are millimetres)
+    k = _soa.soa_kernel(SHORT.structure, "full", cache_dir=tmp_path)
     _, Y = _run(k, MIXED[:3])
     for j, sc in enumerate(MIXED[:3]):
         ref = rbf.simulate(sc, backend="numpy")
         np.testing.assert_allclose(Y[OUT["state"], j].T, ref.state, rtol=0, atol=1e-10)
         np.testing.assert_allclose(Y[OUT["distance"], j][0], ref.distance, rtol=0, atol=1e-10)
+
+
+def test_fast_kernel_shares_reciprocals_and_agrees_with_the_exact_one(tmp_path):
+    from rbfanalysis._compiled import step_function
+    st = SHORT.structure
+    shared = _soa.shared_divisors(step_function(st, "metrics"))
+    src = _soa.soa_source(st, "metrics", _soa.machine_isa())
+    n = len(set(shared.values()))
+    assert n > 0 and src.count("=ONE/w") == n and "=ONE/w" not in _soa.soa_source(
+        st, "metrics", _soa.machine_isa(), exact=True)
+    # every accumulated carry of the runs that converge (the printed law's run is unstable and
+    # amplifies any round-off, libmvec's alone included): measured 2.4e-13 relative to
+    # max(|value|, 1) over 300 samples; 1e-10 leaves margin for another machine's libmvec
+    stable = [sc for sc in MIXED if sc.update_law != "printed"]
+    C_fast, _ = _run(_soa.soa_kernel(st, "metrics", cache_dir=tmp_path), stable)
+    C_exact, _ = _run(_soa.soa_kernel(st, "metrics", exact=True, cache_dir=tmp_path), stable)
+    assert np.max(np.abs(C_fast - C_exact) / np.maximum(np.abs(C_exact), 1.0)) < 1e-10
 
 
 def test_a_lane_does_not_depend_on_its_neighbours(tmp_path):
@@ -70,7 +87,7 @@ def test_divergence_is_flagged_like_the_vm(tmp_path):
                       initial_state=(0.0, 0.7, 0.0, 0.0, 0.0))
     scs = [sc, sc.replace(tanh_sign=-1)]
     vm = rbf.simulate_metrics(scs, compile=False)
-    exact = _soa.soa_kernel(sc.structure, "metrics", vector_math=False, cache_dir=tmp_path)
+    exact = _soa.soa_kernel(sc.structure, "metrics", exact=True, cache_dir=tmp_path)
     C, _ = _run(exact, scs)
     np.testing.assert_array_equal(C, _run_vm_carries(scs))
     m = rbf.simulate_metrics(scs, compile=True, cache_dir=tmp_path)
