@@ -16,7 +16,8 @@ Prints, on the paper's experiment (2,500 samples, every disturbance on):
     speed-up from 1 to 2 workers), with the peak resident memory of the process tree (this
     process and the workers, sampled with psutil every 0.2 s).
 
-Times are wall-clock on a shared machine; every ratio is of two numbers measured in this run.
+Times are wall-clock on a shared machine (the batches of (b): the best of ``--repeat`` timings,
+with their median); every ratio is of two numbers measured in this run.
 Run on demand: ``python benchmarks/bench_campaign.py [--large 100000] [--campaign 100000]``.
 """
 
@@ -98,6 +99,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--large", type=int, default=100_000, help="runs of the large batch")
     ap.add_argument("--campaign", type=int, default=100_000, help="runs of the campaign")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="timings of each batch in (b); the best is reported, with the median")
     ap.add_argument("--skip-python-control", action="store_true")
     args = ap.parse_args(argv)
 
@@ -131,17 +134,19 @@ def main(argv=None):
     rows = {}
     sizes = {B: batch, args.large: [sc.replace(seed=i) for i in range(args.large)]}
 
-    def report(runs, label, t):
-        rows[runs, label] = t
+    def report(runs, label, fn, *fn_args, **kw):
+        ts = sorted(timed(fn, *fn_args, **kw)[0] for _ in range(max(1, args.repeat)))
+        t = rows[runs, label] = ts[0]
         per = t / (runs * N)
         cores = 1 if label == "1 thread" else 2
         print(f"(b) {runs:>7} runs, {label:18s}: {runs * N / t:10.3e} scenario-steps/s, "
-              f"{per * 1e9:6.0f} ns per scenario-step ({per * cores * 1e9:.0f} per core), "
+              f"{per * 1e9:6.0f} ns per scenario-step ({per * cores * 1e9:.0f} per core; best "
+              f"of {len(ts)}, median {np.median(ts) / (runs * N) * cores * 1e9:.0f}), "
               f"{per / limit:.2f} x the kernel alone", flush=True)
 
     for runs, scs in sizes.items():
         for label, threads in (("1 thread", 1), ("2 threads", 2)):
-            report(runs, label, timed(rbf.simulate_metrics, scs, n_threads=threads)[0])
+            report(runs, label, rbf.simulate_metrics, scs, n_threads=threads)
     t_vm, _ = timed(rbf.simulate_metrics, batch, compile=False, n_threads=1)
     print(f"    CasADi VM map, {B} runs, 1 thread: {t_vm / (B * N) * 1e9:.0f} ns per "
           f"scenario-step ({t_vm / rows[B, '1 thread']:.1f} x the compiled batch)")
@@ -150,8 +155,7 @@ def main(argv=None):
         rbf.simulate_metrics(batch[:16], client=client, chunk=8)   # workers build the kernel
         # the scenarios travel pickled from here to the workers: for large batches let the
         # workers make them (as the campaign below does)
-        report(B, "cluster, 2 workers", timed(rbf.simulate_metrics, batch, client=client,
-                                              chunk=125)[0])
+        report(B, "cluster, 2 workers", rbf.simulate_metrics, batch, client=client, chunk=125)
         print(f"    {B} runs: 2 threads / 1 thread = "
               f"{rows[B, '1 thread'] / rows[B, '2 threads']:.2f}, 2 workers / 1 "
               f"thread = {rows[B, '1 thread'] / rows[B, 'cluster, 2 workers']:.2f}")

@@ -96,6 +96,13 @@ def monte_carlo_scenarios(design, indices, seed: int = 0, update_law: str | None
     spec = design.spec
     lo, hi = spec.payload_range
     fmax = np.asarray(spec.friction.as_tuple())
+    # what every run shares, made once: the design's scenario, the reference's start, the noise
+    base = design.scenario(duration=DURATION)
+    if update_law:
+        base = base.replace(update_law=update_law)
+    r0 = base.trajectory.samples(1, base.robot.T0)
+    direction = math.atan2(*(r0[1] - r0[0])[::-1])
+    noise = Noise(position=spec.position_noise, bound=spec.noise_bound)
     out = []
     for i in indices:
         rng = np.random.default_rng([seed, int(i)])
@@ -106,16 +113,11 @@ def monte_carlo_scenarios(design, indices, seed: int = 0, update_law: str | None
             friction=Friction(*(rng.uniform(0.0, 1.0, 4) * fmax)),
             slip=Slip(float(rng.uniform(0.0, spec.slip.ratio)), spec.slip.std_longitudinal,
                       spec.slip.std_lateral, bound=spec.slip.bound),
-            noise=Noise(position=spec.position_noise, bound=spec.noise_bound),
-            delay=int(rng.integers(0, spec.delay_steps + 1)))
-        sc = design.scenario(disturbances=dist, duration=DURATION, seed=int(i),
-                             t_on=float(rng.uniform(0.0, T_ON_MAX)))
-        r0 = sc.trajectory.samples(1, sc.robot.T0)
-        direction = math.atan2(*(r0[1] - r0[0])[::-1])
+            noise=noise, delay=int(rng.integers(0, spec.delay_steps + 1)))
+        t_on = float(rng.uniform(0.0, T_ON_MAX))
         x0 = (*(r0[0] + rng.uniform(-START_OFFSET, START_OFFSET, 2)),
               direction + rng.uniform(-START_HEADING, START_HEADING), 0.0, 0.0)
-        out.append(sc.replace(initial_state=x0,
-                              **({"update_law": update_law} if update_law else {})))
+        out.append(base.replace(disturbances=dist, seed=int(i), t_on=t_on, initial_state=x0))
     return out
 
 
