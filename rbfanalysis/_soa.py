@@ -18,11 +18,11 @@ Comparisons, selections, fmin and fmax keep the VM's values, NaN included; no FM
 no fast-math. With ``exact=True`` every instruction is the VM's, in its order, with glibc's scalar
 sin, cos, exp, tanh per lane: the VM's numbers bit for bit. The fast default takes those four from
 ``libmvec`` (within 4 ulp of the correctly rounded value, glibc's within 1) and inverts a divisor
-used several times once (``x * (1 / y)``: 44 of the step's 50 divisions share 10 divisors, 9 % of
-the kernel's time; within an ulp of ``x / y`` unless ``1 / y`` overflows or is subnormal), so its
-runs differ from the VM's by round-off as the loop carries it (``tests/test_soa.py``). A lane's
-numbers never depend on its neighbours or its place, so a scenario gives the same numbers in any
-batch, chunk or worker of the same instruction set.
+used several times once (``x * (1 / y)``, within an ulp of ``x / y`` unless ``1 / y`` overflows or
+is subnormal; in the paper's experiment 44 of 50 divisions share 10 divisors, 9 % of the kernel),
+so its runs differ from the VM's by round-off as the loop carries it (``tests/test_soa.py``). A
+lane's numbers never depend on its neighbours or its place, so a scenario gives the same numbers
+in any batch, chunk or worker of the same instruction set.
 
 The library is built by :func:`rbfanalysis._compiled.compile_source` (cached on disk under the
 hash of the source and the flags) and loaded with ``ctypes`` once per process; ``ctypes``

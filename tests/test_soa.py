@@ -28,7 +28,7 @@ def _run(kernel, scenarios, acc_start=0):
 
 
 @pytest.mark.parametrize("outputs", ["metrics", "lean", "full"])
-def test_scalar_math_kernel_is_the_vm_bit_for_bit(tmp_path, outputs):
+def test_exact_kernel_is_the_vm_bit_for_bit(tmp_path, outputs):
     # the same instructions in the same order, glibc's scalar sin/cos/exp/tanh: equal bits
     k = _soa.soa_kernel(SHORT.structure, outputs, exact=True, cache_dir=tmp_path)
     C, Y = _run(k, MIXED, acc_start=50)
