@@ -30,6 +30,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from ._checks import integer
 from .compensator import UPDATE_LAWS
 from .symbolic import kinematics as kin
 from .symbolic.convert import casadi_function
@@ -246,9 +247,14 @@ def falsify(design, starts: int = 4, seed: int = 0,
     FalsificationResult
         ``best`` holds the largest re-evaluated position ``Delta V`` and, for the learning law,
         the largest ratios to the bounds (``learning_weights``, ``learning_velocity``).
+
+    Raises
+    ------
+    ValueError
+        If ``starts`` is not an integer >= 1, ``seed`` not an integer >= 0, or ``update_law``
+        not one of :data:`rbfanalysis.UPDATE_LAWS`.
     """
-    if isinstance(starts, bool) or not isinstance(starts, int) or starts < 1:
-        raise ValueError(f"starts must be an integer >= 1; got {starts!r}")
+    starts, seed = integer("starts", starts, 1), integer("seed", seed, 0)
     law = update_law or design.settings.update_law
     if law not in UPDATE_LAWS:
         raise ValueError(f"update_law must be one of {UPDATE_LAWS}; got {law!r}")

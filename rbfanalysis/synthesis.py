@@ -33,6 +33,7 @@ import numpy as np
 import sympy as sp
 
 from ._bound_chain import C_N, K_MAX, Settings, chain, u_bound
+from ._checks import integer
 from ._distributed import map_chunks
 from ._robust import (
     SEED_POINTS, STABILITY_POWER, STABILITY_RADIUS, rebuild_constraint, robust_constraints,
@@ -349,8 +350,7 @@ def synthesize(spec: DesignSpec = DEFAULT_SPEC, robust: bool = True,
     """
     if not isinstance(spec, DesignSpec):
         raise ValueError(f"spec must be a DesignSpec; got {type(spec).__name__}")
-    if isinstance(max_rounds, bool) or not isinstance(max_rounds, int) or max_rounds < 1:
-        raise ValueError(f"max_rounds must be an integer >= 1; got {max_rounds!r}")
+    max_rounds = integer("max_rounds", max_rounds, 1)
     W = default_weight_bound(spec)
     signs, why = tanh_choice(spec)
     found, failures = [], []
@@ -442,8 +442,7 @@ def pareto_front(spec: DesignSpec = DEFAULT_SPEC, n_points: int = 20,
     ValueError
         If ``n_points < 2`` or the spec is infeasible.
     """
-    if isinstance(n_points, bool) or not isinstance(n_points, int) or n_points < 2:
-        raise ValueError(f"n_points must be an integer >= 2; got {n_points!r}")
+    n_points = integer("n_points", n_points, 2)
     top = synthesize(replace(spec, objective="largest_eta"), robust)
     if not isinstance(top, GainDesign):
         raise ValueError("the spec is infeasible: no Pareto front (see synthesize)")

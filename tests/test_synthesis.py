@@ -248,6 +248,26 @@ def test_pareto_front_trades_learning_rate_for_bound():
         rbf.pareto_front(n_points=1)
 
 
+@pytest.mark.parametrize("call,name", [
+    (lambda: rbf.synthesize(max_rounds=0), "max_rounds"),
+    (lambda: rbf.synthesize(max_rounds=1.5), "max_rounds"),
+    (lambda: rbf.synthesize(max_rounds=True), "max_rounds"),
+    (lambda: rbf.pareto_front(n_points=2.5), "n_points"),
+    (lambda: rbf.falsify(None, starts=0), "starts"),
+    (lambda: rbf.falsify(None, starts=False), "starts"),
+    (lambda: rbf.falsify(None, seed=-1), "seed"),
+])
+def test_counts_must_be_integers_in_range(call, name):
+    # refused by the one integer check before any work (falsify gets no design at all)
+    with pytest.raises(ValueError, match=f"{name} must be an integer >= "):
+        call()
+
+
+def test_a_numpy_integer_is_a_count():
+    # np.int64 (a count read from an array) was refused by isinstance(..., int) before
+    assert isinstance(rbf.synthesize(max_rounds=np.int64(6)), rbf.GainDesign)
+
+
 @pytest.mark.parametrize("kwargs,match", [
     (dict(payload_range=(3.0, 1.0)), "payload_range"),
     (dict(payload_range=5), "payload_range"),
