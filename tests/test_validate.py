@@ -4,7 +4,6 @@ can fail."""
 import dataclasses
 import json
 
-import numpy as np
 import pytest
 from scipy import stats
 
