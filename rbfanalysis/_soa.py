@@ -26,7 +26,7 @@ in any batch, chunk or worker of the same instruction set.
 
 The library is built by :func:`rbfanalysis._compiled.compile_source` (cached on disk under the
 hash of the source and the flags) and loaded with ``ctypes`` once per process; ``ctypes``
-releases the GIL during the call, so threads of one process run lane ranges in parallel.
+releases the GIL during the call, so threads of one process run their chunks in parallel.
 """
 
 from __future__ import annotations
@@ -176,11 +176,11 @@ def soa_source(st: Structure, outputs: str, isa: str = "avx2", exact: bool = Fal
     """C source of the batch driver of the step (see the module docstring).
 
     One ``vd`` holds a block of lanes (the instruction set's doubles per vector); the exported
-    ``rbf_soa_run(b_lo, b_hi, B, n_steps, carry, pool, off, str, scl, bnd, p, y, ys)`` advances
-    lanes ``b_lo .. b_hi - 1`` (whole blocks) by ``n_steps`` samples: ``carry`` is ``(nc, B)``
+    ``rbf_soa_run(B, n_steps, carry, pool, off, str, scl, bnd, p, y)`` advances all ``B`` lanes
+    (whole blocks) by ``n_steps`` samples: ``carry`` is ``(nc, B)``
     and ``p`` ``(np, B)`` row-major, the inputs are the streams of
     :class:`rbfanalysis.InputStreams` (``off``, ``str``, ``scl``, ``bnd`` each ``(14, B)``) and
-    ``y`` is ``(ny, B, ys)``. ``exact`` selects the VM's arithmetic (see the module docstring).
+    ``y`` is ``(ny, B, n_steps)``. ``exact`` selects the VM's arithmetic (see the module docstring).
     """
     import casadi as ca
     if isa not in ISAS:
@@ -257,12 +257,11 @@ typedef long long vl __attribute__((vector_size(8 * W)));
 #define STORE_Y(j, v) (*(vd*)yb[t][j] = (v))
 {nl.join(math_decl)}
 
-int rbf_soa_run(ll b_lo, ll b_hi, ll B, ll n_steps, double* restrict carry,
-                const double* restrict pool, const ll* restrict off, const ll* restrict str,
-                const double* restrict scl, const double* restrict bnd,
-                const double* restrict p,
-                double* restrict y, ll ys) {{
-  if ((b_lo % W) || (b_hi - b_lo) % W || b_hi > B) return 1;
+void rbf_soa_run(ll B, ll n_steps, double* restrict carry,
+                 const double* restrict pool, const ll* restrict off, const ll* restrict str,
+                 const double* restrict scl, const double* restrict bnd,
+                 const double* restrict p,
+                 double* restrict y) {{
   /* the inputs of a tile of samples, lanes side by side: each lane's row of u is read in runs
      of TILE samples (a few cache lines), not 14 W scattered doubles per sample */
   double ub[TILE][{nu}][W] __attribute__((aligned(64)));
@@ -270,7 +269,7 @@ int rbf_soa_run(ll b_lo, ll b_hi, ll B, ll n_steps, double* restrict carry,
      arrays would fall into a few cache sets and evict each other */
   vd cb[{nc}], pb[{npar}];
   double yb[TILE][{max(ny, 1)}][W] __attribute__((aligned(64)));
-  for (ll b0 = b_lo; b0 < b_hi; b0 += W) {{
+  for (ll b0 = 0; b0 < B; b0 += W) {{
     for (int n = 0; n < {nc}; ++n) cb[n] = *(const vdu*)(carry + (ll)n*B + b0);
     for (int n = 0; n < {npar}; ++n) pb[n] = *(const vdu*)(p + (ll)n*B + b0);
     for (ll k0 = 0; k0 < n_steps; k0 += TILE) {{
@@ -298,13 +297,12 @@ int rbf_soa_run(ll b_lo, ll b_hi, ll B, ll n_steps, double* restrict carry,
       }}
       for (int j = 0; j < {ny}; ++j)
         for (int l = 0; l < W; ++l) {{
-          double* dst = y + ((ll)j*B+b0+l)*ys + k0;
+          double* dst = y + ((ll)j*B+b0+l)*n_steps + k0;
           for (ll t = 0; t < kt; ++t) dst[t] = yb[t][j][l];
         }}
     }}
     for (int n = 0; n < {nc}; ++n) *(vdu*)(carry + (ll)n*B + b0) = cb[n];
   }}
-  return 0;
 }}
 """
 
@@ -336,8 +334,8 @@ class SoAKernel:
         fn = lib.rbf_soa_run
         ll, dp = ctypes.c_longlong, ctypes.POINTER(ctypes.c_double)
         lp = ctypes.POINTER(ctypes.c_longlong)
-        fn.argtypes = [ll, ll, ll, ll, dp, dp, lp, lp, dp, dp, dp, dp, ll]
-        fn.restype = ctypes.c_int
+        fn.argtypes = [ll, ll, dp, dp, lp, lp, dp, dp, dp, dp]
+        fn.restype = None
         self._fn, self._lib = fn, lib
 
     def run(self, carry: np.ndarray, streams, p: np.ndarray, n_steps: int,
@@ -387,8 +385,7 @@ class SoAKernel:
                 stride.ctypes.data_as(lp), scale.ctypes.data_as(dp), bound.ctypes.data_as(dp),
                 p.ctypes.data_as(dp)]
         y_ptr = y.ctypes.data_as(dp) if self.n_outputs else ctypes.cast(None, dp)
-        if self._fn(0, B, B, n, *ptrs, y_ptr, n):
-            raise RuntimeError("the batch kernel refused its lane range")
+        self._fn(B, n, *ptrs, y_ptr)
 
 
 _LOCK = threading.Lock()
