@@ -23,7 +23,7 @@ from __future__ import annotations
 import contextlib
 import sys
 import uuid
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 
 __all__ = ["require_distributed", "open_client", "local_client", "map_chunks", "progress_bar"]
 
@@ -85,7 +85,8 @@ class _NoBar:
 
 def map_chunks(func: Callable, tasks: Iterable, client=None, progress: bool = False,
                name: str = "rbf-chunk", on_result: Callable | None = None,
-               retries: int = 2) -> list:
+               retries: int = 2, on_progress: Callable | None = None,
+               sizes: Sequence[int] | None = None) -> list:
     """``[func(t) for t in tasks]``, in-process or on a Dask cluster (see the module docstring).
 
     Parameters
@@ -106,6 +107,10 @@ def map_chunks(func: Callable, tasks: Iterable, client=None, progress: bool = Fa
         client's side), for example to write each chunk to disk.
     retries : int
         Times Dask re-runs a task that raised (a dead worker's tasks are rescheduled anyway).
+    on_progress : callable, optional
+        ``on_progress(done)`` after each task, with the items of the finished tasks so far.
+    sizes : sequence of int, optional
+        Items per task for ``on_progress`` (default: 1 each).
 
     Returns
     -------
@@ -115,36 +120,43 @@ def map_chunks(func: Callable, tasks: Iterable, client=None, progress: bool = Fa
     Examples
     --------
     >>> from rbfanalysis._distributed import map_chunks
-    >>> map_chunks(abs, [-1, 2, -3])
+    >>> map_chunks(abs, [-1, 2, -3], on_progress=print, sizes=[2, 2, 1])
+    2
+    4
+    5
     [1, 2, 3]
     """
     tasks = list(tasks)
+    sizes = [1] * len(tasks) if sizes is None else list(sizes)
     bar = progress_bar(len(tasks), progress, name)
     results: list = [None] * len(tasks)
+    done = 0
+
+    def finished(i, res):
+        nonlocal done
+        results[i] = res
+        if on_result is not None:
+            on_result(i, res)
+        bar.update(1)
+        done += sizes[i]
+        if on_progress is not None:
+            on_progress(done)
+
     try:
         with open_client(client) as cl:
             if cl is None:
                 for i, task in enumerate(tasks):
-                    results[i] = func(task)
-                    if on_result is not None:
-                        on_result(i, results[i])
-                    bar.update(1)
+                    finished(i, func(task))
                 return results
             distributed = require_distributed()
             call = uuid.uuid4().hex[:12]  # two calls never share keys (nor results)
             keys = [f"{name}-{call}-{i}" for i in range(len(tasks))]
             index = {key: i for i, key in enumerate(keys)}
             futures = cl.map(func, tasks, key=keys, retries=int(retries), pure=False)
-            done = [False] * len(tasks)
+            # one future per key, yielded once (a retried or rescheduled task stays the same
+            # future): each chunk is stored and counted once
             for fut, res in distributed.as_completed(futures, loop=cl.loop, with_results=True):
-                i = index[fut.key]
-                if done[i]:  # never expected: one future per key; counted once regardless
-                    continue
-                done[i] = True
-                results[i] = res
-                if on_result is not None:
-                    on_result(i, res)
-                bar.update(1)
+                finished(index[fut.key], res)
             return results
     finally:
         bar.close()

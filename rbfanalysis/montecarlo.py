@@ -40,6 +40,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._checks import integer
+from ._distributed import map_chunks
+from .compensator import UPDATE_LAWS
 from .disturbances import Disturbances, Noise, Payload, Slip
 from .plant import Friction
 from .metrics import BatchMetrics, simulate_metrics
@@ -318,6 +320,18 @@ def _merge(a: dict, b: dict) -> dict:
     return out
 
 
+def _chunk_checks(task) -> tuple[dict, int, dict]:
+    """Runs ``start .. stop - 1`` of a Monte Carlo (here or on a worker): the violations per
+    check, the runs violating any, and the worst values."""
+    design, start, stop, seed, update_law, n_threads, compile = task
+    # the delays differ between runs: simulate_metrics runs each structure as its own batch
+    m = simulate_metrics(monte_carlo_scenarios(design, range(start, stop), seed, update_law),
+                         metrics_from=SETTLE_TIME, n_threads=n_threads, compile=compile)
+    v = violations(design, m)
+    return ({name: int(np.count_nonzero(v[name])) for name in CHECKS},
+            int(np.count_nonzero(_any_check(v))), _worst(m))
+
+
 def monte_carlo(design, runs: int = 10000, seed: int = 0, update_law: str | None = None,
                 chunk: int = 1000, n_threads: int = 2, compile: bool = True,
                 progress=None, client=None) -> MonteCarloResult:
@@ -341,9 +355,9 @@ def monte_carlo(design, runs: int = 10000, seed: int = 0, update_law: str | None
     progress : callable, optional
         Called with the number of runs done after each chunk.
     client : distributed.Client or str, optional
-        Run each chunk's batches on a Dask cluster (:func:`rbfanalysis.simulate_metrics`; the same
-        numbers as in-process on workers of one instruction set). For campaigns beyond memory
-        or time of one call, :func:`rbfanalysis.campaign` (resumable).
+        Run the chunks on a Dask cluster, one task each, the scenarios made on the workers (the
+        same numbers as in-process on workers of one instruction set). For campaigns beyond
+        memory or time of one call, :func:`rbfanalysis.campaign` (resumable).
 
     Returns
     -------
@@ -359,21 +373,17 @@ def monte_carlo(design, runs: int = 10000, seed: int = 0, update_law: str | None
     """
     runs = integer("runs", runs, 1)
     chunk = integer("chunk", chunk, 1)
-    counts = {name: 0 for name in CHECKS}
-    any_count = 0
+    seed = integer("seed", seed, 0)
+    if update_law is not None and update_law not in UPDATE_LAWS:
+        raise ValueError(f"update_law must be one of {UPDATE_LAWS}; got {update_law!r}")
+    tasks = [(design, start, min(runs, start + chunk), seed, update_law, n_threads, compile)
+             for start in range(0, runs, chunk)]
+    results = map_chunks(_chunk_checks, tasks, client, name="rbf-monte-carlo",
+                         on_progress=progress, sizes=[stop - start for _, start, stop, *_ in tasks])
+    counts = {name: sum(r[0][name] for r in results) for name in CHECKS}
     worst: dict = {}
-    for start in range(0, runs, chunk):
-        idx = range(start, min(runs, start + chunk))
-        # the delays differ between runs: simulate_metrics runs each structure as its own batch
-        m = simulate_metrics(monte_carlo_scenarios(design, idx, seed, update_law),
-                             metrics_from=SETTLE_TIME, n_threads=n_threads, compile=compile,
-                             client=client)
-        v = violations(design, m)
-        for name in CHECKS:
-            counts[name] += int(np.count_nonzero(v[name]))
-        any_count += int(np.count_nonzero(_any_check(v)))
-        worst = _merge(worst, _worst(m))
-        if progress is not None:
-            progress(min(runs, start + chunk))
+    for _, _, w in results:  # merged in the order of the runs, wherever they ran
+        worst = _merge(worst, w)
+    any_count = sum(r[1] for r in results)
     return MonteCarloResult(runs, any_count, counts, violation_upper_bound(any_count, runs),
                             worst, update_law or design.settings.update_law, seed)

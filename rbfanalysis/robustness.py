@@ -104,14 +104,8 @@ def _radii_chunked(op, params: dict, n: int, client, chunk: int | None,
         sub = {k: (v[a:b] if np.ndim(v) and np.shape(v)[0] == n else v)
                for k, v in params.items()}
         tasks.append((op, sub, b - a))
-    done = [0]
-
-    def count(index, _result):
-        done[0] += tasks[index][2]
-        if progress is not None:
-            progress(done[0])
     return np.concatenate(map_chunks(_radii, tasks, client=client, name="rbf-radii",
-                                     on_result=count))
+                                     on_progress=progress, sizes=[t[2] for t in tasks]))
 
 
 def uncertainty_sweep(op: OperatingPoint, masses=(0.0, 3.0, 6.0, 9.0, 12.0),

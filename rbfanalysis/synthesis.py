@@ -451,15 +451,9 @@ def pareto_front(spec: DesignSpec = DEFAULT_SPEC, n_points: int = 20,
     _, _, _, extra, _, _, _ = _robust_solve(bound_spec, settings, robust, 6)
     keys = tuple(c.key for c in extra)
     grid = np.linspace(0.0, top.gains.eta, n_points)
-    done = [0]
-
-    def count(_index, _result):
-        done[0] += 1
-        if progress is not None:
-            progress(done[0])
     points = map_chunks(_front_point, [(bound_spec, settings, robust, keys, float(e))
                                        for e in grid], client=client, name="rbf-pareto",
-                        on_result=count)
+                        on_progress=progress)
     eta, bound, k_v, ok = (np.array(v) for v in zip(*points))
     return ParetoFront(spec, grid, eta, bound, k_v, ok.astype(bool))
 

@@ -292,9 +292,18 @@ def test_design_monte_carlo_on_a_cluster_is_the_same(cluster, design):
     values as in-process, with the gradient law (so that there is something to count)."""
     _, client = cluster
     here = rbf.monte_carlo(design, runs=30, update_law="gradient", chunk=15)
-    there = rbf.monte_carlo(design, runs=30, update_law="gradient", chunk=15, client=client)
+    seen = []
+    there = rbf.monte_carlo(design, runs=30, update_law="gradient", chunk=15, client=client,
+                            progress=seen.append)
     assert there.per_check == here.per_check and there.violations == here.violations > 0
     assert there.worst == here.worst
+    assert seen == [15, 30]  # one task per chunk, counted as it finishes
+
+
+def test_monte_carlo_reports_the_runs_done(design):
+    seen = []
+    rbf.monte_carlo(design, runs=25, chunk=10, progress=seen.append)
+    assert seen == [10, 20, 25]
 
 
 def test_pareto_front_on_a_cluster_is_the_same(cluster):

@@ -173,9 +173,10 @@ def add_cluster_options(p: argparse.ArgumentParser) -> None:
 
 
 def cluster_client(args):
-    """The Dask client of ``--scheduler`` / ``--workers`` as a context (a local cluster is
-    closed on exit), or a context of None: everything in this process."""
-    from .._distributed import local_client, require_distributed
+    """The Dask client of ``--scheduler`` / ``--workers`` as a context (one client for the whole
+    command; a local cluster is closed on exit), or a context of None: everything in this
+    process."""
+    from .._distributed import local_client, open_client, require_distributed
     if args.scheduler is None and args.workers is None:
         return contextlib.nullcontext(None)
     try:
@@ -184,7 +185,7 @@ def cluster_client(args):
         raise BadInput(str(exc)) from None
     if args.workers is not None:
         return local_client(args.workers)
-    return contextlib.nullcontext(args.scheduler)
+    return open_client(args.scheduler)
 
 
 def add_memory_option(p: argparse.ArgumentParser) -> None:
