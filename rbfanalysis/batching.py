@@ -211,23 +211,25 @@ def batch_parameters(scenarios, acc_start: int = 0) -> np.ndarray:
     sl = PARAMS.slices
     known: dict = {}
     for j, s in enumerate(scenarios):
-        # by identity (kept alive in the entry): hashing the robot and the gains would cost
-        # more than it saves
-        key = (id(s.robot), id(s.gains), s.controller, s.tanh_sign, s.update_law,
-               s.centre_rate, s.sign_dv, s.centre_bound)
-        entry = known.get(key)
-        if entry is None:
-            known[key] = (s.parameters(acc_start), s.robot, s.gains)
+        key = _controller_key(s)
+        if key not in known:
+            known[key] = (s.parameters(acc_start), s.controller_arguments())
             out[:, j] = known[key][0]
             continue
         col = out[:, j]
-        col[:] = entry[0]
-        d, robot = s.disturbances, s.robot
-        col[sl["theta"]] = d.true_theta(robot.theta)
-        col[sl["friction"]] = d.friction.as_tuple()
-        col[sl["slip_ratio"]] = d.slip.ratio
-        col[sl["limits"]] = (robot.v_max, robot.w_max) if d.saturation else (math.inf,) * 2
+        col[:] = known[key][0]
+        for name, value in s.plant_parameters().items():
+            col[sl[name]] = value
     return out
+
+
+def _controller_key(s: Scenario) -> tuple:
+    """The key of a scenario's :meth:`~rbfanalysis.Scenario.controller_arguments`: its settings
+    objects (robot, gains, adaptation) by identity, the rest by value (hashing the objects would
+    cost more than it saves). Who keys by it keeps the arguments alive with the entry, so that
+    the identities stay the objects'."""
+    robot, gains, *settings, adaptation = s.controller_arguments()
+    return (id(robot), id(gains), id(adaptation), *settings)
 
 
 def batch_initial_carries(scenarios) -> np.ndarray:
@@ -262,16 +264,16 @@ def batch_initial_carries(scenarios) -> np.ndarray:
     out = np.empty((layout.size, len(scenarios)))
     known: dict = {}
     for j, s in enumerate(scenarios):
-        # what the initial carry depends on besides the seed (not the disturbances)
-        key = (s.structure, s.gains, s.update_law, s.controller, s.initial_state,
-               s.weight_scale, s.centre_spread)
+        # what the initial carry depends on besides the seed (not the disturbances): the
+        # controller's settings (its weight bound; theta_hat starts at the robot's theta)
+        key = (s.structure, s.initial_state, s.weight_scale, s.centre_spread, _controller_key(s))
         if key not in known:
             known[key] = (s.initial_carry(), s.controller_parameters()["weight_bound"],
                           np.tile(np.asarray(s.centre_spread, dtype=float),
-                                  s.gains.pattern_size // 2))
+                                  s.gains.pattern_size // 2), s.controller_arguments())
             out[:, j] = known[key][0]
             continue
-        template, bound, spread_row = known[key]
+        template, bound, spread_row, _ = known[key]
         out[:, j] = template
         W, C = draw_network(np.random.default_rng([s.seed, 1]), s.gains.M, s.weight_scale,
                             spread_row)

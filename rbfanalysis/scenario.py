@@ -172,6 +172,13 @@ class Scenario:
         """
         return replace(self, **changes)
 
+    def controller_arguments(self) -> tuple:
+        """What the controller's parameters depend on: the arguments of
+        :func:`rbfanalysis.controller_params` (nominal robot, gains, controller, tanh sign,
+        learning law and its settings, adaptation)."""
+        return (self.robot, self.gains, self.controller, self.tanh_sign, self.update_law,
+                self.centre_rate, self.sign_dv, self.centre_bound, self.adaptation)
+
     def controller_parameters(self) -> dict:
         """The scalar parameters of the controller stack (the nominal model's).
 
@@ -180,11 +187,9 @@ class Scenario:
         dict
             :func:`rbfanalysis.controller_params` of the scenario's nominal robot, gains and laws.
         """
-        return controller_params(self.robot, self.gains, self.controller, self.tanh_sign,
-                                 self.update_law, self.centre_rate, self.sign_dv,
-                                 self.centre_bound, self.adaptation)
+        return controller_params(*self.controller_arguments())
 
-    def parameters(self, acc_start: int = 0) -> np.ndarray:
+    def parameters(self, acc_start: int = 0, controller: dict | None = None) -> np.ndarray:
         """The numeric parameters of the run, laid out as :data:`rbfanalysis._layout.PARAMS`;
         metrics accumulate from sample ``acc_start`` on.
 
@@ -192,18 +197,28 @@ class Scenario:
         ----------
         acc_start : int
             First sample of the accumulated metrics.
+        controller : dict, optional
+            :meth:`controller_parameters` when already known (a batch computes them once per
+            group of scenarios with the same :meth:`controller_arguments`).
 
         Returns
         -------
         ndarray
-            The flat parameter vector of the compiled step.
+            The flat parameter vector of the compiled step: :meth:`plant_parameters`,
+            ``acc_start`` and the controller's part.
         """
+        ctrl = self.controller_parameters() if controller is None else controller
+        return np.array(PARAMS.pack({**self.plant_parameters(), "acc_start": float(acc_start),
+                                     **ctrl}), dtype=float)
+
+    def plant_parameters(self) -> dict:
+        """The plant's part of :meth:`parameters`: the true theta (nominal with payload and
+        parameter error), the friction, the slip ratio and the command limits (infinite without
+        saturation)."""
         d = self.disturbances
         limits = (self.robot.v_max, self.robot.w_max) if d.saturation else (math.inf,) * 2
-        return np.array(PARAMS.pack({
-            "theta": self.true_robot.theta, "friction": d.friction.as_tuple(),
-            "slip_ratio": d.slip.ratio, "limits": limits, "acc_start": float(acc_start),
-            **self.controller_parameters()}), dtype=float)
+        return {"theta": d.true_theta(self.robot.theta), "friction": d.friction.as_tuple(),
+                "slip_ratio": d.slip.ratio, "limits": limits}
 
     def inputs(self, out: np.ndarray | None = None) -> np.ndarray:
         """The input sequences (N, 14), laid out as :data:`rbfanalysis._layout.INPUTS`:

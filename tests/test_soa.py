@@ -149,6 +149,23 @@ def test_batch_parameters_and_carries_are_the_scenarios():
                                   np.column_stack([s.initial_carry() for s in scs]))
 
 
+def test_batch_constructors_tell_every_controller_setting_apart():
+    # scenarios with the same gains that differ only in a setting the controller's parameters
+    # or its initial state depend on: the adaptive law's gains, the nominal robot (theta_hat
+    # starts at its theta), the tanh sign, the learning law
+    from dataclasses import replace
+    base = SHORT.replace(controller="adaptive")
+    other_robot = replace(base.robot, theta=tuple(1.1 * t for t in base.robot.theta))
+    scs = [base, base.replace(seed=1),
+           base.replace(adaptation=replace(base.adaptation, leakage=0.01)),
+           base.replace(robot=other_robot), base.replace(tanh_sign=-1),
+           SHORT, SHORT.replace(update_law="printed", seed=2)]
+    np.testing.assert_array_equal(rbf.batch_parameters(scs),
+                                  np.column_stack([s.parameters() for s in scs]))
+    np.testing.assert_array_equal(rbf.batch_initial_carries(scs),
+                                  np.column_stack([s.initial_carry() for s in scs]))
+
+
 def test_bad_arrays_are_refused(tmp_path):
     k = _soa.soa_kernel(SHORT.structure, "metrics", cache_dir=tmp_path)
     scs = [SHORT] * k.lanes
