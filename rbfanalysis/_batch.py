@@ -21,30 +21,22 @@ from ._checks import integer
 from ._compiled import CHUNK, CompileWarning, output_size
 from ._distributed import map_chunks
 from ._layout import INPUTS
-from .batching import batch_initial_carries, batch_inputs, batch_parameters
-from .scenario import Scenario
+from .batching import _same_length, batch_initial_carries, batch_inputs, batch_parameters
 
 __all__ = ["check_batch", "batch_kernel", "vm_inputs", "run_vm", "run", "run_chunk",
            "run_distributed"]
 
 
 def check_batch(scenarios):
-    """The scenarios as a list, checked to share the structure and the number of samples."""
-    scenarios = list(scenarios)
-    if not scenarios:
-        raise ValueError("scenarios must not be empty")
-    for s in scenarios:
-        if not isinstance(s, Scenario):
-            raise ValueError(f"scenarios must be Scenario objects; got {type(s).__name__}")
-    st, N = scenarios[0].structure, scenarios[0].n_steps
+    """The scenarios as a list, checked to be Scenarios sharing the number of samples
+    (:func:`rbfanalysis.batching._same_length`) and the structure."""
+    scenarios, N = _same_length(scenarios)
+    st = scenarios[0].structure
     for j, s in enumerate(scenarios):
         for name, a, b in zip(st._fields, st, s.structure):
             if a != b:
                 raise ValueError(f"scenario {j}: {name} differs from scenario 0 ({b!r} vs "
                                  f"{a!r}); a batch shares the structure")
-        if s.n_steps != N:
-            raise ValueError(f"scenario {j}: duration gives {s.n_steps} samples, scenario 0 "
-                             f"{N}; a batch shares the number of samples")
     return scenarios, st, N
 
 

@@ -294,7 +294,8 @@ def _same_length(scenarios) -> tuple[list, int]:
         if not isinstance(s, Scenario):
             raise ValueError(f"scenarios must be Scenario objects; got {type(s).__name__}")
         if s.n_steps != N:
-            raise ValueError(f"scenario {j}: duration gives {s.n_steps} samples, scenario 0 {N}")
+            raise ValueError(f"scenario {j}: duration gives {s.n_steps} samples, scenario 0 "
+                             f"{N}; a batch shares the number of samples")
     return scenarios, N
 
 
