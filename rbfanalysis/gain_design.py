@@ -20,7 +20,7 @@ from .spec import DesignSpec
 from .trajectories import circle
 
 __all__ = ["GAIN_NAMES", "WEIGHT_BOUND_FACTOR", "SolverInfo", "Relaxation", "GainDesign",
-           "InfeasibleDesign", "default_weight_bound", "predictor_choice"]
+           "InfeasibleDesign", "default_weight_bound", "predictor_choice", "reference_limits"]
 
 GAIN_NAMES = ("k_x", "k_y", "l_x", "l_y", "k_v", "k_w", "eta")
 """The gains the program chooses."""
@@ -346,6 +346,34 @@ def _robust_advice(extra, stability: bool = True) -> list[Relaxation]:
             + "; ".join(k for k in kinds if k.startswith("noise")) + "): raise "
             "command_noise_limit or lower position_noise")))
     return out
+
+
+def reference_limits(spec: DesignSpec) -> tuple[Relaxation, ...]:
+    """The relaxations that no gains can avoid: a reference circle whose steady body velocities
+    (with the premise's margin) reach the robot's limits ``v_max``, ``w_max``; empty when the
+    reference is within them.
+
+    Parameters
+    ----------
+    spec : DesignSpec
+
+    Returns
+    -------
+    tuple of Relaxation
+        One per velocity beyond its limit, ``by`` the excess (m/s, rad/s).
+    """
+    (v_lo, v_hi), (w_lo, w_hi) = spec.velocity_box
+    out = []
+    for name, lo, hi, limit, unit in (("v", v_lo, v_hi, spec.robot.v_max, "m/s"),
+                                      ("w", w_lo, w_hi, spec.robot.w_max, "rad/s")):
+        need = max(abs(lo), abs(hi))
+        if need >= limit:
+            out.append(Relaxation(
+                f"reference |{name}| + velocity_margin < {name}_max", need - limit,
+                f"the circle of radius {spec.radius:g} m at {spec.rate:g} rad/s needs |{name}| "
+                f"up to {need:.4g} {unit} (with the velocity_margin), above the robot's "
+                f"{name}_max = {limit:g} {unit}: no gains can follow it; reduce radius or rate"))
+    return tuple(out)
 
 
 def explain_infeasible(spec: DesignSpec, sv, forms, info, extra=()) -> InfeasibleDesign:

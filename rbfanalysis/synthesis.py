@@ -41,7 +41,7 @@ from ._robust import (
 from .certificate import Certificate, Condition, certify
 from .gain_design import (
     GAIN_NAMES, GainDesign, InfeasibleDesign, SolverInfo, default_weight_bound,
-    explain_infeasible, predictor_choice, tanh_choice, unmet_certificate,
+    explain_infeasible, predictor_choice, reference_limits, tanh_choice, unmet_certificate,
 )
 from .paper import printed_equations
 from .params import Gains
@@ -334,7 +334,8 @@ def synthesize(spec: DesignSpec = DEFAULT_SPEC, robust: bool = True,
     GainDesign or InfeasibleDesign
         The certified design with the best objective over the tanh signs tried, or, when no
         sign gives one, what the spec must relax (the infeasible result with the least finite
-        total relaxation).
+        total relaxation); without a solve when the reference is beyond the robot's velocity
+        limits (:func:`rbfanalysis.gain_design.reference_limits`).
 
     Raises
     ------
@@ -351,6 +352,10 @@ def synthesize(spec: DesignSpec = DEFAULT_SPEC, robust: bool = True,
     if not isinstance(spec, DesignSpec):
         raise ValueError(f"spec must be a DesignSpec; got {type(spec).__name__}")
     max_rounds = integer("max_rounds", max_rounds, 1)
+    beyond = reference_limits(spec)
+    if beyond:  # no gains can follow the reference: nothing to solve
+        return InfeasibleDesign(spec, beyond, SolverInfo(
+            "not solved: the reference is beyond the limits", False, 0, 0.0, 0))
     W = default_weight_bound(spec)
     signs, why = tanh_choice(spec)
     found, failures = [], []

@@ -357,6 +357,22 @@ def test_cli_design_infeasible_exits_1(tmp_path, capsys):
     assert "position_bound_target" in capsys.readouterr().out
 
 
+@pytest.mark.parametrize("radius,rate,channel,limit", [(3.0, 0.5, "v", "v_max"),
+                                                       (0.3, 1.8, "w", "w_max")])
+def test_a_reference_beyond_the_robot_is_infeasible_without_a_solve(radius, rate, channel,
+                                                                    limit):
+    # the steady body velocities of the circle, v = radius * rate and w = rate, above the
+    # Pioneer's v_max = 0.75 m/s or w_max = 1.745 rad/s: no gains can follow it
+    spec = rbf.DesignSpec(radius=radius, rate=rate)
+    assert radius * rate > rbf.PIONEER_2DX.v_max or rate > rbf.PIONEER_2DX.w_max
+    result = rbf.synthesize(spec)
+    assert isinstance(result, rbf.InfeasibleDesign) and result.solver.solves == 0
+    (r,) = [r for r in result.relaxations if r.condition.startswith(f"reference |{channel}|")]
+    need = max(abs(x) for x in spec.velocity_box[channel == "w"])
+    assert r.by == pytest.approx(need - getattr(spec.robot, limit)) and r.by > 0
+    assert "reduce radius or rate" in r.advice
+
+
 def test_cli_design_bad_spec_exits_2(tmp_path, capsys):
     spec = tmp_path / "bad.toml"
     spec.write_text("[design]\ndecay_target = 2.0\n")

@@ -13,8 +13,7 @@ import sys
 from ._common import (EXIT_CHECK_FAILED, EXIT_OK, BadInput, add_common, emit_json, integer,
                       json_text, out_dir, progress_bar, solver_output, write_text_atomic)
 
-__all__ = ["IPOPT_STATUS", "plain_status", "reference_limits",
-           "load_spec_file", "add_parser", "run"]
+__all__ = ["IPOPT_STATUS", "plain_status", "load_spec_file", "add_parser", "run"]
 
 IPOPT_STATUS = {
     "Solve_Succeeded": "solved",
@@ -37,24 +36,6 @@ def plain_status(text: str) -> str:
     """``text`` with each IPOPT status name followed by its meaning."""
     return re.sub(r"\b(" + "|".join(IPOPT_STATUS) + r")\b",
                   lambda m: f"{m.group(1)}: {IPOPT_STATUS[m.group(1)]}", text)
-
-
-def reference_limits(spec) -> list[dict]:
-    """The relaxations that no gains can avoid: a reference circle whose steady body velocities
-    (with the premise's margin) exceed the robot's limits ``v_max``, ``w_max``."""
-    (v_lo, v_hi), (w_lo, w_hi) = spec.velocity_box
-    out = []
-    for name, lo, hi, limit, unit in (("v", v_lo, v_hi, spec.robot.v_max, "m/s"),
-                                      ("w", w_lo, w_hi, spec.robot.w_max, "rad/s")):
-        need = max(abs(lo), abs(hi))
-        if need >= limit:
-            out.append({"condition": f"reference |{name}| + velocity_margin < {name}_max",
-                        "by": need - limit,
-                        "advice": f"the circle of radius {spec.radius:g} m at {spec.rate:g} "
-                                  f"rad/s needs |{name}| up to {need:.4g} {unit} (with the "
-                                  f"velocity_margin), above the robot's {name}_max = {limit:g} "
-                                  f"{unit}: no gains can follow it; reduce radius or rate"})
-    return out
 
 
 def _text(design, fal, front) -> str:
@@ -137,18 +118,10 @@ def run(args) -> int:
 
     spec = load_spec_file(args.spec) if args.spec is not None else DEFAULT_SPEC
     out = out_dir(args, files=("design.json", "pareto.png"))
-    beyond = reference_limits(spec)
     fal = front = None
-    if beyond:
-        design = None
-        payload = {"feasible": False, "gains": None, "eta": None, "certificate": [],
-                   "relax": beyond, "approx_error_bound": None,
-                   "solver": {"status": "not solved: the reference is beyond the limits",
-                              "success": False, "iterations": 0, "time": 0.0, "solves": 0}}
-    else:
-        with solver_output():
-            design = synthesize(spec)
-        payload = design.to_dict()
+    with solver_output():
+        design = synthesize(spec)
+    payload = design.to_dict()
     if isinstance(design, GainDesign):
         if args.falsify:
             with solver_output():
