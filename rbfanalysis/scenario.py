@@ -391,7 +391,7 @@ def scenario_from_dict(data: dict) -> Scenario:
         scenario = Scenario(**kw)
     except (TypeError, OverflowError) as exc:
         raise ValueError(f"scenario: {exc}") from None
-    if scenario.controller in ("rbf", "adaptive") and scenario.t_on >= scenario.duration:
+    if scenario.controller in LEARNING_KINDS and scenario.t_on >= scenario.duration:
         raise ValueError(f"t_on = {scenario.t_on:g} s is at or after the end of the run "
                          f"(duration {scenario.duration:g} s): the {scenario.controller} "
                          "controller would never switch on")

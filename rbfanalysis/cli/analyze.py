@@ -5,27 +5,23 @@ from __future__ import annotations
 import sys
 from dataclasses import replace
 
-from .._cascade import STABILITY_TOL
+from .._cascade import STABILITY_TOL, is_stable
 from ._common import (EXIT_OK, BadInput, add_common, emit_json, integer, json_text, number,
                       out_dir, parse_gains, parse_numbers, progress_bar, solver_output,
                       write_text_atomic)
 
-__all__ = ["FIGURES", "MARGINAL_TOL", "verdict", "add_parser", "run"]
+__all__ = ["FIGURES", "verdict", "add_parser", "run"]
 
 FIGURES = ("poles.png", "stability_map.png", "singular_values.png", "time_responses.png")
 """The figures ``--out`` receives."""
 
 
-MARGINAL_TOL = STABILITY_TOL
-"""A spectral radius within this of 1 is marginal (a pole on the unit circle), not unstable: the
-analyses' own stability tolerance."""
-
-
 def verdict(radius: float) -> str:
-    """``"stable"``, ``"marginal"`` (a pole on the unit circle) or ``"UNSTABLE"``."""
-    if radius < 1 - MARGINAL_TOL:
+    """``"stable"`` (:func:`rbfanalysis._cascade.is_stable`), ``"marginal"`` (a pole on the unit
+    circle: within the analyses' ``STABILITY_TOL`` of 1) or ``"UNSTABLE"``."""
+    if is_stable(radius):
         return "stable"
-    return "marginal" if abs(radius - 1) <= MARGINAL_TOL else "UNSTABLE"
+    return "marginal" if abs(radius - 1) <= STABILITY_TOL else "UNSTABLE"
 
 
 def run(args) -> int:
@@ -92,9 +88,9 @@ def run(args) -> int:
         sys.stdout.write(f"{traj.kind} ({op.direction}): spectral radius "
                          f"{res.spectral_radius:.4f}, {verdict(res.spectral_radius)}\n")
         for p, wn, z in zip(res.poles, res.natural_frequency, res.damping):
-            if abs(abs(p) - 1) <= MARGINAL_TOL:
+            if abs(abs(p) - 1) <= STABILITY_TOL:
                 kind = "on the unit circle: marginal"
-                if abs(p - 1) <= MARGINAL_TOL:
+                if abs(p - 1) <= STABILITY_TOL:
                     kind += " (an integrator: a free mode, here the heading at rest)"
             else:
                 kind = f"wn {wn:.3g} rad/s  zeta {z:.3g}"

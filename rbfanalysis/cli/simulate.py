@@ -88,7 +88,7 @@ def run_bytes(scenario, metrics_only: bool, backend: str = "casadi") -> float:
     return fold + RESULT_BYTES_PER_SAMPLE * N
 
 
-def _metrics_payload(m, scenario) -> dict:
+def _metrics_payload(m) -> dict:
     """The ``metrics`` of a metrics-only run: the keys of a full run's that the accumulators give
     exactly (distance statistics, IAE, control effort, saturation count), and the others."""
     T = max(m.n_samples, 1) * m.T0
@@ -163,7 +163,7 @@ def run(args) -> int:
         return EXIT_CHECK_FAILED
     payload["diverged"] = False
     if args.metrics_only:
-        payload["metrics"] = _metrics_payload(m, scenario)
+        payload["metrics"] = _metrics_payload(m)
         payload["final_state"] = m.final_state[0].tolist()
         if out is not None:
             write_text_atomic(out / name, json_text(payload))
