@@ -31,13 +31,16 @@ def in_range(name: str, value, low: float = -math.inf, high: float = math.inf,
     above = value > low if low_open else value >= low
     below = value < high if high_open else value <= high
     if not (above and below):
-        if high == math.inf:
-            rule = f"> {low:g}" if low_open else f">= {low:g}"
-        else:
-            rule = (f"in {'(' if low_open else '['}{low:g}, {high:g}"
-                    f"{')' if high_open else ']'}")
-        raise ValueError(f"{name} must be {rule}; got {value!r}")
+        raise ValueError(f"{name} must be {interval_rule(low, high, low_open, high_open)}; "
+                         f"got {value!r}")
     return value
+
+
+def interval_rule(low: float, high: float, low_open: bool, high_open: bool) -> str:
+    """The interval in words: ``> low``, ``>= low`` (no upper end) or ``in [low, high)`` etc."""
+    if high == math.inf:
+        return f"> {low:g}" if low_open else f">= {low:g}"
+    return f"in {'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
 
 
 def positive(name: str, value) -> float:

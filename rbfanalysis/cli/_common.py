@@ -13,6 +13,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from .._checks import in_range, interval_rule
 from .._distributed import progress_bar as terminal_bar
 from .._files import write_atomic
 from .._tables import nearest
@@ -61,22 +62,16 @@ def integer(minimum: int, maximum: int | None = None):
 
 def number(low: float = -math.inf, high: float = math.inf, low_open: bool = False,
            high_open: bool = False):
-    """An argparse ``type`` accepting a finite number between ``low`` and ``high``."""
-    if high == math.inf:
-        rule = f"> {low:g}" if low_open else f">= {low:g}"
-    else:
-        rule = (f"in {'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}")
+    """An argparse ``type`` accepting a finite number between ``low`` and ``high``
+    (:func:`rbfanalysis._checks.in_range`)."""
+    rule = interval_rule(low, high, low_open, high_open)
 
     def parse(text: str) -> float:
         try:
-            value = float(text)
+            return in_range("value", text, low, high, low_open, high_open)
         except ValueError:
-            value = math.nan
-        ok = math.isfinite(value) and (value > low if low_open else value >= low) and (
-            value < high if high_open else value <= high)
-        if not ok:
-            raise argparse.ArgumentTypeError(f"must be a finite number {rule}; got {text!r}")
-        return value
+            raise argparse.ArgumentTypeError(
+                f"must be a finite number {rule}; got {text!r}") from None
     return parse
 
 
