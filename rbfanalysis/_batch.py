@@ -21,7 +21,7 @@ from ._checks import integer
 from ._compiled import CHUNK, CompileWarning, output_size
 from ._distributed import map_chunks
 from ._layout import INPUTS
-from .batching import _same_length, batch_initial_carries, batch_inputs, batch_parameters
+from .batching import same_length, batch_initial_carries, batch_inputs, batch_parameters
 
 __all__ = ["check_batch", "batch_kernel", "vm_inputs", "run_vm", "run", "run_chunk",
            "run_distributed"]
@@ -29,8 +29,8 @@ __all__ = ["check_batch", "batch_kernel", "vm_inputs", "run_vm", "run", "run_chu
 
 def check_batch(scenarios):
     """The scenarios as a list, checked to be Scenarios sharing the number of samples
-    (:func:`rbfanalysis.batching._same_length`) and the structure."""
-    scenarios, N = _same_length(scenarios)
+    (:func:`rbfanalysis.batching.same_length`) and the structure."""
+    scenarios, N = same_length(scenarios)
     st = scenarios[0].structure
     for j, s in enumerate(scenarios):
         for name, a, b in zip(st._fields, st, s.structure):

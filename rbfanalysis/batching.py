@@ -60,7 +60,7 @@ def batch_inputs(scenarios, out: np.ndarray | None = None) -> np.ndarray:
     >>> U.shape, bool(np.array_equal(U[:, 1].T, scs[1].inputs()))
     ((14, 2, 50), True)
     """
-    scenarios, N = _same_length(scenarios)
+    scenarios, N = same_length(scenarios)
     B = len(scenarios)
     if out is None:
         out = np.empty((INPUTS.size, B, N))
@@ -68,11 +68,11 @@ def batch_inputs(scenarios, out: np.ndarray | None = None) -> np.ndarray:
         raise ValueError(f"out must have the shape ({INPUTS.size}, >= {B}, {N}); got {out.shape}")
     U = out[:, :B]
     sl = INPUTS.slices
-    for key, members in _groups(scenarios, _reference_key).items():
+    for key, members in group_indices(scenarios, _reference_key).items():
         ref = key[0].samples(N, key[1])
         for j, name in enumerate(("ref0", "ref1", "ref2")):
             U[sl[name], members] = ref[j:N + j].T[:, None, :]
-    for key, members in _groups(scenarios, _switch_on_key).items():
+    for key, members in group_indices(scenarios, _switch_on_key).items():
         U[sl["on"], members] = scenarios[members[0]].switch_on(N)
     for j, s in enumerate(scenarios):
         s.disturbances.draw(np.random.default_rng([s.seed, 0]), N, U[sl["noise"], j],
@@ -122,11 +122,11 @@ def input_streams(scenarios) -> InputStreams:
     >>> bool(np.array_equal(v, rbf.batch_inputs(scs)[6, 1]))
     True
     """
-    scenarios, N = _same_length(scenarios)
+    scenarios, N = same_length(scenarios)
     B = len(scenarios)
     sl = INPUTS.slices
-    refs = _groups(scenarios, _reference_key)
-    ons = _groups(scenarios, _switch_on_key)
+    refs = group_indices(scenarios, _reference_key)
+    ons = group_indices(scenarios, _switch_on_key)
     # the random channels of every scenario: standard deviations (B, 7) and clipping levels,
     # noise [r_x, r_y, psi, v, w] then slip [longitudinal, lateral], each block drawn (n, k)
     std, clip, seen = np.empty((B, 7)), np.empty((B, 7)), {}
@@ -284,7 +284,7 @@ def batch_initial_carries(scenarios) -> np.ndarray:
     return out
 
 
-def _same_length(scenarios) -> tuple[list, int]:
+def same_length(scenarios) -> tuple[list, int]:
     """The scenarios as a list, checked to be Scenarios of one number of samples N; and N."""
     scenarios = list(scenarios)
     if not scenarios:
@@ -309,7 +309,7 @@ def _switch_on_key(s: Scenario):
     return s.controller in LEARNING_KINDS, s.t_on, s.robot.T0
 
 
-def _groups(items, key) -> dict:
+def group_indices(items, key) -> dict:
     """Indices of ``items`` grouped by ``key(item)``, in order of first appearance."""
     out: dict = {}
     for j, item in enumerate(items):

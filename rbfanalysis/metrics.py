@@ -19,7 +19,7 @@ import numpy as np
 
 from . import _batch
 from ._layout import ACCUMULATORS, carry_layout
-from .batching import _groups
+from .batching import group_indices
 from .scenario import Scenario
 from .simulate import WINDOW_TOL
 
@@ -212,7 +212,7 @@ def _structure_groups(scenarios: list) -> list[list[int]]:
     if not all(isinstance(s, Scenario) for s in scenarios) or len(
             {s.n_steps for s in scenarios}) > 1:
         return [list(range(len(scenarios)))]
-    return list(_groups(scenarios, lambda s: s.structure).values())
+    return list(group_indices(scenarios, lambda s: s.structure).values())
 
 
 def _gather(parts, n_runs: int) -> BatchMetrics:

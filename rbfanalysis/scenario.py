@@ -173,9 +173,15 @@ class Scenario:
         return replace(self, **changes)
 
     def controller_arguments(self) -> tuple:
-        """What the controller's parameters depend on: the arguments of
-        :func:`rbfanalysis.controller_params` (nominal robot, gains, controller, tanh sign,
-        learning law and its settings, adaptation)."""
+        """What the controller's parameters depend on.
+
+        Returns
+        -------
+        tuple
+            The arguments of :func:`rbfanalysis.controller_params`: nominal robot, gains,
+            controller, tanh sign, learning law, centre rate, ``sign_dv``, centre bound,
+            adaptation.
+        """
         return (self.robot, self.gains, self.controller, self.tanh_sign, self.update_law,
                 self.centre_rate, self.sign_dv, self.centre_bound, self.adaptation)
 
@@ -212,9 +218,14 @@ class Scenario:
                                      **ctrl}), dtype=float)
 
     def plant_parameters(self) -> dict:
-        """The plant's part of :meth:`parameters`: the true theta (nominal with payload and
-        parameter error), the friction, the slip ratio and the command limits (infinite without
-        saturation)."""
+        """The plant's part of :meth:`parameters`.
+
+        Returns
+        -------
+        dict
+            ``theta`` (the nominal theta with payload and parameter error), ``friction``,
+            ``slip_ratio`` and ``limits`` (``v_max``, ``w_max``; infinite without saturation).
+        """
         d = self.disturbances
         limits = (self.robot.v_max, self.robot.w_max) if d.saturation else (math.inf,) * 2
         return {"theta": d.true_theta(self.robot.theta), "friction": d.friction.as_tuple(),
@@ -370,7 +381,6 @@ def scenario_from_dict(data: dict) -> Scenario:
     gains = data.pop("gains", {})
     if not isinstance(gains, dict):
         raise ValueError(f"gains must be a table; got {describe(gains)}")
-    reject_unknown(gains, [f.name for f in fields(Gains)], "gains.")
     merged = {f.name: getattr(PAPER_GAINS, f.name) for f in fields(Gains)}
     merged.update(gains)
     kw["gains"] = make(Gains, merged, "gains")
