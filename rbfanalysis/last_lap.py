@@ -123,15 +123,14 @@ def last_lap_iae(runs: int = 10, seed: int = 0, disturbances: Disturbances = PAP
     controllers = selection("controllers", controllers, ("inverse_dynamics", "rbf", "adaptive"))
     if not {"inverse_dynamics", "rbf"} <= set(controllers):
         raise ValueError("controllers must include 'inverse_dynamics' and 'rbf'")
-    window = last_lap_window()
     base = paper_scenario(disturbances=disturbances)
-    batch = [base.replace(controller=c, seed=s) for c in controllers
-             for s in range(seed, seed + runs)]
+    window = last_lap_window(base.duration)
+    seeds = tuple(range(seed, seed + runs))
+    batch = [base.replace(controller=c, seed=s) for c in controllers for s in seeds]
     m = simulate_metrics(batch, metrics_from=window[0], n_threads=n_threads, compile=compile,
                          cache_dir=cache_dir)
     if m.diverged.any():
         raise DivergenceError(f"{int(m.diverged.sum())} of {len(batch)} runs of the paper's "
                               "scenario diverged")
     iae = {c: m.iae[i * runs:(i + 1) * runs] for i, c in enumerate(controllers)}
-    return LastLapIAE(window=window, iae=iae, seeds=tuple(range(seed, seed + runs)),
-                      disturbances=disturbances)
+    return LastLapIAE(window=window, iae=iae, seeds=seeds, disturbances=disturbances)

@@ -58,11 +58,12 @@ def _clip_startup(ax, t, series, t_end: float, unit: str):
 def _draw_speeds(axs, res: SimulationResult):
     t_end = _startup_end(res)
     for i, (ax, unit, sym) in enumerate(zip(axs, ("m/s", "rad/s"), ("v", "\\omega"))):
-        series = {f"${sym}_{{ref}}$": res.command[:, i], f"${sym}^c_{{ref}}$": res.v_c[:, i],
-                  f"${sym}$": res.state[:, 3 + i]}
-        ax.plot(res.t, res.command[:, i], lw=0.8, label=f"${sym}_{{ref}}$ (command)")
-        ax.plot(res.t, res.v_c[:, i], lw=0.8, ls="--", label=f"${sym}^c_{{ref}}$ (kinematic)")
-        ax.plot(res.t, res.state[:, 3 + i], lw=1.2, label=f"${sym}$ (robot)")
+        curves = ((f"${sym}_{{ref}}$", res.command[:, i], "command", dict(lw=0.8)),
+                  (f"${sym}^c_{{ref}}$", res.v_c[:, i], "kinematic", dict(lw=0.8, ls="--")),
+                  (f"${sym}$", res.state[:, 3 + i], "robot", dict(lw=1.2)))
+        for name, y, what, style in curves:
+            ax.plot(res.t, y, label=f"{name} ({what})", **style)
+        series = {name: y for name, y, _, _ in curves}
         ax.set_ylabel(f"[{unit}]")
         if t_end > 0:
             _clip_startup(ax, res.t, series, t_end, unit)
