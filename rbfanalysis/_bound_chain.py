@@ -16,12 +16,16 @@ import sympy as sp
 
 from .model_error import model_error_bound
 from .spec import DesignSpec
+from .symbolic import bounded as bd
 from .symbolic import dynamics as dyn
 from .symbolic.convert import to_numpy
+from .symbolic.symbols import T0 as T0_, a as a_, k_v as kv, k_w as kw, k_x as kx, k_y as ky, \
+    l_x as lx, l_y as ly
 from .symbolic.symbols import Omega, omega, omega_c, omega_c_next, v, v_c, v_c_next
 
-__all__ = ["K_MAX", "C_N", "Settings", "slip_bound", "u_bound", "nu_bound", "chain", "chain_functions",
-           "MAX_ITERATIONS", "R_DIVERGED", "least_fixed_point", "command_bounds"]
+__all__ = ["K_MAX", "C_N", "Settings", "slip_bound", "u_bound", "nu_bound", "chain",
+           "chain_functions", "MAX_ITERATIONS", "R_DIVERGED", "least_fixed_point",
+           "command_bounds"]
 
 
 K_MAX = sp.Symbol("k_max", positive=True)
@@ -147,9 +151,6 @@ def chain(spec: DesignSpec, settings: Settings) -> dict:
     ArithmeticError
         From :func:`rbfanalysis.model_error_bound`.
     """
-    from .symbolic import bounded as bd
-    from .symbolic.symbols import T0 as T0_, a as a_, k_v as kv, k_w as kw, k_x as kx, \
-        k_y as ky, l_x as lx, l_y as ly
     n_bar, d_bar = spec.noise_max, slip_bound(spec)
     const = {bd.n_bar: n_bar, bd.d_bar: d_bar, T0_: spec.robot.T0, a_: spec.robot.a}
     Z = bd.R + 3 * bd.n_bar + T0_ * bd.d_bar  # the largest argument of the tanh terms
@@ -172,9 +173,6 @@ def chain(spec: DesignSpec, settings: Settings) -> dict:
 def chain_functions(spec: DesignSpec, settings: Settings):
     """The chain's expressions as numpy functions of (k_x, k_y, l_x, l_y, k_v, k_w, k_max, c_n,
     R)."""
-    from .symbolic.symbols import k_v as kv, k_w as kw, k_x as kx, k_y as ky, l_x as lx, \
-        l_y as ly
-    from .symbolic import bounded as bd
     args = [kx, ky, lx, ly, kv, kw, K_MAX, C_N, bd.R]
     return {k: to_numpy(e, args) for k, e in chain(spec, settings).items()}
 
@@ -217,7 +215,6 @@ def least_fixed_point(fns, g) -> dict:
 def _command_bound_fns():
     """``|v_d|`` of (14)-(17) with ``sigma = v + a`` bounded by the triangle inequality over
     ``|a| <= A``, ``|v| <= V``, ``|w| <= W_``: numpy functions of ``(A_v, A_w, V, W_, Omega)``."""
-    from .symbolic import bounded as bd
     _, v_d = dyn.control_law()
     acc = sp.symbols("a_v a_w", real=True)
     bnd = sp.symbols("A_v A_w V_abs W_abs", nonnegative=True)
