@@ -139,8 +139,7 @@ class Condition:
         # the relation the check applies: margin > 0 is strict, an equality has a tolerance
         mark = "holds" if self.holds else "FAILS"
         if self.sense == "==":
-            rel = (f"== {self.limit:.4g} (within "
-                   f"{self.margin + abs(self.value - self.limit):.0e})")
+            rel = f"== {self.limit:.4g} (within {EQUALITY_TOL:.0e})"
         else:
             rel = f"{_STRICT[self.sense]} {self.limit:.4g}"
         return (f"{mark:5s} [{self.basis}] {self.name}: {self.value:.4g} {rel} "
