@@ -17,6 +17,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ._checks import integer
 from ._distributed import map_chunks
 from ._cascade import (
     STABILITY_TOL, fixed_points, is_stable, jacobians, loop_params, reference_frame,
@@ -97,7 +98,7 @@ def _radii_chunked(op, params: dict, n: int, client, chunk: int | None,
         if client is None and progress is None:
             return _radii((op, params, n))
         chunk = MAP_CHUNK
-    chunk = max(1, int(chunk))
+    chunk = integer("chunk", chunk, 1)
     tasks = []
     for a in range(0, n, chunk):
         b = min(n, a + chunk)

@@ -263,3 +263,13 @@ def test_validation_errors_name_the_field():
         rbf.pole_sweep(rbf.OperatingPoint(), "k_x", [0.1])
     with pytest.raises(ValueError, match="omega"):
         rbf.frequency_response(rbf.OperatingPoint(), omega=[100.0])
+
+
+@pytest.mark.parametrize("chunk", [0, -3, 2.5, True])
+def test_a_chunk_must_be_a_whole_number_of_points(chunk):
+    # it was clamped to 1 or truncated before; now refused before any work, as elsewhere
+    op = rbf.OperatingPoint()
+    with pytest.raises(ValueError, match="chunk must be an integer >= 1"):
+        rbf.stability_map(op, n=3, chunk=chunk)
+    with pytest.raises(ValueError, match="chunk must be an integer >= 1"):
+        rbf.uncertainty_sweep(op, n_random=2, chunk=chunk)
