@@ -9,8 +9,8 @@ Prints, on the paper's experiment (2,500 samples, every disturbance on):
     and 100,000 runs in-process with 1 and 2 threads, and for 1,000 on a LocalCluster of 2 worker
     processes (scenarios sent from here); the ratio to the limit, the CasADi VM's ``map`` for
     comparison (1,000 runs);
-(c) the python-control build of one run (benchmarks/bench_simulate.py) against the 1,000-run
-    compiled batch (``simulate_batch(lean=True, compile=True)``);
+(c) the python-control build of one run against the 1,000-run compiled batch is
+    ``benchmarks/bench_simulate.py``'s ratio a/c (the batch's kernel loaded before it is timed);
 (d) a campaign of 100,000 runs of 150 s of the default design with its own Monte Carlo
     (:func:`rbfanalysis.default_monte_carlo`) on a local cluster of 1 and of 2 workers (the
     speed-up from 1 to 2 workers), with the peak resident memory of the process tree (this
@@ -24,17 +24,13 @@ Run on demand: ``python benchmarks/bench_campaign.py [--large 100000] [--campaig
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 
 import rbfanalysis as rbf
 from rbfanalysis import _soa
-
-HERE = Path(__file__).parent
 
 
 def _busy(n):
@@ -101,7 +97,6 @@ def main(argv=None):
     ap.add_argument("--campaign", type=int, default=100_000, help="runs of the campaign")
     ap.add_argument("--repeat", type=int, default=3,
                     help="timings of each batch in (b); the best is reported, with the median")
-    ap.add_argument("--skip-python-control", action="store_true")
     args = ap.parse_args(argv)
 
     print(f"machine: two busy processes run {parallel_ceiling():.2f} times as fast as one "
@@ -183,18 +178,6 @@ def main(argv=None):
     print(f"    2 workers / 1 worker = {times[1] / times[2]:.2f} (target >= 1.8; two busy "
           f"processes now: {parallel_ceiling():.2f})")
 
-    # (c) python-control against the 1,000-run batch
-    if not args.skip_python_control:
-        spec = importlib.util.spec_from_file_location("bench_simulate", HERE / "bench_simulate.py")
-        bench = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(bench)
-        import control as ct
-        loop, x0 = bench.python_control_loop(sc)
-        t = np.arange(N) * sc.robot.T0
-        t_pc, _ = timed(ct.input_output_response, loop, t, sc.inputs().T, x0)
-        t_b, _ = timed(rbf.simulate_batch, batch, lean=True, compile=True)
-        print(f"(c) python-control, one run: {t_pc:.2f} s; the 1,000-run compiled batch "
-              f"(lean): {t_b:.2f} s; ratio {t_pc / t_b:.2f} (target >= 3)")
     return 0
 
 
