@@ -264,3 +264,106 @@ def test_exported_files_have_the_umask_permissions(tmp_path):
     for name in exported.files:
         assert stat.S_IMODE((tmp_path / "c" / name).stat().st_mode) == 0o644, name
     assert sorted(p.name for p in (tmp_path / "c").iterdir()) == sorted(exported.files)
+
+
+# --- the covered set in C: rbf_state.coverage ----------------------------------------------
+
+COVERAGE_HARNESS = (
+    '#include <stdio.h>\n#include "rbf_controller.h"\n'
+    "int main(void) {\n  rbf_state s; double in[11]; rbf_real y[11], v[2]; int n;\n"
+    "  rbf_init(&s);\n  for (;;) {\n"
+    '    for (n = 0; n < 11; n++) { if (scanf("%lf", &in[n]) != 1) return 0; '
+    "y[n] = (rbf_real)in[n]; }\n"
+    "    if (rbf_step(&s, y, y + 5, v, NULL) != RBF_OK) return 1;\n"
+    '    printf("%u %.17g %.17g\\n", s.coverage, (double)v[0], (double)v[1]);\n  }\n}\n')
+
+
+def _coverage_run(sc, folder):
+    """The exported controller of ``sc`` on the simulation's measurements: per sample
+    ``rbf_state.coverage`` after the step, the C commands, the records and the result."""
+    res = rbf.simulate(sc)
+    rbf.export_c(sc, folder)
+    (folder / "cov.c").write_text(COVERAGE_HARNESS, encoding="utf-8")
+    sources = [str(folder / f) for f in ("cov.c", "rbf_controller.c", "rbf_controller_step.c")]
+    proc = subprocess.run([GCC, *ISSUE_FLAGS, "-O2", "-o", str(folder / "cov"), *sources, "-lm"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    records = _records(sc, res)
+    out = _run(folder / "cov", records)
+    return out[:, 0].astype(int), out[:, 1:], records, res
+
+
+def _expected_bits(sc, records, v_ref):
+    """The bits by hand, per sample and kept once set: 1 a channel at or past the robot's limit
+    (the simulation's count: v_ref^2 >= limit^2 (1 + 1e-7)), 2 the measured |v| above the
+    premise's V, 4 |w| above its W."""
+    V, W = sc.covered.velocity_limits
+    lim = np.array([sc.robot.v_max, sc.robot.w_max])
+    step = ((v_ref ** 2 >= lim ** 2 * 1.0000001).any(axis=1) * 1
+            | (np.abs(records[:, 3]) > V) * 2 | (np.abs(records[:, 4]) > W) * 4)
+    return np.bitwise_or.accumulate(step)
+
+
+@pytest.fixture(scope="module")
+def certified():
+    return rbf.synthesize()
+
+
+@needs_gcc
+def test_c_coverage_stays_zero_in_a_covered_run(certified, tmp_path):
+    sc = certified.scenario(duration=60.0)
+    header_pm = certified.certificate.premise
+    bits, cmd, records, res = _coverage_run(sc, tmp_path)
+    np.testing.assert_allclose(cmd, res.v_ref, rtol=0, atol=1e-12)
+    assert not bits.any()
+    np.testing.assert_array_equal(bits, _expected_bits(sc, records, res.v_ref))
+    header = (tmp_path / "rbf_controller.h").read_text()
+    assert "#define RBF_COVERED 1" in header
+    assert f"#define RBF_V_PREMISE {header_pm.V!r}" in header
+    assert f"#define RBF_W_PREMISE {header_pm.W!r}" in header
+
+
+@needs_gcc
+def test_c_coverage_bits_mark_the_samples_a_run_leaves_the_premise(certified, tmp_path):
+    """Started 0.6 m off the circle: the commands saturate and the speed leaves the premise;
+    each bit is set from the sample the hand count says, and the Python run warns too."""
+    sc = certified.scenario(duration=20.0, initial_state=(0.0, -0.6, 0.0, 0.0, 0.0))
+    with pytest.warns(rbf.CoverageWarning, match="saturated"):
+        bits, cmd, records, res = _coverage_run(sc, tmp_path)
+    expected = _expected_bits(sc, records, res.v_ref)
+    np.testing.assert_array_equal(bits, expected)
+    assert bits[-1] & 1 and bits[-1] & 2  # both happen (else the test would not test them)
+    assert bits[0] == 1  # the first command saturates; the speed is left later
+    np.testing.assert_allclose(cmd, res.v_ref, rtol=0, atol=1e-12)  # the commands unchanged
+
+
+def test_c_coverage_is_off_for_a_scenario_without_a_certificate(tmp_path):
+    rbf.export_c(SETTINGS["paper"], tmp_path)
+    header = (tmp_path / "rbf_controller.h").read_text()
+    assert "#define RBF_COVERED 0" in header and "#define RBF_V_PREMISE INFINITY" in header
+
+
+@needs_make
+def test_cli_export_of_a_design_json_keeps_the_covered_set(certified, tmp_path, capsys):
+    """The JSON of ``design --json`` exports with its premise; the example says on stderr when
+    a run leaves it, and its commands and exit status stay those of the controller."""
+    from rbfanalysis.cli._common import json_text
+    path = tmp_path / "design.json"
+    path.write_text(json_text(certified.to_dict()), encoding="utf-8")
+    code, _, err = _cli(["export", str(path), "--out", str(tmp_path / "c")], capsys)
+    assert code == 0, err
+    header = (tmp_path / "c" / "rbf_controller.h").read_text()
+    V = certified.certificate.premise.V
+    assert "#define RBF_COVERED 1" in header and f"#define RBF_V_PREMISE {V!r}" in header
+    proc = subprocess.run([MAKE, "CC=gcc"], cwd=tmp_path / "c", capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    refs = "0.75 0 0.75 0.01 0.7499 0.02"
+    far = subprocess.run([str(tmp_path / "c" / "rbf_example")], input=f"0 -0.6 0 0 0 {refs}\n",
+                         capture_output=True, text=True, timeout=10)
+    assert far.returncode == 0 and len(far.stdout.splitlines()) == 1
+    assert "record 1: outside the certificate's covered set (coverage 0x1: saturated)" \
+        in far.stderr
+    near = subprocess.run([str(tmp_path / "c" / "rbf_example")],
+                          input=f"0.75 0 1.5707963 0.075 0.1 {refs}\n", capture_output=True,
+                          text=True, timeout=10)
+    assert near.returncode == 0 and near.stderr == ""

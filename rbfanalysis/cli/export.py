@@ -31,6 +31,7 @@ def load_design(path):
     synthesized design, and the predictor setting (None: the design's own). Raises
     :class:`BadInput` naming the file and what is wrong."""
     from ..simulation import scenario_from_dict
+    from ..validation.design_file import DESIGN_KEYS, design_from_dict
 
     try:
         path, text = read_text(path, "DESIGN")
@@ -44,6 +45,12 @@ def load_design(path):
         if not isinstance(data, dict) or "controller_scenario" not in data:
             raise BadInput(f"DESIGN file {path} has no 'controller_scenario' (the scenario of "
                            "the design, as `rbfanalysis design --json` writes it)")
+        if all(k in data for k in DESIGN_KEYS):
+            # a whole design: its scenario carries the covered set (the C checks it)
+            try:
+                return design_from_dict(data, f"DESIGN file {path}"), data.get("predictor")
+            except ValueError as exc:
+                raise BadInput(str(exc)) from None
         try:
             scenario = scenario_from_dict(data["controller_scenario"])
         except ValueError as exc:

@@ -143,6 +143,25 @@ def state_fields(st):
     return [(name, n, *doc[name]) for name, n in controller_state_layout(st).fields]
 
 
+def _coverage_macros(sc):
+    """``(RBF_COVERED, RBF_V_PREMISE, RBF_W_PREMISE, comment)`` of the header from the
+    scenario's covered set (:mod:`rbfanalysis.simulation.coverage`): the run-time checks of
+    :func:`rbfanalysis.simulation.coverage.run_outside` (a saturated command, the premise's
+    velocities left)."""
+    cov = getattr(sc, "covered", None)
+    limits = None if cov is None else cov.velocity_limits
+    V, W = ("INFINITY", "INFINITY") if limits is None else map(c_literal, limits)
+    if cov is None:
+        comment = (" * this scenario carries no certificate (no covered set): coverage stays 0.\n"
+                   " */")
+    else:
+        comment = (" * a saturated command always; the premise's |v|, |w| when a proof gives them.\n"
+                   " * Checked here: what one controller sees. Not checked: the delay, the\n"
+                   " * payload, theta, friction, slip and noise of the robot (see the design's\n"
+                   " * covered set).\n */")
+    return (0 if cov is None else 1), V, W, comment
+
+
 def header_text(sc, settings: dict, precision: str = "double") -> str:
     """``rbf_controller.h``: the settings, the state struct, the interface; reals of the C type
     of ``precision`` (:func:`c_type`)."""
@@ -154,6 +173,7 @@ def header_text(sc, settings: dict, precision: str = "double") -> str:
     lines = "\n".join(f" *   {k} = {v}" for k, v in settings.items() if k != "gains")
     items = [f"{k}={v}" for k, v in settings["gains"].items()]
     gains = "\n *     ".join(w.replace("=", " = ") for w in textwrap.wrap(", ".join(items), 80))
+    cov_flag, V_text, W_text, coverage_comment = _coverage_macros(sc)
     return f"""/* rbf_controller.h: the RBF-compensated tracking controller of Rossomando, Soria and
  * Carelli (2011), exported by rbfanalysis: kinematic law (7), predicted v^c(k+1), inverse
  * dynamics (14)-(17) on the nominal model, RBF compensator (19)-(26).
@@ -169,7 +189,8 @@ def header_text(sc, settings: dict, precision: str = "double") -> str:
  * Use: rbf_init(&s) once, then rbf_step(&s, y, r_ref, v_ref, NULL) every sample with the measured
  * y = [r_x, r_y, psi, v, w] (m, m, rad, m/s, rad/s) and r_ref = [r_ref(k), r_ref(k+1),
  * r_ref(k+2)] (x, y pairs, m). v_ref = [v, w] is the command before the robot's limits. No heap:
- * the state lives in the caller's struct. C99.
+ * the state lives in the caller's struct. C99. s.coverage != 0 after a step: the run has left
+ * what the certificate covers (RBF_OUT_ bits below); the controller goes on, its bounds do not.
  */
 #ifndef RBF_CONTROLLER_H
 #define RBF_CONTROLLER_H
@@ -191,10 +212,23 @@ typedef {real} rbf_real;
 #define RBF_ERR_NONFINITE 1       /* a command or state was not finite: nothing changed */
 #define RBF_ERR_STEP 2            /* the generated step reported a failure */
 
+/* What the design's certificate covers, checked at every step into rbf_state.coverage:
+{coverage_comment}
+#define RBF_COVERED {cov_flag}          /* 1: the design carries a certificate's covered set */
+#define RBF_V_MAX {c_literal(sc.robot.v_max)}         /* the robot's limits, m/s and rad/s */
+#define RBF_W_MAX {c_literal(sc.robot.w_max)}
+#define RBF_V_PREMISE {V_text}     /* the proof's premise: max |v|, m/s */
+#define RBF_W_PREMISE {W_text}     /* and max |w|, rad/s */
+#define RBF_OUT_SATURATED 1u      /* a command beyond the robot's limits (it saturates) */
+#define RBF_OUT_SPEED 2u          /* the measured |v| above the premise's */
+#define RBF_OUT_TURN 4u           /* the measured |w| above the premise's */
+
 /* The controller's memory between samples. */
 typedef struct {{
 {members}
     long k; /* samples since rbf_init: k >= RBF_K_ON (k T0 >= RBF_T_ON) switches the RBF on */
+    unsigned coverage; /* RBF_OUT_ bits of every step since rbf_init (kept once set): not 0
+                        * means this run left what the certificate covers, its bounds void */
 }} rbf_state;
 
 /* What one step computed, for logging (pass NULL to rbf_step when not needed). */
@@ -268,6 +302,24 @@ void rbf_init(rbf_state *s)
 {{
     unpack(RBF_STATE0, s);
     s->k = 0;
+    s->coverage = 0u;
+}}
+
+/* The RBF_OUT_ bits of one step: the tests of rbfanalysis.simulation.coverage.run_outside
+ * (a channel saturates when v_ref^2 >= limit^2 (1 + 1e-7), as the simulation counts it). */
+static unsigned outside(const rbf_real y[5], const rbf_real v_ref[2])
+{{
+    unsigned bits = 0u;
+    if (!RBF_COVERED)
+        return bits;
+    if ((double)v_ref[0] * v_ref[0] >= RBF_V_MAX * RBF_V_MAX * 1.0000001
+        || (double)v_ref[1] * v_ref[1] >= RBF_W_MAX * RBF_W_MAX * 1.0000001)
+        bits |= RBF_OUT_SATURATED;
+    if (fabs((double)y[3]) > RBF_V_PREMISE)
+        bits |= RBF_OUT_SPEED;
+    if (fabs((double)y[4]) > RBF_W_PREMISE)
+        bits |= RBF_OUT_TURN;
+    return bits;
 }}
 
 /* One sample with the compensator's switch given (on: 1 or 0). */
@@ -307,6 +359,7 @@ static int step_on(rbf_state *s, const rbf_real y[5], const rbf_real r_ref[6], r
     s->k += 1;
     v_ref[0] = cmd[0];
     v_ref[1] = cmd[1];
+    s->coverage |= outside(y, v_ref);
     return RBF_OK;
 }}
 
@@ -328,6 +381,9 @@ MAIN_C = r"""/* main.c: the exported controller on a file or stdin, the commands
  * rbf_real; each output line is the command "v_ref w_ref" (m/s, rad/s, before the robot's
  * limits) as doubles with 17 significant digits, whatever rbf_real is. Exit status 0 at the end
  * of the input, 1 if the controller fails, 2 on malformed input or a file that cannot be read.
+ * Each time the run leaves more of what the design's certificate covers (new bits in
+ * rbf_state.coverage), one line on stderr says which; the commands and the exit status do not
+ * change.
  */
 #include <stdio.h>
 
@@ -339,6 +395,7 @@ int main(int argc, char **argv)
     double in[11];
     rbf_real y[11], v_ref[2];
     long record = 0;
+    unsigned reported = 0u;
     int n, got, status;
     FILE *input = stdin;
 
@@ -370,6 +427,14 @@ int main(int argc, char **argv)
         }
         printf("%.17g %.17g\n", (double)v_ref[0], (double)v_ref[1]);
         record++;
+        if (s.coverage != reported) {
+            fprintf(stderr, "rbf_example: record %ld: outside the certificate's covered set "
+                    "(coverage 0x%x:%s%s%s)\n", record, s.coverage,
+                    s.coverage & RBF_OUT_SATURATED ? " saturated" : "",
+                    s.coverage & RBF_OUT_SPEED ? " speed" : "",
+                    s.coverage & RBF_OUT_TURN ? " turn" : "");
+            reported = s.coverage;
+        }
     }
 }
 """
