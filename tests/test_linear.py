@@ -273,3 +273,29 @@ def test_a_chunk_must_be_a_whole_number_of_points(chunk):
         rbf.stability_map(op, n=3, chunk=chunk)
     with pytest.raises(ValueError, match="chunk must be an integer >= 1"):
         rbf.uncertainty_sweep(op, n_random=2, chunk=chunk)
+
+
+def test_h2_norm_is_python_controls_on_the_loop_and_on_random_systems():
+    """The synthesis's H2 norm (Gramian, no python-control) against ``control.norm(sys, 2)``
+    on the loop's noise channels and on seeded random stable systems: 1e-9 relative (two
+    Lyapunov solvers in double precision)."""
+    import control as ct
+    from rbfanalysis.analysis.linear import h2_norm, loop_matrices
+    op = rbf.DEFAULT_SPEC.operating_point(rbf.PAPER_GAINS, 1, delay=0)
+    A, B, C, D = loop_matrices(op)
+    assert max(abs(np.linalg.eigvals(A))) < 1  # else there is no norm to compare
+    sys = rbf.linearize_loop(op).sys
+    for M_ours, M_ct in zip((A, B, C, D), (sys.A, sys.B, sys.C, sys.D)):
+        np.testing.assert_array_equal(M_ours, M_ct)
+    for ch in range(2):
+        row = ct.ss(A, B[:, 4:6], C[4 + ch:5 + ch, :], D[4 + ch:5 + ch, 4:6], dt=0.1)
+        assert h2_norm(A, B[:, 4:6], C[4 + ch:5 + ch, :], D[4 + ch:5 + ch, 4:6]) \
+            == pytest.approx(float(ct.norm(row, 2)), rel=1e-9)
+    rng = np.random.default_rng(7)
+    for n in (1, 3, 6):
+        A = rng.standard_normal((n, n))
+        A *= 0.9 / max(abs(np.linalg.eigvals(A)))
+        B, C, D = (rng.standard_normal(shape) for shape in ((n, 2), (3, n), (3, 2)))
+        assert h2_norm(A, B, C, D) == pytest.approx(float(ct.norm(ct.ss(A, B, C, D, dt=1), 2)),
+                                                    rel=1e-9)
+    assert h2_norm([[1.0]], [[1.0]], [[1.0]]) == np.inf  # marginally stable: no finite norm

@@ -56,6 +56,8 @@ __all__ = [
     "AnalysisResult",
     "promised_poles",
     "linearize_loop",
+    "loop_matrices",
+    "h2_norm",
     "closed_loop_nlsys",
     "analyze",
     "disturbance_system",
@@ -127,16 +129,75 @@ def linearize_loop(op: LoopPoint) -> LinearLoop:
     ['d_rx', 'd_ry', 'd_v', 'd_w']
     """
     import control as ct
-    params = loop_params(op)
-    z = fixed_point(op, params)[None, :]
-    A, B, C, D = (m[0] for m in jacobians(op, z, params))
+    A, B, C, D, z, params = _linearized(op)
     fns = functions(*structure(op))
-    y = evaluate(fns, "G", z, np.zeros((1, len(INPUT_NAMES))), params)[0, :, 0]
+    y = evaluate(fns, "G", z[None, :], np.zeros((1, len(INPUT_NAMES))), params)[0, :, 0]
     s = fns["symbols"]
     sys = ct.ss(A, B, C, D, dt=op.robot.T0, states=list(s.state_names),
                 inputs=list(INPUT_NAMES), outputs=list(OUTPUT_NAMES),
                 name=f"cascade_{op.trajectory.kind}_{op.direction}")
-    return LinearLoop(op=op, sys=sys, z_eq=z[0], y_eq=y)
+    return LinearLoop(op=op, sys=sys, z_eq=z, y_eq=y)
+
+
+def _linearized(op: LoopPoint):
+    """``A, B, C, D`` at the fixed point, the fixed point and the loop's parameters."""
+    params = loop_params(op)
+    z = fixed_point(op, params)[None, :]
+    A, B, C, D = (m[0] for m in jacobians(op, z, params))
+    return A, B, C, D, z[0], params
+
+
+def loop_matrices(op: LoopPoint) -> tuple[np.ndarray, ...]:
+    """``A, B, C, D`` of :func:`linearize_loop` as arrays, without python-control (whose import
+    costs seconds: the synthesis evaluates these in its inner loop).
+
+    Parameters
+    ----------
+    op : LoopPoint
+
+    Returns
+    -------
+    tuple of 4 ndarray
+        The state space of :attr:`LinearLoop.sys` (inputs :data:`INPUT_NAMES`, outputs
+        :data:`OUTPUT_NAMES`).
+
+    Raises
+    ------
+    ArithmeticError
+        If Newton's method does not find the fixed point.
+    """
+    return _linearized(op)[:4]
+
+
+def h2_norm(A, B, C, D=None) -> float:
+    """The H2 norm of the stable discrete system ``(A, B, C, D)``: ``sqrt(trace(C P C^T + D
+    D^T))`` with the Gramian ``P = A P A^T + B B^T`` (the formula of ``control.norm(sys, 2)``
+    for a discrete system; here without importing python-control).
+
+    Parameters
+    ----------
+    A, B, C : array_like
+    D : array_like, optional
+        Zero when not given.
+
+    Returns
+    -------
+    float
+        The norm; ``inf`` when the spectral radius of ``A`` is at least 1.
+
+    Examples
+    --------
+    >>> round(h2_norm([[0.5]], [[1.0]], [[1.0]]), 12)  # sqrt(1 / (1 - 0.25))
+    1.154700538379
+    """
+    from scipy.linalg import solve_discrete_lyapunov
+
+    A, B, C = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (A, B, C))
+    D = np.zeros((C.shape[0], B.shape[1])) if D is None else np.atleast_2d(np.asarray(D, float))
+    if A.size and np.max(np.abs(np.linalg.eigvals(A))) >= 1:
+        return math.inf
+    P = solve_discrete_lyapunov(A, B @ B.T)
+    return float(math.sqrt(max(np.trace(C @ P @ C.T + D @ D.T), 0.0)))
 
 
 def closed_loop_nlsys(op: LoopPoint) -> ct.NonlinearIOSystem:

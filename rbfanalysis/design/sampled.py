@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from ..analysis.linear import linearize_loop
+from ..analysis.linear import h2_norm, loop_matrices
 from ..analysis.robustness import uncertainty_sweep
 from .spec import DesignSpec
 
@@ -45,21 +45,18 @@ def command_noise(spec: DesignSpec, gains, tanh_sign: int, delay: int) -> tuple[
     ValueError
         For a ``tanh_sign`` other than +1 or -1, or a bad ``delay``.
     """
-    import control as ct
-
     worst = [0.0, 0.0]
     for m in spec.payload_ends:
         op = spec.operating_point(gains, tanh_sign, delay=delay, mass=m)
         try:
-            sys = linearize_loop(op).sys
+            A, B, C, D = loop_matrices(op)
         except ArithmeticError:
             return (math.inf, math.inf)
-        if np.max(np.abs(np.linalg.eigvals(sys.A))) >= 1:
+        if np.max(np.abs(np.linalg.eigvals(A))) >= 1:
             return (math.inf, math.inf)
         for ch in range(2):
-            row = ct.ss(sys.A, sys.B[:, 4:6], sys.C[4 + ch:5 + ch, :], sys.D[4 + ch:5 + ch, 4:6],
-                        dt=sys.dt)
-            worst[ch] = max(worst[ch], spec.position_noise * float(ct.norm(row, 2)))
+            norm = h2_norm(A, B[:, 4:6], C[4 + ch:5 + ch, :], D[4 + ch:5 + ch, 4:6])
+            worst[ch] = max(worst[ch], spec.position_noise * norm)
     return tuple(worst)
 
 

@@ -21,7 +21,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import savgol_filter
 
 from .log import RobotLog
 from .settings import IdentificationSettings
@@ -32,6 +31,7 @@ __all__ = ["LogGrid", "resample"]
 def smooth(z: np.ndarray, window: int, polyorder: int) -> np.ndarray:
     """Savitzky-Golay smoothing of a segment (the local polynomial's value at the centre; at
     the ends, the polynomial fitted to the first or last window)."""
+    from scipy.signal import savgol_filter  # scipy.signal costs ~1 s of import: only here
     return savgol_filter(z, window, polyorder, mode="interp")
 
 
@@ -41,6 +41,7 @@ def derivative(z: np.ndarray, window: int, polyorder: int, T0: float,
     ends, that of the polynomial fitted to the first or last window, or, with ``edges=False``,
     values to be discarded: the first and last half-window then repeat the end samples, which
     is much faster)."""
+    from scipy.signal import savgol_filter
     return savgol_filter(z, window, polyorder, deriv=1, delta=T0,
                          mode="interp" if edges else "nearest")
 

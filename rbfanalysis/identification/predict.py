@@ -19,7 +19,6 @@ the first and last half-window of each segment are left out (the smoothing's edg
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from ..model.kernels import NUMPY, plant_step
 from .grid import LogGrid
@@ -218,6 +217,7 @@ def fit_first_order(grid: LogGrid, delay: int, segments) -> tuple[np.ndarray, np
     -------
     gain, time_constant : ndarray, shape (2,)
     """
+    from scipy.optimize import least_squares  # ~0.5 s of import: only where it fits
     idx = scored_samples(grid, segments)
     T0 = grid.settings.T0
     K, T = np.ones(2), np.full(2, 3 * T0)

@@ -12,12 +12,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from .._files import write_atomic
 from ..control.controllers import LEARNING_KINDS
+from ._mpl import new_figure
 
 if TYPE_CHECKING:  # the results are later in the pipeline: annotations only, no import at run time
+    from matplotlib.figure import Figure  # (matplotlib itself comes with the first figure)
     from ..simulation.simulate import SimulationResult
 
 __all__ = ["plot_speeds", "plot_positions", "plot_trajectory", "plot_distance_error",
@@ -96,7 +97,7 @@ def plot_speeds(res: SimulationResult) -> Figure:
     >>> len(fig.axes)
     2
     """
-    fig = Figure(figsize=(8, 5.5), constrained_layout=True)
+    fig = new_figure(figsize=(8, 5.5), constrained_layout=True)
     _draw_speeds(fig.subplots(2, 1, sharex=True), res)
     return fig
 
@@ -124,7 +125,7 @@ def plot_positions(res: SimulationResult) -> Figure:
     -------
     matplotlib.figure.Figure
     """
-    fig = Figure(figsize=(8, 5.5), constrained_layout=True)
+    fig = new_figure(figsize=(8, 5.5), constrained_layout=True)
     _draw_positions(fig.subplots(2, 1, sharex=True), res)
     return fig
 
@@ -162,7 +163,7 @@ def plot_trajectory(res: SimulationResult, without: SimulationResult | None = No
     -------
     matplotlib.figure.Figure
     """
-    fig = Figure(figsize=(6, 6), constrained_layout=True)
+    fig = new_figure(figsize=(6, 6), constrained_layout=True)
     _draw_trajectory(fig.subplots(), res, without)
     return fig
 
@@ -200,7 +201,7 @@ def plot_distance_error(with_nn: SimulationResult, without_nn: SimulationResult,
     -------
     matplotlib.figure.Figure
     """
-    fig = Figure(figsize=(8, 4), constrained_layout=True)
+    fig = new_figure(figsize=(8, 4), constrained_layout=True)
     _draw_distance(fig.subplots(), with_nn, without_nn, log)
     return fig
 
@@ -228,7 +229,7 @@ def plot_run(res: SimulationResult, without: SimulationResult | None = None) -> 
     >>> len(fig.axes)
     6
     """
-    fig = Figure(figsize=(13, 9), constrained_layout=True)
+    fig = new_figure(figsize=(13, 9), constrained_layout=True)
     grid = fig.add_gridspec(4, 2, width_ratios=(1.4, 1))
     speeds = [fig.add_subplot(grid[0, 0])]
     speeds.append(fig.add_subplot(grid[1, 0], sharex=speeds[0]))
@@ -307,7 +308,7 @@ def pareto_figure(front) -> Figure:
     >>> fig.axes[0].get_xlabel()[:13]
     'learning rate'
     """
-    fig = Figure(figsize=(6, 4))
+    fig = new_figure(figsize=(6, 4))
     ax = fig.add_subplot()
     ok = np.asarray(front.feasible, dtype=bool)
     ax.plot(front.eta[ok], 1e3 * front.position_bound[ok], "o-", label="certified designs")
@@ -359,7 +360,8 @@ def plot_compare_traces(traces, log: bool = True) -> Figure:
     refs = list(dict.fromkeys(r for r, _ in traces))
     dists = list(dict.fromkeys(d for _, d in traces))
     # small panels with large type: a 3 x 4 grid stays readable at a page's width (~800 px)
-    fig = Figure(figsize=(2.4 * len(dists) + 0.6, 2.0 * len(refs) + 0.8), constrained_layout=True)
+    fig = new_figure(figsize=(2.4 * len(dists) + 0.6, 2.0 * len(refs) + 0.8),
+                     constrained_layout=True)
     axs = fig.subplots(len(refs), len(dists), squeeze=False, sharex=True)
     for i, ref in enumerate(refs):
         for j, dist in enumerate(dists):
@@ -411,8 +413,8 @@ def plot_compare_bars(comparison, indices=("iae", "ise", "energy", "saturated_fr
     """
     ctrls, refs, dists = comparison.controllers, comparison.references, comparison.disturbances
     # small panels with large type: a 4 x 3 grid stays readable at a page's width (~800 px)
-    fig = Figure(figsize=(2.7 * len(refs) + 0.6, 2.3 * len(indices) + 0.8),
-                 constrained_layout=True)
+    fig = new_figure(figsize=(2.7 * len(refs) + 0.6, 2.3 * len(indices) + 0.8),
+                     constrained_layout=True)
     axs = fig.subplots(len(indices), len(refs), squeeze=False)
     width = 0.8 / len(ctrls)
     x = np.arange(len(dists))

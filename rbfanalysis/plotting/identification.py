@@ -12,9 +12,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.figure import Figure
+
+from ._mpl import new_figure
 
 if TYPE_CHECKING:  # the result drawn (no import at run time, as the stage's other figures)
+    from matplotlib.figure import Figure
     from ..identification.result import IdentificationResult
 
 __all__ = ["plot_identification", "plot_delay_scan", "identification_figures"]
@@ -51,7 +53,7 @@ def plot_identification(result: IdentificationResult) -> Figure:
     """
     s, mask = _held_out(result)
     t = s["tau"]
-    fig = Figure(figsize=(11, 7), constrained_layout=True)
+    fig = new_figure(figsize=(11, 7), constrained_layout=True)
     axs = fig.subplots(2, 2, sharex=True, height_ratios=(2, 1))
     r2, base = result.free_run_r2, result.baselines
     for j, (ch, label) in enumerate(_CHANNELS):
@@ -99,7 +101,7 @@ def plot_delay_scan(result: IdentificationResult) -> Figure:
     scan = result.delay_scan
     d = np.array([row["delay"] for row in scan])
     ok = np.array([row["admissible"] for row in scan])
-    fig = Figure(figsize=(6.5, 4.2), constrained_layout=True)
+    fig = new_figure(figsize=(6.5, 4.2), constrained_layout=True)
     ax = fig.subplots()
     for key, color, name in (("r2_v", "C0", "v channel"), ("r2_w", "C1", "w channel")):
         y = np.clip([row[key] for row in scan], -1.0, 1.0)

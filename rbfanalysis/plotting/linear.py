@@ -9,8 +9,14 @@ state), so it works under the Agg backend; write it with :func:`rbfanalysis.save
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from matplotlib.figure import Figure
+
+from ._mpl import new_figure
+
+if TYPE_CHECKING:  # annotations only: matplotlib is imported with the first figure
+    from matplotlib.figure import Figure
 
 __all__ = ["plot_poles", "plot_stability_map", "plot_singular_values", "plot_bode",
            "plot_time_responses"]
@@ -51,7 +57,8 @@ def plot_poles(analysis, sweep=None) -> Figure:
     1
     """
     import control as ct
-    fig = Figure(figsize=(10, 4.8) if sweep is not None else (5.5, 5), constrained_layout=True)
+    fig = new_figure(figsize=(10, 4.8) if sweep is not None else (5.5, 5),
+                     constrained_layout=True)
     axs = fig.subplots(1, 2 if sweep is not None else 1, squeeze=False)[0]
     ax = axs[0]
     op = analysis.loop.op
@@ -103,7 +110,7 @@ def plot_stability_map(smap) -> Figure:
     >>> len(fig.axes)
     2
     """
-    fig = Figure(figsize=(6.5, 5.2), constrained_layout=True)
+    fig = new_figure(figsize=(6.5, 5.2), constrained_layout=True)
     ax = fig.subplots()
     X, Y = np.meshgrid(smap.x_values, smap.y_values)
     rho = np.ma.masked_invalid(smap.spectral_radius)
@@ -151,7 +158,7 @@ def plot_singular_values(freq) -> Figure:
     1
     """
     import control as ct
-    fig = Figure(figsize=(7, 4), constrained_layout=True)
+    fig = new_figure(figsize=(7, 4), constrained_layout=True)
     ax = fig.subplots()
     cplt = ct.singular_values_plot(freq.singular_values_response(), ax=ax, title="")
     for i, line in enumerate(cplt.lines.flat[0]):  # one line per singular value
@@ -190,7 +197,7 @@ def plot_bode(freq) -> Figure:
     import control as ct
     ny, nu = freq.magnitude.shape[:2]
     from matplotlib.backends.backend_agg import FigureCanvasAgg
-    fig = Figure(figsize=(12, 8), constrained_layout=True)
+    fig = new_figure(figsize=(12, 8), constrained_layout=True)
     FigureCanvasAgg(fig)  # bode_plot measures its labels: it needs a canvas with a renderer
     axs = fig.subplots(2 * ny, nu, sharex=True, squeeze=False)
     ct.bode_plot(freq.response, ax=axs, title="Disturbances -> position error")
@@ -217,7 +224,7 @@ def plot_time_responses(resp) -> Figure:
     >>> len(fig.axes)
     2
     """
-    fig = Figure(figsize=(8, 5.5), constrained_layout=True)
+    fig = new_figure(figsize=(8, 5.5), constrained_layout=True)
     axs = fig.subplots(2, 1, sharex=True)
     names = ("d_rx", "d_ry", "d_v", "d_w")
     for j, name in enumerate(names):
