@@ -15,7 +15,8 @@ constraints), :mod:`.pareto` (the Pareto front between eta and the bound), :mod:
 its command delay: :mod:`.lpv` (the comparison system from the exact error equations (4)-(7),
 (14)-(17), (32) with the delay), :mod:`.premise` (the premise made explicit and the inputs'
 bounds), :mod:`.lmi` (invariant ellipsoids by SDP, verified in exact rationals), :mod:`.proof`
-(per delay, the fixed point of the bounds and their premise); :mod:`.sampled` (the linearized
+(per delay, the fixed point of the bounds and their premise); :mod:`.stored` (the
+synthesis's solutions kept on disk, certified again when used); :mod:`.sampled` (the linearized
 stability and command noise over the uncertainty set, informative). Uses both the numeric blocks
 and the derivation.
 """

@@ -249,32 +249,3 @@ def exact_check(systems_exact, outputs: dict, scale_x, u_nominal, P, lam, mu, t)
     to_f = lambda q: int(q.p) / int(q.q)
     return (ok, to_f(lam_q), np.array([to_f(x) for x in mu_q]),
             {k: to_f(v) for k, v in t_q.items()}, to_f(smallest) if smallest is not None else 0.0)
-
-
-def solve_cell_pd(groups, outputs: dict, scale_x, u_nominal, lam: float, weights: dict,
-                  eps: float = 1e-7):
-    """The SDP with a Lyapunov matrix per parameter vertex and a common slack G (de Oliveira,
-    Bernussou and Geromel, Syst. Control Lett. 37 (1999)): ``groups`` holds, per parameter
-    vertex, the systems at its rotation vertices. Returns ``(Ps, G, mu, t)`` or None."""
-    import cvxpy as cp
-
-    n = groups[0][0][0].shape[0]
-    m = groups[0][0][1].shape[1]
-    Sx, Sxi, Su = np.diag(scale_x), np.diag(1 / scale_x), np.diag(u_nominal)
-    G = cp.Variable((n, n))
-    Ps = [cp.Variable((n, n), symmetric=True) for _ in groups]
-    mu = cp.Variable(m, nonneg=True)
-    ts = {name: cp.Variable(nonneg=True) for name in outputs}
-    cons = [cp.sum(mu) <= 1 - lam]
-    Z = np.zeros((n, m))
-    for P, grp in zip(Ps, groups):
-        for A, B in grp:
-            As, Bs = Sxi @ A @ Sx, Sxi @ B @ Su
-            M = cp.bmat([[lam * P, Z, As.T @ G.T], [Z.T, cp.diag(mu), Bs.T @ G.T],
-                         [G @ As, G @ Bs, G + G.T - P]])
-            cons.append((M + M.T) / 2 >> eps * np.eye(2 * n + m))
-        cons += _peak_constraints(cp, outputs, Sx, ts, P)
-    if not _solved(cp, cons, ts, weights, G):
-        return None
-    return ([P.value for P in Ps], G.value, np.maximum(mu.value, 0.0),
-            {k: float(v.value) for k, v in ts.items()})

@@ -53,6 +53,7 @@ from .results import (GAIN_NAMES, GainDesign, InfeasibleDesign, SolverInfo, defa
 from .robust_constraints import (SEED_POINTS, STABILITY_POWER, STABILITY_RADIUS,
                                  robust_constraints)
 from .spec import DEFAULT_SPEC, DesignSpec
+from .stored import load_solution, solution_key, store_solution
 
 __all__ = ["synthesize", "STABILITY_POWER", "STABILITY_RADIUS"]
 
@@ -358,7 +359,9 @@ def synthesize(spec: DesignSpec = DEFAULT_SPEC, robust: bool = True,
         The certified design with the best objective over the tanh signs tried, or, when no
         sign gives one, what the spec must relax (the infeasible result with the least finite
         total relaxation); without a solve when the reference is beyond the robot's velocity
-        limits (:func:`rbfanalysis.design.results.reference_limits`).
+        limits (:func:`rbfanalysis.design.results.reference_limits`). A design this package
+        synthesized before for the same spec and arguments comes from its stored solution
+        (:mod:`rbfanalysis.design.stored`: no solve), certified again.
 
     Raises
     ------
@@ -375,6 +378,29 @@ def synthesize(spec: DesignSpec = DEFAULT_SPEC, robust: bool = True,
     if not isinstance(spec, DesignSpec):
         raise ValueError(f"spec must be a DesignSpec; got {type(spec).__name__}")
     max_rounds = integer("max_rounds", max_rounds, 1)
+    key = solution_key(spec, robust, max_rounds, prove)
+    stored = load_solution(key)
+    if stored is not None:
+        cert = _final_certificate(spec, stored.gains, stored.settings, robust, prove)
+        if cert.holds:  # the stored gains certified again, never taken on trust
+            return GainDesign(spec, stored.gains, stored.settings, cert, stored.solver,
+                              stored.choices, stored.uncertainty_checked)
+    design = _synthesize(spec, robust, max_rounds, prove)
+    if isinstance(design, GainDesign):
+        store_solution(key, design)
+    return design
+
+
+def _final_certificate(spec, gains, settings, robust, prove) -> Certificate:
+    """The certificate :func:`synthesize` returns for ``gains``: proven (corrected conditions,
+    robust, ``prove``), the chain's, or the printed conditions'."""
+    if spec.conditions != "corrected":
+        return _printed_certificate(spec, gains, settings, robust)
+    return certify(spec, gains, settings, robust, prove=robust and prove)
+
+
+def _synthesize(spec, robust, max_rounds, prove):
+    """:func:`synthesize` without its stored solutions (arguments checked)."""
     beyond = reference_limits(spec)
     if beyond:  # no gains can follow the reference: nothing to solve
         return InfeasibleDesign(spec, beyond, SolverInfo(
