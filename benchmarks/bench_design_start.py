@@ -33,8 +33,8 @@ from bench_campaign import parallel_ceiling
 
 WARM_SYNTHESIS = """
 import time, rbfanalysis as rbf
-from rbfanalysis.design import stored
-stored.load_solution = lambda key, cache_dir=None: None  # always solve
+from rbfanalysis.design import synthesis
+synthesis.load_solution = lambda key, cache_dir=None: None  # always solve
 rbf.synthesize()
 t = time.perf_counter(); rbf.synthesize(); print(time.perf_counter() - t)
 """

@@ -250,3 +250,65 @@ def test_the_start_is_drawn_around_the_reference(design):
                        v * np.sin(psi) + robot.a * w * np.cos(psi)], axis=1)
     np.testing.assert_allclose(moving, np.broadcast_to((r[1] - r[0]) / robot.T0, (200, 2)),
                                rtol=1e-12, atol=1e-14)
+
+
+# --- a spec with a reference class ----------------------------------------------------------
+
+REFERENCES = rbf.ReferenceClass((0.02, 0.0707), 0.2, 0.005)
+
+
+def _chord_turn(traj, T0):
+    """A circle's or a line's speed and turn per sample by hand (closed forms)."""
+    if traj.kind == "line":
+        return abs(traj.speed), 0.0
+    return 2 * traj.radius * np.sin(abs(traj.rate) * T0 / 2) / T0, abs(traj.rate)
+
+
+def test_without_a_class_every_run_follows_the_spec_circle(design):
+    scs = rbf.validation.monte_carlo_scenarios(design, range(20))
+    assert {sc.trajectory for sc in scs} == {design.scenario().trajectory}
+
+
+def test_the_runs_of_a_class_follow_circles_eights_and_lines_inside_it(design):
+    """Every drawn reference inside the class (circles and lines by their closed forms, the
+    figure-eights by their samples' measures), each kind drawn, each run started on its own
+    reference (the initial set), and the draws its own stream's: another seed, other paths."""
+    spec = design.spec.replace(references=REFERENCES)
+    wide = dataclasses.replace(design, spec=spec)
+    scs = rbf.validation.monte_carlo_scenarios(wide, range(90))
+    T0 = spec.robot.T0
+    kinds = {sc.trajectory.kind for sc in scs}
+    assert kinds == {"circle", "figure_eight", "line"}
+    for sc in scs:
+        traj = sc.trajectory
+        if traj.kind == "figure_eight":
+            m = rbf.path_measures(traj.samples(sc.n_steps, T0), T0)
+            assert not REFERENCES.outside(m)
+        else:
+            v, w = _chord_turn(traj, T0)
+            assert 0.02 <= v <= 0.0707 * (1 + 1e-12) and w <= 0.2
+            if traj.kind == "circle":
+                assert traj.radius >= 2 * abs(spec.robot.a) * (1 - 1e-12)  # asin(sin) rounding
+        r0 = traj.samples(1, T0)
+        assert sc.initial_state[:2] == pytest.approx(tuple(r0[0]), abs=1e-15)
+    other = rbf.validation.monte_carlo_scenarios(wide, range(10), seed=1)
+    assert [sc.trajectory for sc in other] != [sc.trajectory for sc in scs[:10]]
+
+
+@pytest.mark.slow
+def test_a_design_proven_for_a_class_holds_on_its_references():
+    """The class of speeds 0.02-0.0707 m/s, turns up to 0.2 rad/s and accelerations up to
+    0.005 m/s^2 is proven for the default robot (measured 54.9 mm, beside 54.6 mm for the circle
+    alone), and its Monte Carlo on circles, figure-eights and lines, counted from t = 0, finds no
+    violation of any certified bound."""
+    import contextlib
+    import io
+    with contextlib.redirect_stdout(io.StringIO()):
+        wide = rbf.synthesize(rbf.DEFAULT_SPEC.replace(references=REFERENCES))
+    cert = wide.certificate
+    assert cert.holds and cert.proven
+    assert cert.position_bound < wide.spec.position_bound_target
+    res = rbf.monte_carlo(wide, runs=150)
+    assert res.runs == 150 and res.violations == 0, res.per_check
+    kinds = {sc.trajectory.kind for sc in rbf.validation.monte_carlo_scenarios(wide, range(150))}
+    assert kinds == {"circle", "figure_eight", "line"}

@@ -72,9 +72,10 @@ def test_no_two_runs_or_purposes_share_a_stream():
     for seed in range(4):
         for run in range(4):
             g = parameter_generator(seed, run).random(4)
+            ref = parameter_generator(seed, run, "reference").random(4)
             U = random_inputs([(seed, run)], np.full((1, 7), 1.0), np.full((1, 7), np.inf), 8)
             W, C = network_draws([(seed, run)], 8, 8)
-            for name, block in (("parameters", g), ("noise", U[:5].ravel()),
+            for name, block in (("parameters", g), ("reference", ref), ("noise", U[:5].ravel()),
                                 ("slip", U[5:].ravel()), ("network", W.ravel()),
                                 ("centres", C.ravel())):
                 seen[seed, run, name] = block[:4].tobytes()
@@ -83,7 +84,7 @@ def test_no_two_runs_or_purposes_share_a_stream():
     # old scheme's [S, 0] served both)
     assert parameter_generator(5, 0).standard_normal() != random_inputs(
         [(0, 5)], np.ones((1, 7)), np.full((1, 7), np.inf), 1)[0, 0, 0]
-    assert set(PURPOSES.values()) == {0, 1, 2, 3}
+    assert set(PURPOSES.values()) == {0, 1, 2, 3, 4}
 
 
 def test_a_channel_does_not_depend_on_the_others():

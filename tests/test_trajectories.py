@@ -1,6 +1,7 @@
 """Trajectories: eq. (59) and the others, the samples ahead, validation."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -38,3 +39,63 @@ def test_trajectory_validation():
         rbf.circle(center=(0.0, float("inf")))
     with pytest.raises(ValueError, match="n_steps"):
         rbf.circle().samples(-1, 0.1)
+
+
+# --- the reference class: what the proof uses of a sampled reference ------------------------
+
+T0 = 0.1
+
+
+def test_path_measures_of_a_circle_and_a_line_are_their_closed_forms():
+    """A circle's chord is ``2 R sin(Omega T0 / 2)`` and turns by ``Omega T0`` per sample, at
+    constant length; a line's displacement is ``speed T0``, straight. 1e-12 relative on the
+    speeds, 1e-9 on the turn (the rounding of the samples)."""
+    for R, rate in ((0.75, 0.03 * math.pi), (2.0, -0.4), (0.3, 1.5)):
+        m = rbf.path_measures(rbf.circle(R, rate).samples(400, T0), T0)
+        chord = 2 * R * math.sin(abs(rate) * T0 / 2) / T0
+        assert m.speed_min == pytest.approx(chord, rel=1e-12)
+        assert m.speed_max == pytest.approx(chord, rel=1e-12)
+        assert m.turn_rate_max == pytest.approx(abs(rate), rel=1e-9)
+        assert m.acceleration_max < 1e-9  # rounding of the chords (1e-14 m) over T0^2
+    m = rbf.path_measures(rbf.line(speed=0.3, heading=2.0).samples(50, T0), T0)
+    assert (m.speed_min, m.speed_max) == pytest.approx((0.3, 0.3), rel=1e-12)
+    assert m.turn_rate_max < 1e-12 and m.acceleration_max < 1e-9
+
+
+def test_path_measures_of_a_figure_eight_against_its_derivatives():
+    """Gerono's curve ``(R sin u, R/2 sin 2u)``, ``u = Omega t``: speed ``R Omega sqrt(cos^2 u +
+    cos^2 2u)`` (largest sqrt(2) R Omega at u = 0, smallest sqrt(7/16) R Omega at cos^2 u =
+    3/8). The sampled chords agree to O((Omega T0)^2): 1e-3 relative at Omega T0 = 0.005."""
+    R, rate = 1.0, 0.05
+    m = rbf.path_measures(rbf.figure_eight(R, rate).samples(int(2 * math.pi / rate / T0), T0),
+                          T0)
+    assert m.speed_max == pytest.approx(math.sqrt(2) * R * rate, rel=1e-3)
+    assert m.speed_min == pytest.approx(math.sqrt(7 / 16) * R * rate, rel=1e-3)
+    # the speed changes: its largest rate of change, by finite differences of the closed form
+    u = np.linspace(0, 2 * math.pi, 200001)
+    speed = R * rate * np.sqrt(np.cos(u) ** 2 + np.cos(2 * u) ** 2)
+    accel = np.abs(np.gradient(speed, u / rate)).max()
+    assert m.acceleration_max == pytest.approx(accel, rel=1e-2)
+
+
+def test_reference_class_validation_names_the_field():
+    with pytest.raises(ValueError, match="speed_range"):
+        rbf.ReferenceClass((0.2, 0.1), 0.1)
+    with pytest.raises(ValueError, match="speed_range"):
+        rbf.ReferenceClass((0.0, 0.0), 0.1)
+    with pytest.raises(ValueError, match="turn_rate_max"):
+        rbf.ReferenceClass((0.0, 0.1), -0.1)
+    with pytest.raises(ValueError, match="acceleration_max"):
+        rbf.ReferenceClass((0.0, 0.1), 0.1, math.nan)
+
+
+def test_reference_class_outside_at_its_limits():
+    cls = rbf.ReferenceClass((0.05, 0.1), 0.2, 0.01)
+    inside = rbf.model.trajectories.PathMeasures(0.05, 0.1, 0.2, 0.01)
+    assert cls.outside(inside) == ()
+    for field, value, word in (("speed_max", 0.1 * (1 + 1e-6), "moves at up to"),
+                               ("speed_min", 0.05 * (1 - 1e-6), "V_min"),
+                               ("turn_rate_max", 0.2 * (1 + 1e-6), "turns"),
+                               ("acceleration_max", 0.01 * (1 + 1e-6), "accelerates")):
+        why = cls.outside(replace(inside, **{field: value}))
+        assert len(why) == 1 and word in why[0]

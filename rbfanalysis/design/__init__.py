@@ -1,10 +1,10 @@
 """Design: a spec, the bounds and the certificate, the CasADi synthesis of the gains and eta, and
 the search for a counterexample.
 
-Modules: :mod:`.spec` (:class:`DesignSpec`: what a design must achieve and the covered set, its
-TOML form), :mod:`.model_error` (the model error f_bar from the ideal compensation (35)),
-:mod:`.bounds` (the bound chain of :mod:`rbfanalysis.symbolic.bounded` for a spec, the command
-bounds of (14)-(17)), :mod:`.certificate` (the conditions (37), (44)-(48), (53)-(58) and their
+Modules: :mod:`.spec` (:class:`DesignSpec`: what a design must achieve and the covered set),
+:mod:`.spec_file` (its TOML form, read and written), :mod:`.model_error` (the model error f_bar
+from the ideal compensation (35)), :mod:`.bounds` (the bound chain of
+:mod:`rbfanalysis.symbolic.bounded` for a spec, the command bounds of (14)-(17)), :mod:`.certificate` (the conditions (37), (44)-(48), (53)-(58) and their
 margins), :mod:`.robust_constraints` (robust stability and command noise over the uncertainty
 set), :mod:`.synthesis` (:func:`synthesize`; eq. (46) and the initial command of (7) as
 constraints), :mod:`.pareto` (the Pareto front between eta and the bound), :mod:`.results`
@@ -22,6 +22,7 @@ and the derivation.
 """
 
 from .spec import *  # noqa: F401,F403 (each module's __all__ is its public API)
+from .spec_file import *  # noqa: F401,F403
 from .model_error import *  # noqa: F401,F403
 from .certificate import *  # noqa: F401,F403
 from .results import *  # noqa: F401,F403
@@ -32,7 +33,7 @@ from .conditions import *  # noqa: F401,F403
 from .proof import *  # noqa: F401,F403
 from .sampled import *  # noqa: F401,F403
 
-API_MODULES = ("spec", "model_error", "certificate", "results", "synthesis", "pareto",
+API_MODULES = ("spec", "spec_file", "model_error", "certificate", "results", "synthesis", "pareto",
                "falsification", "conditions", "proof", "sampled")
 """The modules star-imported above: the stage's namespace (``rbfanalysis.design.name``) holds
 every name of their ``__all__``, constants and building blocks included; its other modules are

@@ -17,7 +17,7 @@ from ..simulation.scenario import Scenario, scenario_to_dict
 from .bounds import ControllerSettings
 from .certificate import Certificate
 from .model_error import steady_model_error
-from ._spec_table import spec_to_dict
+from .spec_file import spec_to_dict
 from .spec import DesignSpec
 
 __all__ = ["GAIN_NAMES", "WEIGHT_BOUND_FACTOR", "SolverInfo", "Relaxation", "GainDesign",

@@ -1,11 +1,12 @@
 """What a design must achieve and the set of conditions its certificate covers
-(:class:`DesignSpec`), and its TOML form.
+(:class:`DesignSpec`; its TOML form is :mod:`rbfanalysis.design.spec_file`).
 
 The covered set: the nominal robot with a payload in ``payload_range`` and each theta_i off by at
 most ``theta_rel_error``; Coulomb and viscous friction up to ``friction``; wheel slip up to
 ``slip``; position noise of standard deviation ``position_noise``, bounded at ``noise_bound``
 standard deviations; a command delay of 0 to ``delay_steps`` samples; the circle (59) of
-``radius`` and ``rate``; the Euler model (4)-(5). The operating premise (where the model error
+``radius`` and ``rate``, or the class of references ``references`` that holds it; the Euler model
+(4)-(5). The operating premise (where the model error
 is bounded, see :mod:`rbfanalysis.design.certificate`): body velocities within ``velocity_margin``
 of the reference's steady ones and velocity changes per sample within the robot's
 ``acceleration_limits``.
@@ -14,24 +15,22 @@ of the reference's steady ones and velocity changes per sample within the robot'
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
 
 from .._checks import in_range, integer, nonnegative, numbers, positive, shown
-from .._tables import (check_types, describe, key_text, load_toml, make, nearest,
-                       reject_unknown)
 from ..analysis.operating_point import LoopPoint
 from ..control.compensator import UPDATE_LAWS
 from ..model.disturbances import PAYLOAD_MAX, Disturbances, Noise, Payload, Slip, payload_theta
-from ..model.params import PIONEER_2DX, RobotParams, read_robot
+from ..model.params import PIONEER_2DX, RobotParams
 from ..model.plant import Friction
-from ..model.trajectories import circle
+from ..model.trajectories import PathMeasures, ReferenceClass, circle
 from ..simulation.coverage import CoveredSet
 
 __all__ = ["OBJECTIVES", "CONDITION_FORMS", "PAPER_RATE", "DesignSpec", "DEFAULT_SPEC",
-           "spec_from_dict", "load_spec", "RADIUS_MAX"]
+           "RADIUS_MAX"]
 
 OBJECTIVES = ("largest_eta", "smallest_bound", "fastest_decay", "weighted")
 """What the synthesis optimises among the designs that meet the spec."""
@@ -117,6 +116,12 @@ class DesignSpec:
     acceleration_limits : tuple of 2 float
         The operating premise: velocity changes per sample within ``T0`` times these, m/s^2 and
         rad/s^2 (> 0; default the Pioneer's 0.3 m/s^2 and 100 deg/s^2).
+    references : ReferenceClass, optional
+        The references covered (:class:`rbfanalysis.ReferenceClass`: speed range, turn rate,
+        acceleration, per sample); it must hold the circle ``radius``, ``rate`` (on which the
+        gains are synthesized). Default None: the circle alone. The proof bounds its remainders
+        by the class; the comparison chain's model error is taken over its speeds and turn
+        rates; the Monte Carlo draws circles, figure-eights and lines inside it.
     """
 
     robot: RobotParams = PIONEER_2DX
@@ -144,6 +149,7 @@ class DesignSpec:
     slip: Slip = field(default_factory=lambda: Slip(0.02, 2e-4, 2e-4, bound=3.0))
     velocity_margin: tuple[float, float] = (0.1, 0.5)
     acceleration_limits: tuple[float, float] = (0.3, 1.745)
+    references: ReferenceClass | None = None
 
     def __post_init__(self):
         if not isinstance(self.robot, RobotParams):
@@ -205,6 +211,14 @@ class DesignSpec:
         if not isinstance(self.slip, Slip) or not math.isfinite(self.slip.bound):
             raise ValueError("slip must be a Slip with a finite bound (a worst case covers only "
                              f"bounded slip); got {self.slip!r}")
+        if self.references is not None:
+            if not isinstance(self.references, ReferenceClass):
+                raise ValueError(f"references must be a ReferenceClass; got "
+                                 f"{type(self.references).__name__}")
+            why = self.references.outside(self._circle_measures)
+            if why:
+                raise ValueError(f"references must hold the spec's circle (radius {self.radius:g}"
+                                 f" m, rate {self.rate:g} rad/s): " + "; ".join(why))
 
     # --- the covered set ---------------------------------------------------------------------
 
@@ -222,9 +236,23 @@ class DesignSpec:
 
     @property
     def velocity_box(self) -> tuple[tuple[float, float], tuple[float, float]]:
-        """The operating premise's velocity ranges ``((v_lo, v_hi), (w_lo, w_hi))``."""
+        """The operating premise's velocity ranges ``((v_lo, v_hi), (w_lo, w_hi))``: the steady
+        velocities on the circle within ``velocity_margin``, widened by the reference class's
+        speeds and turn rates (either way) when there is one."""
         (v, w), (dv, dw) = self.steady_velocities, self.velocity_margin
-        return (v - dv, v + dv), (w - dw, w + dw)
+        v_lo, v_hi, w_lo, w_hi = v, v, w, w
+        if self.references is not None:
+            lo, hi = self.references.speed_range
+            W_r = self.references.turn_rate_max
+            v_lo, v_hi, w_lo, w_hi = min(v, lo), max(v, hi), min(w, -W_r), max(w, W_r)
+        return (v_lo - dv, v_hi + dv), (w_lo - dw, w_hi + dw)
+
+    @property
+    def _circle_measures(self) -> PathMeasures:
+        """The circle's :class:`~rbfanalysis.PathMeasures` in closed form (every chord
+        ``2 radius sin(rate T0 / 2)``, turning by ``rate T0``)."""
+        V = 2 * self.radius * math.sin(self.rate * self.robot.T0 / 2) / self.robot.T0
+        return PathMeasures(V, V, self.rate, 0.0)
 
     @property
     def reference_step(self) -> float:
@@ -235,20 +263,36 @@ class DesignSpec:
     @property
     def reference_speed_max(self) -> float:
         """The reference class's largest displacement per sample over T0, m/s: ``|r_ref(k+1) -
-        r_ref(k)| <= T0 V_r`` (the circle's chord over T0)."""
+        r_ref(k)| <= T0 V_r`` (``references.speed_range[1]``; without a class, the circle's
+        chord over T0)."""
+        if self.references is not None:
+            return self.references.speed_range[1]
         return self.reference_step / self.robot.T0
 
     @property
     def reference_rate_max(self) -> float:
         """The reference class's largest turn of its displacement per sample over T0, rad/s
-        (the circle's rate)."""
+        (``references.turn_rate_max``; without a class, the circle's rate)."""
+        if self.references is not None:
+            return self.references.turn_rate_max
         return self.rate
 
     @property
     def reference_acceleration_max(self) -> float:
         """The reference class's largest change of the displacement's length per sample over
-        T0^2, m/s^2 (0 on a circle: every chord is as long)."""
+        T0^2, m/s^2 (``references.acceleration_max``; without a class 0: on a circle every
+        chord is as long)."""
+        if self.references is not None:
+            return self.references.acceleration_max
         return 0.0
+
+    @property
+    def reference_class(self) -> ReferenceClass:
+        """The references covered: ``references``, or the circle's own class."""
+        if self.references is not None:
+            return self.references
+        m = self._circle_measures
+        return ReferenceClass((m.speed_min, m.speed_max), m.turn_rate_max, 0.0)
 
     @property
     def step_limits(self) -> tuple[float, float]:
@@ -330,7 +374,8 @@ class DesignSpec:
                           self.friction.as_tuple(), (sl.ratio, sl.std_longitudinal,
                                                      sl.std_lateral), sl.bound, self.noise_max,
                           self.delay_steps,
-                          None if velocity_limits is None else tuple(velocity_limits))
+                          None if velocity_limits is None else tuple(velocity_limits),
+                          self.reference_class)
 
     def disturbances(self, base: Disturbances | None = None, **changes) -> Disturbances:
         """The disturbances of a run in the covered set: ``base`` with the spec's position noise
@@ -421,79 +466,3 @@ class DesignSpec:
 DEFAULT_SPEC = DesignSpec()
 """The paper's robot and experiment: Pioneer 2-DX, payload 0-6 kg, theta within 10 %, circle
 (59), friction and slip of the simulated experiment, 1 mm position noise, one sample of delay."""
-
-_SPEC_KEYS = {f.name for f in fields(DesignSpec)} - {"robot"}
-_TABLES = {"friction": Friction, "slip": Slip}
-
-
-def spec_from_dict(data: dict) -> DesignSpec:
-    """A :class:`DesignSpec` from a plain dict: the TOML layout, a ``[robot]`` table (``preset``
-    or ``theta`` and ``a, T0, v_max, w_max``) and a ``[design]`` table with the other fields
-    (``[design.friction]`` and ``[design.slip]`` as tables). Unknown keys (with the nearest
-    known name) and values of the wrong type are errors.
-
-    Parameters
-    ----------
-    data : dict
-        The parsed TOML document.
-
-    Returns
-    -------
-    DesignSpec
-
-    Raises
-    ------
-    ValueError
-        Naming the key that is unknown, of the wrong type or out of range.
-
-    Examples
-    --------
-    >>> import rbfanalysis as rbf
-    >>> rbf.spec_from_dict({"design": {"delay_steps": 1}}).delay_steps
-    1
-    """
-    if not isinstance(data, dict):
-        raise ValueError(f"a design spec must be a table; got {describe(data)}")
-    unknown = set(data) - {"robot", "design"}
-    if unknown:
-        key = sorted(unknown, key=str)[0]
-        close = nearest(key, ["robot", "design"])
-        hint = f" (did you mean [{close}]?)" if close else ""
-        raise ValueError(f"unknown table [{key_text(key)}]{hint}; a design spec has the tables "
-                         "[robot] "
-                         "and [design]")
-    robot = read_robot(data.get("robot", "pioneer_2dx"))
-    design = data.get("design", {})
-    if not isinstance(design, dict):
-        raise ValueError(f"design must be a table; got {describe(design)}")
-    design = dict(design)
-    reject_unknown(design, _SPEC_KEYS, label="design key")
-    check_types(DesignSpec, design, "design.")
-    for key, cls in _TABLES.items():
-        if key in design:
-            design[key] = make(cls, design[key], f"design.{key}")
-    try:
-        return DesignSpec(robot=robot, **design)
-    except (TypeError, ValueError) as exc:
-        text = str(exc)
-        raise ValueError(text if text.startswith(("design", "robot")) else
-                         f"design.{text}") from None
-
-
-def load_spec(path) -> DesignSpec:
-    """Read a design spec from a TOML file (see :func:`spec_from_dict`); never evaluates code.
-
-    Parameters
-    ----------
-    path : path-like
-
-    Returns
-    -------
-    DesignSpec
-
-    Raises
-    ------
-    ValueError
-        If the file cannot be read, is not TOML, or describes no valid spec.
-    """
-    return load_toml(path, "spec", spec_from_dict)

@@ -22,6 +22,7 @@ __all__ = [
     "RobotParams", "Gains", "PIONEER_2DX", "PIONEER_2DX_NO_COMPUTER", "PIONEER_3DX_LASER",
     "PIONEER_3DX", "PAPER_GAINS", "omega_from_theta", "eta_from_eq46", "Payload", "Slip", "Noise",
     "Disturbances", "Friction", "Plant", "Trajectory", "circle", "figure_eight", "line", "setpoint",
+    "ReferenceClass", "path_measures",
 ]
 """The stage's share of the flat API (``rbf.name``): what a user runs, its parameters and its
 results, and the presets."""

@@ -14,6 +14,11 @@ Kinds:
     A straight line from ``center`` with ``speed`` (m/s) along ``heading`` (rad).
 ``"setpoint"``
     A fixed point ``center``.
+
+A :class:`ReferenceClass` is a set of sampled references by what the certificate's proof uses of
+them (:mod:`rbfanalysis.design.premise`): the displacement per sample ``|r_ref(k+1) - r_ref(k)|
+<= T0 V_r``, its turn per sample at most ``T0 W_r`` and the change of its length per sample at
+most ``T0^2 A_r``; :func:`path_measures` measures a sampled reference in those terms.
 """
 
 from __future__ import annotations
@@ -23,9 +28,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import finite, integer, numbers, positive
+from .._checks import finite, in_range, integer, nonnegative, numbers, positive
 
-__all__ = ["TRAJECTORY_KINDS", "Trajectory", "circle", "figure_eight", "line", "setpoint"]
+__all__ = ["TRAJECTORY_KINDS", "Trajectory", "circle", "figure_eight", "line", "setpoint",
+           "ReferenceClass", "PathMeasures", "path_measures"]
 
 TRAJECTORY_KINDS = ("circle", "figure_eight", "line", "setpoint")
 
@@ -203,3 +209,127 @@ def setpoint(point=(0.0, 0.0)) -> Trajectory:
     Trajectory
     """
     return Trajectory("setpoint", center=point)
+
+
+@dataclass(frozen=True)
+class PathMeasures:
+    """What the certificate's proof uses of a sampled reference (see the module docstring).
+
+    Attributes
+    ----------
+    speed_min, speed_max : float
+        Smallest and largest ``|r_ref(k+1) - r_ref(k)| / T0``, m/s.
+    turn_rate_max : float
+        Largest angle between consecutive displacements over T0, rad/s (displacements shorter
+        than 1e-12 m have no direction and are skipped).
+    acceleration_max : float
+        Largest change of the displacement's length per sample over T0^2, m/s^2.
+    """
+
+    speed_min: float
+    speed_max: float
+    turn_rate_max: float
+    acceleration_max: float
+
+
+def path_measures(r, T0: float) -> PathMeasures:
+    """The :class:`PathMeasures` of the sampled reference ``r``.
+
+    Parameters
+    ----------
+    r : array_like (n, 2)
+        ``r_ref(k)``, m (n >= 3).
+    T0 : float
+        Sample time, s (> 0).
+
+    Returns
+    -------
+    PathMeasures
+
+    Examples
+    --------
+    >>> m = path_measures(line(speed=0.1).samples(10, 0.1), 0.1)
+    >>> round(m.speed_max, 12), m.turn_rate_max, round(m.acceleration_max, 9)
+    (0.1, 0.0, 0.0)
+    """
+    T0 = positive("T0", T0)
+    r = np.asarray(r, dtype=float)
+    if r.ndim != 2 or r.shape[1] != 2 or r.shape[0] < 3:
+        raise ValueError(f"r must be an array (n, 2) with n >= 3; got shape {r.shape}")
+    dr = np.diff(r, axis=0)
+    length = np.hypot(dr[:, 0], dr[:, 1])
+    a, b = dr[:-1], dr[1:]
+    moving = (length[:-1] > 1e-12) & (length[1:] > 1e-12)
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    dot = (a * b).sum(axis=1)
+    turn = np.abs(np.arctan2(cross, dot))[moving]
+    return PathMeasures(float(length.min() / T0), float(length.max() / T0),
+                        float(turn.max() / T0) if turn.size else 0.0,
+                        float(np.abs(np.diff(length)).max() / T0 ** 2))
+
+
+@dataclass(frozen=True)
+class ReferenceClass:
+    """The references a design covers, by the measures of :func:`path_measures`.
+
+    Parameters
+    ----------
+    speed_range : tuple of 2 float
+        ``(V_min, V_max)``: every displacement per sample over T0 within it, m/s
+        (``0 <= V_min <= V_max``, ``V_max > 0``). The certificate's proof uses ``V_max``; the
+        model error f_bar of the comparison chain is taken over body speeds from ``V_min``.
+    turn_rate_max : float
+        ``W_r``: the largest turn of the displacement per sample over T0, rad/s (>= 0), either
+        way.
+    acceleration_max : float
+        ``A_r``: the largest change of the displacement's length per sample over T0^2, m/s^2
+        (>= 0; 0: constant speed, as on a circle or a line).
+
+    Examples
+    --------
+    >>> cls = ReferenceClass((0.05, 0.1), 0.2, 0.01)
+    >>> cls.outside(path_measures(circle(0.75, 0.1).samples(100, 0.1), 0.1))
+    ()
+    >>> cls.outside(path_measures(line(speed=0.2).samples(10, 0.1), 0.1))
+    ('the reference moves at up to 0.2 m/s > V_max = 0.1',)
+    """
+
+    speed_range: tuple[float, float]
+    turn_rate_max: float
+    acceleration_max: float = 0.0
+
+    def __post_init__(self):
+        lo, hi = numbers("speed_range", self.speed_range, 2, nonnegative)
+        in_range("speed_range[1]", hi, max(lo, 0.0), low_open=lo == 0.0)
+        object.__setattr__(self, "speed_range", (lo, hi))
+        object.__setattr__(self, "turn_rate_max", nonnegative("turn_rate_max",
+                                                              self.turn_rate_max))
+        object.__setattr__(self, "acceleration_max", nonnegative("acceleration_max",
+                                                                 self.acceleration_max))
+
+    def outside(self, m: PathMeasures, rtol: float = 1e-9) -> tuple[str, ...]:
+        """Why a reference with measures ``m`` is outside the class (empty when inside), to
+        ``rtol`` relative (rounding of the samples).
+
+        Parameters
+        ----------
+        m : PathMeasures
+        rtol : float
+
+        Returns
+        -------
+        tuple of str
+        """
+        lo, hi = self.speed_range
+        out = []
+        if m.speed_max > hi * (1 + rtol):
+            out.append(f"the reference moves at up to {m.speed_max:.4g} m/s > V_max = {hi:g}")
+        if m.speed_min < lo * (1 - rtol):
+            out.append(f"the reference moves at {m.speed_min:.4g} m/s < V_min = {lo:g}")
+        if m.turn_rate_max > self.turn_rate_max * (1 + rtol) + 1e-12:
+            out.append(f"the reference turns at up to {m.turn_rate_max:.4g} rad/s > W_r = "
+                       f"{self.turn_rate_max:g}")
+        if m.acceleration_max > self.acceleration_max * (1 + rtol) + 1e-9:
+            out.append(f"the reference accelerates at up to {m.acceleration_max:.4g} m/s^2 > "
+                       f"A_r = {self.acceleration_max:g}")
+        return tuple(out)

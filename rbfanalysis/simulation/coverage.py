@@ -1,6 +1,6 @@
 """What a certificate covers, checked where runs happen: a scenario that leaves the covered set
 (a longer delay, a payload or theta outside the box, more noise or slip than bounded, more
-friction), or a run that leaves the premise its proof rests on, gives a :class:`CoverageWarning`
+friction, a reference faster, sharper or accelerating more than its class), or a run that leaves the premise its proof rests on, gives a :class:`CoverageWarning`
 (and the reasons in the JSON of ``simulate``).
 
 The covered set itself is the spec's (:meth:`rbfanalysis.DesignSpec.covered_set`), carried by
@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.disturbances import Payload, payload_theta
+from ..model.trajectories import ReferenceClass, path_measures
 
 __all__ = ["CoverageWarning", "CoveredSet", "initial_state", "scenario_outside", "run_outside",
            "warn_outside"]
@@ -50,6 +51,9 @@ class CoveredSet:
         Largest constant command delay, samples.
     velocity_limits : tuple of 2 float or None
         The premise's ``max |v|``, ``max |omega|`` (m/s, rad/s), or None when no proof gives one.
+    references : ReferenceClass or None
+        The references covered (the proof uses their largest speed, turn rate and
+        acceleration); None: any.
     """
 
     theta: tuple
@@ -61,6 +65,7 @@ class CoveredSet:
     noise_max: float
     delay_steps: int
     velocity_limits: tuple | None = None
+    references: ReferenceClass | None = None
 
 
 def initial_state(r0, psi: float, robot) -> tuple[float, ...]:
@@ -156,6 +161,14 @@ def scenario_outside(covered: CoveredSet, scenario) -> tuple[str, ...]:
                        else "unbounded (Gaussian) position noise")
     if scenario.fidelity != "euler":
         out.append(f"plant fidelity {scenario.fidelity!r} (the proof is of the Euler model)")
+    if covered.references is not None and scenario.trajectory.kind != "setpoint":
+        # the proof uses the class's largest speed, turn and acceleration (not its V_min)
+        cls = covered.references
+        upper = ReferenceClass((0.0, cls.speed_range[1]), cls.turn_rate_max,
+                               cls.acceleration_max)
+        T0 = scenario.robot.T0
+        out.extend(upper.outside(path_measures(scenario.trajectory.samples(scenario.n_steps, T0),
+                                               T0)))
     return tuple(out)
 
 

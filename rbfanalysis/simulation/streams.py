@@ -37,7 +37,7 @@ __all__ = ["STREAMS", "PURPOSES", "MAX_KEY", "stream_key", "parameter_generator"
 
 STREAMS = "philox4x32-10/box-muller/1"
 """The name of this definition of the streams (a campaign's manifest records it)."""
-PURPOSES = {"parameters": 0, "noise": 1, "slip": 2, "network": 3}
+PURPOSES = {"parameters": 0, "noise": 1, "slip": 2, "network": 3, "reference": 4}
 """The purposes of a run's streams and their number in the counter (or the key)."""
 MAX_KEY = 2 ** 32
 """Seeds and run indices are below this (one 32-bit word of the key each)."""

@@ -2,7 +2,8 @@
 certificate at any size.
 
 Modules: :mod:`.montecarlo` (scenarios drawn from the covered set, each run held to every
-certified bound), :mod:`.worstcase` (the NN errors, velocity errors and noise that reach the
+certified bound), :mod:`.references` (the references of a spec's class the Monte Carlo
+draws), :mod:`.worstcase` (the NN errors, velocity errors and noise that reach the
 bounds (48), (54), (58)), :mod:`.validate` (:func:`validate`: theory against simulation, the
 printed forms against the derived), :mod:`.campaign` (a Monte Carlo large enough to bound the
 violation probability; chunks on disk, Dask clusters), :mod:`.campaign_store` (the campaign's
@@ -13,12 +14,13 @@ Carlo's loop). Uses both the numeric blocks and the derivation.
 """
 
 from .montecarlo import *  # noqa: F401,F403 (each module's __all__ is its public API)
+from .references import *  # noqa: F401,F403
 from .worstcase import *  # noqa: F401,F403
 from .validate import *  # noqa: F401,F403
 from .campaign import *  # noqa: F401,F403
 from .precision import *  # noqa: F401,F403
 
-API_MODULES = ("montecarlo", "worstcase", "validate", "campaign", "precision")
+API_MODULES = ("montecarlo", "references", "worstcase", "validate", "campaign", "precision")
 """The modules star-imported above: the stage's namespace (``rbfanalysis.validation.name``) holds
 every name of their ``__all__``, constants and building blocks included; its other modules are
 its machinery, imported by their full name."""

@@ -22,8 +22,8 @@ from .._files import read_text
 from ..design.bounds import ControllerSettings
 from ..design.premise import Premise
 from ..design.results import GainDesign
-from ..design._spec_table import spec_to_dict
-from ..design.spec import DesignSpec, spec_from_dict
+from ..design.spec import DesignSpec
+from ..design.spec_file import spec_from_dict, spec_to_dict
 from ..simulation.scenario import Scenario, scenario_from_dict
 from .campaign_store import canonical_hash
 

@@ -11,7 +11,11 @@ spec's (the random slip at the spec's level, bounded), a command delay uniform i
 delay_steps``, the compensator's switch-on time uniform in ``[0, T_ON_MAX]``, a heading within
 :data:`START_HEADING` of the reference's direction; the run starts in the proofs' initial set
 (:func:`initial_state`: on the reference, at the velocities (7) commands there); position noise
-at the spec's level, bounded. Beside these random runs, :func:`extreme_scenarios` makes the runs
+at the spec's level, bounded. A spec with a reference class (``references``) gives each run its
+own reference from its ``"reference"`` stream
+(:func:`rbfanalysis.validation.references.draw_reference`: a circle, a figure-eight or a line
+inside the class); without one every run follows the spec's circle. Beside these
+random runs, :func:`extreme_scenarios` makes the runs
 a careful reviewer tries first: every vertex of the parameter box at both payload ends, friction
 at 0 and at its maximum, the slip ratio at its maximum, and position noise at its bound at every
 sample with random signs (bang-bang). The run lasts :data:`DURATION` and from
@@ -50,6 +54,7 @@ from ..model.plant import Friction
 from ..simulation.coverage import initial_state
 from ..simulation.metrics import MetricsResult, simulate_metrics
 from ..simulation.streams import parameter_generator, stream_key
+from .references import draw_reference
 
 __all__ = ["SETTLE_TIME", "DURATION", "T_ON_MAX", "START_HEADING", "CHECKS",
            "extreme_scenarios", "SCENARIO_KINDS", "CONFIDENCE", "MonteCarloResult",
@@ -124,10 +129,16 @@ def monte_carlo_scenarios(design, indices, seed: int = 0, update_law: str | None
                       spec.slip.std_lateral),
             delay=int(rng.integers(0, spec.delay_steps + 1)))
         t_on = float(rng.uniform(0.0, T_ON_MAX))
-        x0 = initial_state(r0, direction + rng.uniform(-START_HEADING, START_HEADING),
+        traj, r0_i, direction_i = base.trajectory, r0, direction
+        if spec.references is not None:
+            traj = draw_reference(spec, parameter_generator(seed, int(i), "reference"),
+                                  base.n_steps)
+            r0_i = traj.samples(1, base.robot.T0)
+            direction_i = math.atan2(*(r0_i[1] - r0_i[0])[::-1])
+        x0 = initial_state(r0_i, direction_i + rng.uniform(-START_HEADING, START_HEADING),
                            base.robot)
         out.append(base.replace(disturbances=dist, seed=seed, run=int(i), t_on=t_on,
-                                initial_state=x0))
+                                initial_state=x0, trajectory=traj))
     return out
 
 
