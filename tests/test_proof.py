@@ -246,13 +246,56 @@ def test_assumed_premise_is_reported_and_left_out_of_holds(design):
 
 
 def test_a_delay_that_cannot_be_proven_is_reported_not_certified(design):
-    # one sample of delay: the comparison system's bounds are far above the target (measured
-    # 0.22 m and more for the default robot) or no verified ellipsoid exists: not proven
+    # one sample of delay with the design's gains: the comparison system is unstable at some
+    # of its vertices (spectral radius 1.18 measured), so no invariant ellipsoid exists
     spec = design.spec.replace(delay_steps=1)
+    sets = lpv.channel_sets(spec)
+    guess = pmod.premise(spec, design.gains, design.settings.tanh_sign,
+                         spec.position_bound_target, (0.1, 0.4))
+    systems = lpv.vertex_systems(spec, design.gains, design.settings.tanh_sign, 1,
+                                 lpv.whole_cell(sets), spec.robot.T0 * guess.W)
+    rho = max(float(np.max(np.abs(np.linalg.eigvals(A)))) for A, _ in systems)
+    assert rho == pytest.approx(1.18, abs=0.01)
     p = proof.prove_delay(spec, design.gains, design.settings, 1, max_cells=1)
-    assert not p.proven or p.position_bound > spec.position_bound_target
-    if not p.proven:
-        assert p.note and math.isinf(p.position_bound)
+    assert not p.proven and p.note and math.isinf(p.position_bound)
+
+
+def test_after_a_failed_delay_the_longer_ones_are_not_attempted(design, monkeypatch):
+    """The certificate needs every delay proven: after the first failure the others are not
+    attempted (a proof of two samples of delay costs minutes), and say why."""
+    calls = []
+
+    def failing(spec, gains, settings, d, cache_dir=None):
+        calls.append(d)
+        # delay 0 fails; the others would be "proven" if they were asked (they must not be)
+        return proof.DelayProof(d, d > 0, 0.05 if d > 0 else math.inf, (0.1, 0.3), None, 0.1,
+                                1, 64, "stub", 0.0, "" if d > 0 else "stub failure")
+
+    monkeypatch.setattr(proof, "_cached", failing)
+    spec = design.spec.replace(delay_steps=2, margin=design.spec.margin * 1.5)  # not cached
+    got = proof.prove(spec, design.gains, design.settings)
+    assert calls == [0] and [p.delay for p in got] == [0, 1, 2]
+    assert [p.method for p in got[1:]] == ["not attempted"] * 2
+    assert all("delay 0 failed" in p.note and not p.proven for p in got[1:])
+    cert = rbf.certify(spec, design.gains, design.settings)
+    assert not cert.holds and not cert.proven
+
+
+def test_an_infeasible_contraction_is_not_solved_again_for_the_other_outputs(design,
+                                                                              monkeypatch):
+    """The SDP's constraints do not depend on the output it minimises: a contraction with no
+    solution for the first output is not tried for the other two."""
+    calls = []
+    monkeypatch.setattr(lmi, "solve_cell", lambda *a, **k: calls.append(a[4]))
+    spec, g, st = design.spec, design.gains, design.settings
+    sets = lpv.channel_sets(spec)
+    cell = lpv.whole_cell(sets)
+    guess = pmod.premise(spec, g, st.tanh_sign, spec.position_bound_target, (0.1, 0.4))
+    u = pmod.input_bounds(spec, g, st.tanh_sign, st.weight_bound, guess, cell, 0)
+    found, n = proof._cell_ellipsoids(spec, g, st, 0, cell, spec.robot.T0 * guess.W, u,
+                                      proof._state_scale(spec, 0), proof._outputs(0))
+    assert found == [] and n == 64
+    assert len(calls) == len(proof.SHARES)  # one output's worth, not three
 
 
 def test_proofs_are_cached_by_what_they_belong_to(design, tmp_path):

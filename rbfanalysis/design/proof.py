@@ -35,10 +35,15 @@ from ..simulation.compiled import cache_root
 from . import lmi, lpv
 from .premise import Premise, command_peaks, input_bounds, premise
 
-__all__ = ["MAX_CELLS", "DelayProof", "prove_delay", "prove", "proof_conditions"]
+__all__ = ["MAX_CELLS", "SHARES", "DelayProof", "prove_delay", "prove", "proof_conditions"]
 
 MAX_CELLS = 4
 """Cells of the parameter set tried per delay before a proof is given up."""
+SHARES = (0.35, 0.6)
+"""The contractions tried per cell: ``lambda = rho^2 + share (1 - rho^2)``, ``rho`` the largest
+spectral radius of the cell's vertex systems. The SDP's constraints do not depend on the output
+whose peak it minimises, so a contraction infeasible for the first output is not tried for the
+others."""
 _MAX_ITERATIONS = 200
 _R_DIVERGED = 10.0
 
@@ -139,14 +144,18 @@ def _cell_ellipsoids(spec, gains, settings, d, cell, Phi, u_nom, sx, out):
     u_pow = np.array([_pow2(x) for x in u_nom])
     scale = {"R": spec.position_bound_target, "e_v": 0.05, "e_w": 0.2}
     found = []
+    solved = set()
     for target in out:
         weights = {k: (1.0 if k == target else 1e-3) / scale[k] ** 2 for k in out}
         best = None
-        for share in (0.35, 0.6):
+        for share in SHARES:
+            if solved and share not in solved:
+                continue  # infeasible for the first target: the constraints are the same
             lam = rho ** 2 + share * (1 - rho ** 2)
             sol = lmi.solve_cell(systems, out, sx, u_pow, lam, weights, eps=1e-6)
             if sol is None:
                 continue
+            solved.add(share)
             if exact is None:
                 exact = lpv.vertex_systems(spec, gains, settings.tanh_sign, d, cell, Phi,
                                            num=lpv.exact)
@@ -159,6 +168,8 @@ def _cell_ellipsoids(spec, gains, settings, d, cell, Phi, u_nom, sx, out):
                 best = ell
         if best is not None:
             found.append(best)
+        if not solved:
+            break  # no contraction gave a solution: none will for the other outputs
     return found, len(systems)
 
 
@@ -300,10 +311,17 @@ def _cached(spec, gains, settings, d: int, cache_dir=None) -> DelayProof:
     return proof
 
 
+def _not_attempted(d: int, failed: int) -> DelayProof:
+    return DelayProof(d, False, math.inf, (math.inf, math.inf), None, 0.0, 0, 0,
+                      "not attempted", 0.0,
+                      f"not attempted: the proof of delay {failed} failed (every delay must hold)")
+
+
 @lru_cache(maxsize=32)
 def prove(spec, gains, settings) -> tuple[DelayProof, ...]:
     """:func:`prove_delay` for every delay from 0 to ``spec.delay_steps`` (cached per process
-    and on disk, keyed by what the proof belongs to).
+    and on disk, keyed by what the proof belongs to), in order; after the first delay whose
+    proof fails the others are not attempted (the certificate needs every one).
 
     Parameters
     ----------
@@ -314,9 +332,14 @@ def prove(spec, gains, settings) -> tuple[DelayProof, ...]:
     Returns
     -------
     tuple of DelayProof
-        One per delay, in order.
+        One per delay, in order (``method`` ``"not attempted"`` after a failure).
     """
-    return tuple(_cached(spec, gains, settings, d) for d in range(spec.delay_steps + 1))
+    out = []
+    for d in range(spec.delay_steps + 1):
+        failed = next((p.delay for p in out if not p.proven), None)
+        out.append(_cached(spec, gains, settings, d) if failed is None
+                   else _not_attempted(d, failed))
+    return tuple(out)
 
 
 def proof_conditions(spec, gains, settings, proofs, check) -> list:
