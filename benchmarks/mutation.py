@@ -4,7 +4,8 @@ Two parts, run on demand (not in CI; they take minutes to hours):
 
 ``python benchmarks/mutation.py hand [--only N ...]``
     The 17 one-token changes of issue 26's table (and one more, the Lyapunov ball's maximum;
-    and five in the proof certificate of issue 20),
+    six in the proof certificate of issue 20; seven in the stored solutions, the reference
+    class and the C's coverage bits),
     each applied to a scratch copy of the package in a temporary folder (never to the work
     tree), with the test files that concern the module run against it (``-x``, first the test
     named in :data:`MUTANTS` as the one that catches it). Prints, per change, whether the
@@ -49,6 +50,13 @@ TESTS = {
     "design/lmi.py": ["tests/test_proof.py"],
     "design/proof.py": ["tests/test_proof.py"],
     "symbolic/delayed.py": ["tests/test_proof.py"],
+    # this round's stored solutions, reference class, coverage bits
+    "design/synthesis.py": ["tests/test_stored.py", "tests/test_synthesis.py"],
+    "design/stored.py": ["tests/test_stored.py"],
+    "model/trajectories.py": ["tests/test_trajectories.py", "tests/test_spec.py"],
+    "simulation/coverage.py": ["tests/test_spec.py", "tests/test_proof.py"],
+    "validation/references.py": ["tests/test_montecarlo.py"],
+    "deploy/csource.py": ["tests/test_export.py"],
 }
 """The test files run against a change of each module (the mutmut run uses the same list)."""
 
@@ -130,6 +138,35 @@ MUTANTS = [
     ("design/proof.py", "shown = u[i] < limit", "shown = True",
      "no saturation reported as shown when only assumed",
      "tests/test_proof.py::test_assumed_premise_is_reported_and_left_out_of_holds"),
+    ("design/proof.py", "failed = next((p.delay for p in out if not p.proven), None)",
+     "failed = None", "the longer delays proven after a failed one",
+     "tests/test_proof.py::test_after_a_failed_delay_the_longer_ones_are_not_attempted"),
+    # the stored solutions: never trusted without their key and a new certificate
+    ("design/synthesis.py", "if cert.holds:  # the stored gains certified again",
+     "if True:  # the stored gains certified again", "a stored solution taken on trust",
+     "tests/test_stored.py::test_a_stored_solution_is_used_only_when_it_is_this_specs_and_"
+     "certifies"),
+    ("design/stored.py", 'if data.get("key") != key:', "if False:",
+     "a stored solution of another key used",
+     "tests/test_stored.py::test_a_stored_solution_is_used_only_when_it_is_this_specs_and_"
+     "certifies"),
+    # the reference class: its measures, its check, its draws
+    ("model/trajectories.py", "float(length.max() / T0),", "float(length.mean() / T0),",
+     "the fastest chord measured as the mean one",
+     "tests/test_trajectories.py::test_path_measures_of_a_figure_eight_against_its_derivatives"),
+    ("simulation/coverage.py",
+     'if covered.references is not None and scenario.trajectory.kind != "setpoint":',
+     "if False:",
+     "a reference outside its class not reported",
+     "tests/test_spec.py::test_a_reference_outside_the_class_warns"),
+    ("validation/references.py", "if _inside(spec, eight, n_steps):", "if True:",
+     "a figure-eight drawn without the check that it is inside the class",
+     "tests/test_montecarlo.py::test_the_runs_of_a_class_follow_circles_eights_and_lines_"
+     "inside_it"),
+    # the covered set in C
+    ("deploy/csource.py", "        bits |= RBF_OUT_SPEED;\n", "",
+     "the C leaving the premise's speed unreported",
+     "tests/test_export.py::test_c_coverage_bits_mark_the_samples_a_run_leaves_the_premise"),
 ]
 
 
