@@ -58,6 +58,22 @@ def test_monte_carlo_of_the_certificate(report):
     assert mc.violation_probability_upper == pytest.approx(1 - 0.05 ** (1 / 200), rel=1e-12)
 
 
+def test_tightness_is_the_ratio_of_each_bound_to_the_worst_run(report, design):
+    """The tightness row: the certified R and E over the largest errors of the certified law's
+    Monte Carlo rows (random and extreme), each ratio at least 1 (the bounds hold)."""
+    (row,) = [c for c in report.checks if c.name.startswith("tightness")]
+    rows = [c for c in report.checks if c.form == "corrected"
+            and c.name.startswith("Monte Carlo (projection law")]
+    pos = max(c.simulated for c in rows if c.name.endswith("position bound"))
+    e = [max(c.simulated for c in rows if c.name.endswith(f"velocity bound e_{ch}"))
+         for ch in "vw"]
+    cert = design.certificate
+    assert row.simulated == pos and row.extra["ratio"] == cert.position_bound / pos
+    assert row.extra["worst_velocity"] == e
+    assert row.extra["velocity_ratio"] == [cert.velocity_bound[i] / e[i] for i in range(2)]
+    assert row.extra["ratio"] >= 1 and min(row.extra["velocity_ratio"]) >= 1
+
+
 def test_the_gradient_law_leaves_the_certified_set(report):
     """The same draws with the unbounded gradient law: its weights leave the ball that the
     certificate's hypothesis needs (the check can fail)."""

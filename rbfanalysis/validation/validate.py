@@ -431,7 +431,7 @@ def _monte_carlo_checks(design: GainDesign, n: int, seed: int, progress=None,
                         client=None, n_extreme: int = EXTREME_RUNS) -> list[Check]:
     cert = design.certificate
     out = []
-    worst = 0.0
+    worst, worst_e = 0.0, [0.0, 0.0]
     for form, law in (("corrected", None), ("gradient", "gradient")):
         if law == design.settings.update_law:
             continue
@@ -443,11 +443,18 @@ def _monte_carlo_checks(design: GainDesign, n: int, seed: int, progress=None,
             out += _mc_rows(design, mc, mc.update_law, form, kind)
             if law is None:
                 worst = max(worst, mc.worst.get("position", 0.0))
+                e = mc.worst.get("velocity", [0.0, 0.0])
+                worst_e = [max(worst_e[i], float(e[i])) for i in range(2)]
     ratio = cert.position_bound / worst if worst > 0 else math.inf
+    e_ratio = [cert.velocity_bound[i] / worst_e[i] if worst_e[i] > 0 else math.inf
+               for i in range(2)]
     out.append(Check("tightness: certified position bound / the worst position error found "
                      "(the random and extreme runs of the certified law)", cert.position_bound,
                      worst, worst <= cert.position_bound * (1 + BOUND_TOL), "corrected",
-                     f"ratio {ratio:.3g} (the goal is at most 2)", extra={"ratio": ratio}))
+                     f"ratio {ratio:.3g} (the goal is at most 2); the velocity bounds E_v, E_w "
+                     f"over the worst |e_v|, |e_w|: {e_ratio[0]:.3g}, {e_ratio[1]:.3g}",
+                     extra={"ratio": ratio, "velocity_ratio": e_ratio,
+                            "worst_velocity": worst_e}))
     return out
 
 
