@@ -64,7 +64,8 @@ def test_design_of_the_identified_robot_with_two_samples_of_delay_is_explained(i
                                                                                capsys):
     """The must-show of issue 21: ``design SPEC.toml`` on the identified robot with
     ``delay_steps = 2`` gives an explained infeasibility (exit 1, what to relax): with the log's
-    command limits before any solve (the circle's speed with its margins is beyond them). With
+    command limits before any solve (the circle's speed with its margins is beyond them), and
+    ``validate`` and ``campaign`` of the same file say the same before running anything. With
     the Create's own limits (0.5 m/s, 4.2 rad/s) the answer is also infeasible, after the
     solves and the delay-0 proof (207 s measured: too long for the suite; docs/identification.md
     has its message)."""
@@ -79,6 +80,14 @@ def test_design_of_the_identified_robot_with_two_samples_of_delay_is_explained(i
     assert answer["feasible"] is False
     advice = " ".join(r["advice"] for r in answer["relax"])
     assert "v_max" in advice
+    # validate and campaign run on the same file: the same answer, nothing run
+    assert main(["validate", str(tmp_path / "spec.toml"), "--json"]) == 1
+    checked = json.loads(capsys.readouterr().out)
+    assert checked["checks"] == [] and "v_max" in json.dumps(checked["infeasible"])
+    assert main(["campaign", str(tmp_path / "spec.toml"), "--runs", "4", "--json"]) == 1
+    captured = capsys.readouterr()
+    ran = json.loads(captured.out)
+    assert ran["feasible"] is False and "v_max" in ran["error"] and "v_max" in captured.err
 
 
 def test_identify_model_scores_a_given_robot(identified, capsys):

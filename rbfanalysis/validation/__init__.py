@@ -5,8 +5,8 @@ Modules: :mod:`.montecarlo` (scenarios drawn from the covered set, each run held
 certified bound), :mod:`.references` (the references of a spec's class the Monte Carlo
 draws), :mod:`.worstcase` (the NN errors, velocity errors and noise that reach the
 bounds (48), (54), (58)), :mod:`.validate` (:func:`validate`: theory against simulation, the
-printed forms against the derived), :mod:`.campaign` (a Monte Carlo large enough to bound the
-violation probability; chunks on disk, Dask clusters), :mod:`.campaign_store` (the campaign's
+printed forms against the derived; its results are :mod:`.checks`), :mod:`.campaign` (a
+Monte Carlo large enough to bound the violation probability; chunks on disk, Dask clusters), :mod:`.campaign_store` (the campaign's
 folder: a manifest, self-verifying chunks, a lock), :mod:`.design_file` (a design read back
 from its JSON, for a campaign without a synthesis), :mod:`.precision` (the exported C
 controller, single against double precision, over the paper's experiment and in the Monte
@@ -16,11 +16,13 @@ Carlo's loop). Uses both the numeric blocks and the derivation.
 from .montecarlo import *  # noqa: F401,F403 (each module's __all__ is its public API)
 from .references import *  # noqa: F401,F403
 from .worstcase import *  # noqa: F401,F403
+from .checks import *  # noqa: F401,F403
 from .validate import *  # noqa: F401,F403
 from .campaign import *  # noqa: F401,F403
 from .precision import *  # noqa: F401,F403
 
-API_MODULES = ("montecarlo", "references", "worstcase", "validate", "campaign", "precision")
+API_MODULES = ("montecarlo", "references", "worstcase", "checks", "validate", "campaign",
+               "precision")
 """The modules star-imported above: the stage's namespace (``rbfanalysis.validation.name``) holds
 every name of their ``__all__``, constants and building blocks included; its other modules are
 its machinery, imported by their full name."""
