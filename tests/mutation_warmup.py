@@ -5,11 +5,13 @@ It derives once what no mutated module computes: the symbolic derivations and th
 CasADi forms (cached in ``symbolic/``, ``analysis/`` and in the undecorated helpers that mutmut
 leaves alone), by certifying the default design; then it empties every cache whose value a
 mutated function computes (the model error, the bound chain), so that each worker computes
-those under its own mutant.
+those under its own mutant. The synthesis's stored solutions (:mod:`rbfanalysis.design.stored`)
+are switched off in the workers: mutmut's mutants share one source (its trampolines), so a
+solution stored under one mutant would otherwise serve the others.
 """
 
 import rbfanalysis as rbf
-from rbfanalysis.design import bounds, certify, model_error
+from rbfanalysis.design import bounds, certify, model_error, synthesis
 from tests.test_certificate_chain import FIXED_GAINS, FIXED_SETTINGS
 
 __all__ = ["warm"]
@@ -21,6 +23,8 @@ def warm():
     certify(rbf.DEFAULT_SPEC, FIXED_GAINS, FIXED_SETTINGS.__class__(1, FIXED_GAINS.weight_bound))
     model_error.model_error_bound.cache_clear()
     bounds.chain_functions.cache_clear()
+    synthesis.load_solution = lambda key, cache_dir=None: None  # every synthesis solves
+    synthesis.store_solution = lambda key, design, cache_dir=None: None
 
 
 warm()
