@@ -312,3 +312,13 @@ def test_a_design_proven_for_a_class_holds_on_its_references():
     assert res.runs == 150 and res.violations == 0, res.per_check
     kinds = {sc.trajectory.kind for sc in rbf.validation.monte_carlo_scenarios(wide, range(150))}
     assert kinds == {"circle", "figure_eight", "line"}
+    # the extreme runs take the class's corners in turn: its circle, the fastest line, the
+    # fastest and sharpest circles either way and the fastest eight, none left out
+    V = len(wide.spec.uncertainty_points())
+    corners = rbf.validation.extreme_references(wide.spec, wide.scenario().n_steps,
+                                                wide.scenario().trajectory)
+    assert [c.kind for c in corners] == ["circle", "line", "circle", "circle", "figure_eight"]
+    ext = rbf.validation.extreme_scenarios(wide, range(0, 2 * V * 5, 2 * V))
+    assert [sc.trajectory for sc in ext] == corners
+    res = rbf.monte_carlo(wide, runs=2 * V * 5, kind="extreme")
+    assert res.violations == 0, res.per_check

@@ -54,7 +54,7 @@ from ..model.plant import Friction
 from ..simulation.coverage import initial_state
 from ..simulation.metrics import MetricsResult, simulate_metrics
 from ..simulation.streams import parameter_generator, stream_key
-from .references import draw_reference
+from .references import draw_reference, extreme_references
 
 __all__ = ["SETTLE_TIME", "DURATION", "T_ON_MAX", "START_HEADING", "CHECKS",
            "extreme_scenarios", "SCENARIO_KINDS", "CONFIDENCE", "MonteCarloResult",
@@ -145,8 +145,11 @@ def monte_carlo_scenarios(design, indices, seed: int = 0, update_law: str | None
 def extreme_scenarios(design, indices, seed: int = 0, update_law: str | None = None):
     """The extreme runs of the module docstring, numbered: run ``i`` takes the parameter vertex
     ``i mod V`` (``V`` = :meth:`rbfanalysis.DesignSpec.uncertainty_points`), friction at 0 or
-    at its maximum by ``(i // V) mod 2``, the delay ``(i // 2V) mod (delay_steps + 1)``, and
-    bang-bang noise and a switch-on time from run ``i``'s streams of ``(seed, i)``
+    at its maximum by ``(i // V) mod 2``, the delay ``(i // 2V) mod (delay_steps + 1)``, the
+    reference ``(i // 2V (delay_steps + 1)) mod n`` of the spec's circle, or of the ``n``
+    corners of its reference class
+    (:func:`rbfanalysis.validation.references.extreme_references`), and bang-bang noise and a
+    switch-on time from run ``i``'s streams of ``(seed, i)``
     (:mod:`rbfanalysis.simulation.streams`).
 
     Parameters
@@ -174,11 +177,11 @@ def extreme_scenarios(design, indices, seed: int = 0, update_law: str | None = N
     if update_law:
         base = base.replace(update_law=update_law)
     base = base.replace(covered=None)
-    r0 = base.trajectory.samples(1, base.robot.T0)
-    direction = math.atan2(*(r0[1] - r0[0])[::-1])
     points = spec.uncertainty_points()
     th0 = np.asarray(spec.robot.theta, dtype=float)
     fmax = spec.friction.as_tuple()
+    refs = ([base.trajectory] if spec.references is None
+            else extreme_references(spec, base.n_steps, base.trajectory))
     # every sample at the bound: a standard deviation far above it, clipped there
     huge = 1e6
     noise = Noise(position=spec.noise_max * huge, bound=1 / huge) if spec.noise_max > 0 else None
@@ -195,8 +198,10 @@ def extreme_scenarios(design, indices, seed: int = 0, update_law: str | None = N
             param_error=tuple(float(x) for x in theta / loaded - 1), friction=fric,
             slip=Slip(spec.slip.ratio, spec.slip.std_longitudinal, spec.slip.std_lateral),
             delay=delay, noise=noise)
-        x0 = initial_state(r0, direction, base.robot)
-        out.append(base.replace(disturbances=dist, seed=seed, run=i,
+        traj = refs[(i // (2 * len(points) * (spec.delay_steps + 1))) % len(refs)]
+        r0 = traj.samples(1, base.robot.T0)
+        x0 = initial_state(r0, math.atan2(*(r0[1] - r0[0])[::-1]), base.robot)
+        out.append(base.replace(disturbances=dist, seed=seed, run=i, trajectory=traj,
                                 t_on=float(rng.uniform(0, T_ON_MAX)), initial_state=x0))
     return out
 

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..model.trajectories import Trajectory, circle, figure_eight, line, path_measures
 
-__all__ = ["REFERENCE_KINDS", "draw_reference"]
+__all__ = ["REFERENCE_KINDS", "draw_reference", "extreme_references"]
 
 
 REFERENCE_KINDS = ("circle", "figure_eight", "line")
@@ -48,7 +48,6 @@ def draw_reference(spec, rng: np.random.Generator, n_steps: int) -> Trajectory:
     Trajectory
     """
     cls = spec.references
-    T0, a = spec.robot.T0, abs(spec.robot.a)
     kind = REFERENCE_KINDS[int(rng.integers(0, len(REFERENCE_KINDS)))]
     v = float(rng.uniform(*cls.speed_range))
     heading = float(rng.uniform(-math.pi, math.pi))
@@ -57,19 +56,58 @@ def draw_reference(spec, rng: np.random.Generator, n_steps: int) -> Trajectory:
     straight = line(speed=v, heading=heading)
     if kind == "line" or cls.turn_rate_max == 0:
         return straight
-    # the circle: chord v T0 at the drawn rate, radius >= 2 a
-    rate = rate_share * cls.turn_rate_max
+    round_ = _circle(spec, v, rate_share * cls.turn_rate_max, sign)
+    if kind == "figure_eight":
+        eight = _eight(spec, width * spec.radius, v, sign, n_steps)
+        if eight is not None:
+            return eight
+    return round_ if _inside(spec, round_, n_steps) else straight
+
+
+def extreme_references(spec, n_steps: int, own: Trajectory) -> list[Trajectory]:
+    """The corners of the spec's class a reviewer tries first: the spec's own circle ``own``,
+    the fastest line, the fastest circle at the largest turn rate either way (its radius at
+    least twice the offset ``a``) and the fastest figure-eight of the spec's radius; each
+    checked inside the class on its samples (one that is not is left out).
+
+    Parameters
+    ----------
+    spec : DesignSpec
+        With ``references``.
+    n_steps : int
+    own : Trajectory
+        The design's reference.
+
+    Returns
+    -------
+    list of Trajectory
+    """
+    V, W = spec.references.speed_range[1], spec.references.turn_rate_max
+    refs = [own, line(speed=V)]
+    if W > 0:
+        refs += [_circle(spec, V, W, 1.0), _circle(spec, V, W, -1.0)]
+        eight = _eight(spec, spec.radius, V, 1.0, n_steps)
+        refs += [] if eight is None else [eight]
+    return [r for r in refs if _inside(spec, r, n_steps)]
+
+
+def _circle(spec, v: float, rate: float, sign: float) -> Trajectory:
+    """The circle whose chord is ``v T0``, turning by ``rate`` per second (lowered until its
+    radius is at least twice the offset ``a``), clockwise for ``sign`` 1."""
+    T0, a = spec.robot.T0, abs(spec.robot.a)
     if v * T0 / (2 * math.sin(rate * T0 / 2)) < 2 * a:
         rate = 2 * math.asin(min(1.0, v * T0 / (4 * a))) / T0
-    radius = v * T0 / (2 * math.sin(rate * T0 / 2))
-    round_ = circle(radius, sign * rate)
-    if kind == "figure_eight":
-        R = width * spec.radius
-        # the fastest chord of Gerono's curve is about sqrt(2) R |rate| T0: start there
-        rate8 = 2 * math.asin(min(1.0, v * T0 / (2 * math.sqrt(2) * R))) / T0
-        for _ in range(30):
-            eight = figure_eight(R, sign * rate8)
-            if _inside(spec, eight, n_steps):
-                return eight
-            rate8 *= 0.8
-    return round_ if _inside(spec, round_, n_steps) else straight
+    return circle(v * T0 / (2 * math.sin(rate * T0 / 2)), sign * rate)
+
+
+def _eight(spec, R: float, v: float, sign: float, n_steps: int) -> Trajectory | None:
+    """Gerono's figure-eight of half-width ``R`` whose fastest chord is about ``v T0`` (``sqrt 2
+    R |rate| T0``), its rate scaled down by 0.8 until it is inside the class (None after 30)."""
+    T0 = spec.robot.T0
+    rate8 = 2 * math.asin(min(1.0, v * T0 / (2 * math.sqrt(2) * R))) / T0
+    for _ in range(30):
+        eight = figure_eight(R, sign * rate8)
+        if _inside(spec, eight, n_steps):
+            return eight
+        rate8 *= 0.8
+    return None
