@@ -5,6 +5,7 @@ Carlo's extreme runs."""
 
 import math
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -296,6 +297,27 @@ def test_an_infeasible_contraction_is_not_solved_again_for_the_other_outputs(des
                                       proof._state_scale(spec, 0), proof._outputs(0))
     assert found == [] and n == 64
     assert len(calls) == len(proof.SHARES)  # one output's worth, not three
+
+
+def test_a_stored_proof_belongs_to_every_source_file(tmp_path, monkeypatch):
+    """The key holds a hash of every source file of the package: a change of premise.py (the
+    input bounds, which the proof's numbers rest on) makes another key. It did not before:
+    the key hashed proof.py, lpv.py, lmi.py and delayed.py only."""
+    import shutil
+    from rbfanalysis import _version
+    root = tmp_path / "rbfanalysis"
+    shutil.copytree(Path(rbf.__file__).parent, root,
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    before = _version.source_hash(root)
+    assert before == _version.source_hash(Path(rbf.__file__).parent)
+    path = root / "design" / "premise.py"
+    path.write_text(path.read_text() + "\n# a change\n")
+    assert _version.source_hash(root) != before
+    spec = rbf.DEFAULT_SPEC
+    key = proof._key(spec, rbf.PAPER_GAINS, rbf.ControllerSettings(-1, (0.01, 0.01)), 0)
+    monkeypatch.setattr(proof, "source_hash", lambda: "another source")
+    assert proof._key(spec, rbf.PAPER_GAINS, rbf.ControllerSettings(-1, (0.01, 0.01)),
+                      0) != key
 
 
 def test_proofs_are_cached_by_what_they_belong_to(design, tmp_path):

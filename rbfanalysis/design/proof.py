@@ -25,12 +25,11 @@ import math
 import time
 from dataclasses import dataclass
 from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 
 from .._files import write_atomic
-from .._version import __version__
+from .._version import __version__, source_hash
 from ..simulation.compiled import cache_root
 from . import lmi, lpv
 from .premise import Premise, command_peaks, input_bounds, premise
@@ -262,20 +261,11 @@ def prove_delay(spec, gains, settings, d: int, max_cells: int = MAX_CELLS) -> De
                       "invariant ellipsoid (not found)", time.time() - t0, note)
 
 
-def _source_hash() -> str:
-    """A hash of the code a proof comes from (this module, the LPV, the LMIs, the identities)."""
-    here = Path(__file__).resolve().parent
-    h = hashlib.sha256()
-    for path in (here / "proof.py", here / "lpv.py", here / "lmi.py",
-                 here.parent / "symbolic" / "delayed.py"):
-        h.update(path.read_bytes())
-    return h.hexdigest()
-
-
 def _key(spec, gains, settings, d: int) -> str:
-    """What a stored proof belongs to: the package's version, the code, the spec, the gains,
-    the settings and the delay (their reprs hold every field, floats exactly)."""
-    text = repr((__version__, _source_hash(), spec, gains, settings, d, MAX_CELLS))
+    """What a stored proof belongs to: the package's version, its code (every source file:
+    the premise's input bounds as much as the LMIs), the spec, the gains, the settings and the
+    delay (their reprs hold every field, floats exactly)."""
+    text = repr((__version__, source_hash(), spec, gains, settings, d, MAX_CELLS))
     return hashlib.sha256(text.encode()).hexdigest()
 
 

@@ -16,11 +16,10 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass
-from functools import lru_cache
 from pathlib import Path
 
 from .._files import write_atomic
-from .._version import __version__
+from .._version import __version__, source_hash
 from ..model.params import Gains
 from ..simulation.compiled import cache_root
 from .bounds import ControllerSettings
@@ -30,17 +29,6 @@ __all__ = ["StoredSolution", "solution_key", "load_solution", "store_solution"]
 
 _GAIN_FIELDS = ("k_x", "k_y", "l_x", "l_y", "k_v", "k_w", "eta", "M", "t_a", "t_b", "Gamma",
                 "epsilon")
-
-
-@lru_cache(maxsize=1)
-def _package_hash() -> str:
-    """SHA-256 of every ``.py`` file of the package (by relative path, in order)."""
-    root = Path(__file__).resolve().parent.parent
-    h = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
-        h.update(str(path.relative_to(root)).encode())
-        h.update(path.read_bytes())
-    return h.hexdigest()
 
 
 def _library_versions() -> str:
@@ -64,7 +52,7 @@ def solution_key(spec, robust: bool, max_rounds: int, prove: bool) -> str:
     -------
     str
     """
-    text = repr((__version__, _package_hash(), _library_versions(), spec, bool(robust),
+    text = repr((__version__, source_hash(), _library_versions(), spec, bool(robust),
                  int(max_rounds), bool(prove)))
     return hashlib.sha256(text.encode()).hexdigest()
 
