@@ -18,6 +18,10 @@ settings.register_profile("dev", max_examples=300, database=None, deadline=None,
                           print_blob=True)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
+collect_ignore = ["mutation_warmup.py"]
+"""mutmut's fork-server preload: importing it switches the stored solutions off and empties
+caches (its purpose under mutmut), which the doctest collection must not do to the suite."""
+
 
 def random_theta(rng: np.random.Generator) -> np.ndarray:
     """A plausible theta of eq. (2), around the identified Pioneer sets."""
