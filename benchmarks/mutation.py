@@ -163,6 +163,11 @@ MUTANTS = [
      "a figure-eight drawn without the check that it is inside the class",
      "tests/test_montecarlo.py::test_the_runs_of_a_class_follow_circles_eights_and_lines_"
      "inside_it"),
+    # a survivor of the mutmut sample of 2026-12-20, masked there by the derived functions'
+    # disk cache (mutmut's trampolines give every mutant one source hash)
+    ("design/bounds.py", "bd.nu_bar: nu[1]})", "bd.nu_bar: nu[0]})",
+     "the chain's E_w from the v channel's nu_bar",
+     "tests/test_certificate_chain.py::test_certify_agrees_with_the_second_computation"),
     # the covered set in C
     ("deploy/csource.py", "        bits |= RBF_OUT_SPEED;\n", "",
      "the C leaving the premise's speed unreported",

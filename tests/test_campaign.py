@@ -774,8 +774,9 @@ def test_every_field_of_a_campaigns_identity_matters(identity_folder, tmp_path, 
     out = tmp_path / "c"
     shutil.copytree(identity_folder, out)
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    with pytest.raises(ValueError, match=rf"another campaign \(differs in {field}\)"):
+    with pytest.raises(ValueError, match=rf"another campaign \(differs in {field}\)") as err:
         rbf.campaign(out=out, **{**IDENTITY, **CHANGES[field]})
+    assert f"out {out} holds" in str(err.value)  # the folder named
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     again = rbf.campaign(out=out, **IDENTITY)
     assert again.chunks_resumed == again.chunks == 2 and again.out == str(out)
@@ -867,3 +868,13 @@ def test_robot_option_is_refused_with_a_design_file(design_file, tmp_path, capsy
     captured = capsys.readouterr()
     assert captured.out == "" and "--robot applies to a spec" in captured.err
     assert not out.exists() or not any(out.iterdir())
+
+
+def test_a_campaign_of_an_infeasible_spec_keeps_the_synthesis_answer():
+    """Nothing to run: InfeasibleSpecError says what to relax and keeps the InfeasibleDesign
+    (the command line prints it)."""
+    spec = rbf.DEFAULT_SPEC.replace(robot=rbf.model.params.IROBOT_CREATE_MRCLAM)
+    with pytest.raises(rbf.validation.InfeasibleSpecError, match="v_max") as err:
+        rbf.campaign(spec, runs=2, chunk=2)
+    assert isinstance(err.value.design, rbf.InfeasibleDesign)
+    assert err.value.design.relaxations
