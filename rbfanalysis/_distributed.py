@@ -78,7 +78,13 @@ def quiet_cluster():
     """Keep Dask's and tornado's log messages (a worker killed at shutdown, a closed connection,
     keys forgotten after a cancel) off stderr for the duration: what matters is said by the
     command (nested uses restore the levels in order)."""
-    loggers = [logging.getLogger(name) for name in ("distributed", "tornado")]
+    # every logger of the two families, not only their roots: Dask's logging configuration sets
+    # levels of its own on children ("tornado.application: error"), which a root's level does
+    # not override
+    names = {"distributed", "tornado"} | {
+        name for name in logging.root.manager.loggerDict
+        if name.split(".")[0] in ("distributed", "tornado")}
+    loggers = [logging.getLogger(name) for name in sorted(names)]
     levels = [logger.level for logger in loggers]
     for logger in loggers:
         logger.setLevel(logging.CRITICAL + 1)

@@ -671,6 +671,23 @@ def test_ctrl_c_with_workers_shuts_down_quietly(design_file, tmp_path):
     assert stderr.splitlines()[-1] == "rbfanalysis campaign: interrupted"
 
 
+def test_quiet_cluster_silences_children_with_levels_of_their_own():
+    """Dask's logging configuration gives ``tornado.application`` a level of its own (ERROR):
+    the root's level does not silence it, which let a closed connection's traceback through
+    on Ctrl-C (a flaky test_ctrl_c_with_workers_shuts_down_quietly). Every logger of the two
+    families is silenced, and restored after."""
+    import logging
+    from rbfanalysis._distributed import quiet_cluster
+    child = logging.getLogger("tornado.application.rbfanalysis_test")
+    child.setLevel(logging.ERROR)
+    deep = logging.getLogger("distributed.comm.rbfanalysis_test")
+    deep.setLevel(logging.WARNING)
+    with quiet_cluster():
+        assert not child.isEnabledFor(logging.CRITICAL)
+        assert not deep.isEnabledFor(logging.CRITICAL)
+    assert child.level == logging.ERROR and deep.level == logging.WARNING
+
+
 @pytest.mark.slow
 def test_more_workers_than_cores_warns_and_shuts_down_cleanly(design_file, tmp_path):
     pytest.importorskip("distributed", reason="the [distributed] extra is not installed")
