@@ -148,7 +148,7 @@ def _coverage_macros(sc):
     scenario's covered set (:mod:`rbfanalysis.simulation.coverage`): the run-time checks of
     :func:`rbfanalysis.simulation.coverage.run_outside` (a saturated command, the premise's
     velocities left)."""
-    cov = getattr(sc, "covered", None)
+    cov = sc.covered
     limits = None if cov is None else cov.velocity_limits
     V, W = ("INFINITY", "INFINITY") if limits is None else map(c_literal, limits)
     if cov is None:

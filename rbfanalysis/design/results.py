@@ -12,7 +12,7 @@ import numpy as np
 
 from ..model.params import Gains
 from ..model.trajectories import circle
-from ..simulation.coverage import initial_state
+from ..simulation.coverage import start_on
 from ..simulation.scenario import Scenario, scenario_to_dict
 from .bounds import ControllerSettings
 from .certificate import Certificate
@@ -253,8 +253,7 @@ class GainDesign:
         pm = self.certificate.premise
         covered = spec.covered_set(None if pm is None else (pm.V, pm.W))
         traj = circle(spec.radius, spec.rate)
-        r0 = traj.samples(1, spec.robot.T0)
-        start = initial_state(r0, math.atan2(*(r0[1] - r0[0])[::-1]), spec.robot)
+        start = start_on(traj, spec.robot)
         base = dict(robot=spec.robot, trajectory=traj, controller="rbf", gains=self.gains,
                     tanh_sign=self.settings.tanh_sign, update_law=self.settings.update_law,
                     disturbances=spec.disturbances(), covered=covered, initial_state=start)

@@ -250,8 +250,8 @@ class DesignSpec:
     @property
     def _circle_measures(self) -> PathMeasures:
         """The circle's :class:`~rbfanalysis.PathMeasures` in closed form (every chord
-        ``2 radius sin(rate T0 / 2)``, turning by ``rate T0``)."""
-        V = 2 * self.radius * math.sin(self.rate * self.robot.T0 / 2) / self.robot.T0
+        :attr:`reference_step`, turning by ``rate T0``)."""
+        V = self.reference_step / self.robot.T0
         return PathMeasures(V, V, self.rate, 0.0)
 
     @property
@@ -265,28 +265,22 @@ class DesignSpec:
         """The reference class's largest displacement per sample over T0, m/s: ``|r_ref(k+1) -
         r_ref(k)| <= T0 V_r`` (``references.speed_range[1]``; without a class, the circle's
         chord over T0)."""
-        if self.references is not None:
-            return self.references.speed_range[1]
-        return self.reference_step / self.robot.T0
+        return self.reference_class.speed_range[1]
 
     @property
     def reference_rate_max(self) -> float:
         """The reference class's largest turn of its displacement per sample over T0, rad/s
         (``references.turn_rate_max``; without a class, the circle's rate)."""
-        if self.references is not None:
-            return self.references.turn_rate_max
-        return self.rate
+        return self.reference_class.turn_rate_max
 
     @property
     def reference_acceleration_max(self) -> float:
         """The reference class's largest change of the displacement's length per sample over
         T0^2, m/s^2 (``references.acceleration_max``; without a class 0: on a circle every
         chord is as long)."""
-        if self.references is not None:
-            return self.references.acceleration_max
-        return 0.0
+        return self.reference_class.acceleration_max
 
-    @property
+    @cached_property
     def reference_class(self) -> ReferenceClass:
         """The references covered: ``references``, or the circle's own class."""
         if self.references is not None:

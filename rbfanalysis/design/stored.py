@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from .._files import write_atomic
@@ -26,10 +26,6 @@ from .bounds import ControllerSettings
 from .results import SolverInfo
 
 __all__ = ["StoredSolution", "solution_key", "load_solution", "store_solution"]
-
-_GAIN_FIELDS = ("k_x", "k_y", "l_x", "l_y", "k_v", "k_w", "eta", "M", "t_a", "t_b", "Gamma",
-                "epsilon")
-
 
 def _library_versions() -> str:
     import casadi
@@ -92,9 +88,7 @@ def load_solution(key: str, cache_dir=None) -> StoredSolution | None:
         data = json.loads(_path(key, cache_dir).read_text(encoding="utf-8"))
         if data.get("key") != key:
             return None
-        g = data["gains"]
-        gains = Gains(**{n: g[n] for n in _GAIN_FIELDS},
-                      weight_bound=tuple(float(x) for x in g["weight_bound"]))
+        gains = Gains(**data["gains"])  # validated by Gains (an unknown field: TypeError)
         s = data["settings"]
         settings = ControllerSettings(int(s["tanh_sign"]),
                                       tuple(float(x) for x in s["weight_bound"]),
@@ -121,8 +115,7 @@ def store_solution(key: str, design, cache_dir=None) -> None:
     """
     g, s = design.gains, design.settings
     data = {"key": key,
-            "gains": {**{n: getattr(g, n) for n in _GAIN_FIELDS},
-                      "weight_bound": list(g.weight_bound)},
+            "gains": asdict(g),
             "settings": {"tanh_sign": s.tanh_sign, "weight_bound": list(s.weight_bound),
                          "update_law": s.update_law},
             "solver": design.solver.to_dict(), "choices": dict(design.choices),

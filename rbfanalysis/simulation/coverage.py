@@ -18,8 +18,8 @@ import numpy as np
 from ..model.disturbances import Payload, payload_theta
 from ..model.trajectories import ReferenceClass, path_measures
 
-__all__ = ["CoverageWarning", "CoveredSet", "initial_state", "scenario_outside", "run_outside",
-           "warn_outside"]
+__all__ = ["CoverageWarning", "CoveredSet", "initial_state", "start_on", "scenario_outside",
+           "run_outside", "warn_outside"]
 
 
 class CoverageWarning(UserWarning):
@@ -91,6 +91,31 @@ def initial_state(r0, psi: float, robot) -> tuple[float, ...]:
     c, s = math.cos(psi), math.sin(psi)
     return (float(r0[0][0]), float(r0[0][1]), float(psi), c * dx + s * dy,
             (-s * dx + c * dy) / robot.a)
+
+
+def start_on(trajectory, robot, heading_error: float = 0.0) -> tuple[float, ...]:
+    """:func:`initial_state` on ``trajectory``: its first two samples, the heading along its
+    first step plus ``heading_error`` (rad).
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+    robot : RobotParams
+    heading_error : float
+
+    Returns
+    -------
+    tuple of 5 float
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> x0 = start_on(rbf.line(speed=0.1), rbf.PIONEER_2DX)
+    >>> [round(v, 12) for v in x0]
+    [0.0, 0.0, 0.0, 0.1, 0.0]
+    """
+    r0 = trajectory.samples(1, robot.T0)
+    return initial_state(r0, math.atan2(*(r0[1] - r0[0])[::-1]) + heading_error, robot)
 
 
 def scenario_outside(covered: CoveredSet, scenario) -> tuple[str, ...]:

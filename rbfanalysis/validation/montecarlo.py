@@ -41,7 +41,6 @@ random sample, only the count is stated.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,7 +50,7 @@ from .._distributed import map_chunks
 from ..control.compensator import UPDATE_LAWS
 from ..model.disturbances import Noise, Payload, Slip, payload_theta
 from ..model.plant import Friction
-from ..simulation.coverage import initial_state
+from ..simulation.coverage import start_on
 from ..simulation.metrics import MetricsResult, simulate_metrics
 from ..simulation.streams import parameter_generator, stream_key
 from .references import draw_reference, extreme_references
@@ -115,8 +114,6 @@ def monte_carlo_scenarios(design, indices, seed: int = 0, update_law: str | None
     if update_law:
         base = base.replace(update_law=update_law)
     base = base.replace(covered=None)  # drawn inside by construction; violations are counted
-    r0 = base.trajectory.samples(1, base.robot.T0)
-    direction = math.atan2(*(r0[1] - r0[0])[::-1])
     out = []
     for i in indices:
         rng = parameter_generator(seed, int(i))
@@ -129,14 +126,9 @@ def monte_carlo_scenarios(design, indices, seed: int = 0, update_law: str | None
                       spec.slip.std_lateral),
             delay=int(rng.integers(0, spec.delay_steps + 1)))
         t_on = float(rng.uniform(0.0, T_ON_MAX))
-        traj, r0_i, direction_i = base.trajectory, r0, direction
-        if spec.references is not None:
-            traj = draw_reference(spec, parameter_generator(seed, int(i), "reference"),
-                                  base.n_steps)
-            r0_i = traj.samples(1, base.robot.T0)
-            direction_i = math.atan2(*(r0_i[1] - r0_i[0])[::-1])
-        x0 = initial_state(r0_i, direction_i + rng.uniform(-START_HEADING, START_HEADING),
-                           base.robot)
+        traj = base.trajectory if spec.references is None else draw_reference(
+            spec, parameter_generator(seed, int(i), "reference"), base.n_steps)
+        x0 = start_on(traj, base.robot, rng.uniform(-START_HEADING, START_HEADING))
         out.append(base.replace(disturbances=dist, seed=seed, run=int(i), t_on=t_on,
                                 initial_state=x0, trajectory=traj))
     return out
@@ -199,8 +191,7 @@ def extreme_scenarios(design, indices, seed: int = 0, update_law: str | None = N
             slip=Slip(spec.slip.ratio, spec.slip.std_longitudinal, spec.slip.std_lateral),
             delay=delay, noise=noise)
         traj = refs[(i // (2 * len(points) * (spec.delay_steps + 1))) % len(refs)]
-        r0 = traj.samples(1, base.robot.T0)
-        x0 = initial_state(r0, math.atan2(*(r0[1] - r0[0])[::-1]), base.robot)
+        x0 = start_on(traj, base.robot)
         out.append(base.replace(disturbances=dist, seed=seed, run=i, trajectory=traj,
                                 t_on=float(rng.uniform(0, T_ON_MAX)), initial_state=x0))
     return out
