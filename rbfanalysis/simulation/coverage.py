@@ -111,7 +111,7 @@ def start_on(trajectory, robot, heading_error: float = 0.0) -> tuple[float, ...]
     --------
     >>> import rbfanalysis as rbf
     >>> x0 = start_on(rbf.line(speed=0.1), rbf.PIONEER_2DX)
-    >>> [round(v, 12) for v in x0]
+    >>> [round(float(v), 12) for v in x0]
     [0.0, 0.0, 0.0, 0.1, 0.0]
     """
     r0 = trajectory.samples(1, robot.T0)
