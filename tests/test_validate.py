@@ -16,7 +16,7 @@ def design():
 
 @pytest.fixture(scope="module")
 def report(design):
-    return rbf.validate(design, n_monte_carlo=200)
+    return rbf.validate(design, n_monte_carlo=200, n_worst_case=16)
 
 
 def test_corrected_theory_holds_and_printed_is_violated(report):
@@ -61,7 +61,7 @@ def test_monte_carlo_of_the_certificate(report):
 def test_tightness_is_the_ratio_of_each_bound_to_the_worst_run(report, design):
     """The tightness row: the certified R and E over the largest errors of the certified law's
     Monte Carlo rows (random and extreme), each ratio at least 1 (the bounds hold)."""
-    (row,) = [c for c in report.checks if c.name.startswith("tightness")]
+    (row,) = [c for c in report.checks if c.name.startswith("tightness: certified position")]
     rows = [c for c in report.checks if c.form == "corrected"
             and c.name.startswith("Monte Carlo (projection law")]
     pos = max(c.simulated for c in rows if c.name.endswith("position bound"))
@@ -72,6 +72,25 @@ def test_tightness_is_the_ratio_of_each_bound_to_the_worst_run(report, design):
     assert row.extra["worst_velocity"] == e
     assert row.extra["velocity_ratio"] == [cert.velocity_bound[i] / e[i] for i in range(2)]
     assert row.extra["ratio"] >= 1 and min(row.extra["velocity_ratio"]) >= 1
+
+
+def test_the_worst_case_search_holds_and_its_tightness_takes_every_search(report, design):
+    """The search's rows: no violation, the same counts as the search run alone; the tightness
+    over every search is the certified bounds over the larger of its and the Monte Carlo's
+    worst errors."""
+    found = rbf.validation.adversary.worst_case_search(design, runs=16)
+    rows = {c.name: c for c in report.checks if c.name.startswith("worst-case search")}
+    assert len(rows) == 4 and all(c.holds and c.violations == 0 for c in rows.values())
+    pos = rows["worst-case search (projection law): position bound"]
+    assert pos.runs == 16 * len(rbf.validation.adversary.TARGETS) == found.runs
+    assert pos.simulated == found.worst["position"] and pos.theory == design.certificate.position_bound
+    (mc,) = [c for c in report.checks if c.name.startswith("tightness: certified position")]
+    (every,) = [c for c in report.checks if c.name.startswith("tightness over every search")]
+    worst = max(mc.simulated, found.worst["position"])
+    e = [max(mc.extra["worst_velocity"][i], found.worst["velocity"][i]) for i in range(2)]
+    cert = design.certificate
+    assert every.simulated == worst and every.extra["ratio"] == cert.position_bound / worst
+    assert every.extra["velocity_ratio"] == [cert.velocity_bound[i] / e[i] for i in range(2)]
 
 
 def test_the_gradient_law_leaves_the_certified_set(report):
@@ -92,14 +111,15 @@ def test_designed_controller_on_the_paper_experiment(report):
 
 
 @pytest.mark.parametrize("kwargs,match", [(dict(n_monte_carlo=0), "n_monte_carlo"),
-                                          (dict(seed=-1), "seed")])
+                                          (dict(seed=-1), "seed"),
+                                          (dict(n_worst_case=0), "n_worst_case")])
 def test_validate_rejects_bad_input(kwargs, match):
     with pytest.raises(ValueError, match=match):
         rbf.validate(**kwargs)
 
 
 def test_cli_validate_json(capsys):
-    assert main(["validate", "--json", "--n-monte-carlo", "40"]) == 0
+    assert main(["validate", "--json", "--n-monte-carlo", "40", "--n-worst-case", "2"]) == 0
     out = json.loads(capsys.readouterr().out)
     for c in out["checks"]:
         assert {"name", "theory", "simulated", "holds"} <= set(c)
@@ -109,13 +129,14 @@ def test_cli_validate_json(capsys):
 
 
 def test_cli_validate_text_shows_the_counts(capsys):
-    assert main(["validate", "--n-monte-carlo", "30"]) == 0
+    assert main(["validate", "--n-monte-carlo", "30", "--n-worst-case", "2"]) == 0
     out = capsys.readouterr().out
     assert "of 30 runs violate" in out and "expected to fail" in out
 
 
 @pytest.mark.parametrize("argv,option", [(["--seed", "-1"], "--seed"),
-                                         (["--n-monte-carlo", "0"], "--n-monte-carlo")])
+                                         (["--n-monte-carlo", "0"], "--n-monte-carlo"),
+                                         (["--n-worst-case", "0"], "--n-worst-case")])
 def test_cli_validate_bad_options_exit_2_before_work(capsys, argv, option):
     assert main(["validate", *argv]) == 2
     assert option in capsys.readouterr().err

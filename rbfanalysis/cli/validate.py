@@ -39,7 +39,8 @@ def run(args) -> int:
     bar = progress_bar(2 * args.n_monte_carlo, "Monte Carlo runs", enabled=not args.json)
     with cluster_client(args) as client, bar as progress, solver_output():
         report = validate(design=design, n_monte_carlo=args.n_monte_carlo, seed=args.seed,
-                          progress=progress, client=client)
+                          progress=progress, client=client,
+                          n_worst_case=args.n_worst_case)
     payload = report.to_dict()
     if out is not None:
         write_text_atomic(out / "validate.json", json_text(payload))
@@ -72,6 +73,9 @@ def add_parser(sub) -> None:
     p.add_argument("--n-monte-carlo", type=integer(1), default=10000, metavar="N",
                    help="runs of the Monte Carlo of the design's covered set (default 10000; "
                         "each repeated with the gradient law for comparison)")
+    p.add_argument("--n-worst-case", type=integer(1), default=256, metavar="N",
+                   help="base runs of the worst-case search (default 256: every parameter "
+                        "vertex at both friction ends; each pushed towards five targets)")
     p.add_argument("--seed", type=integer(0), default=0,
                    help="seed of the Monte Carlo draws (>= 0)")
     add_cluster_options(p)

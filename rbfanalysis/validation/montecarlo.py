@@ -378,7 +378,7 @@ def worst_of(m: MetricsResult) -> dict:
             "v_ref_std": per(m.v_ref_std)}
 
 
-def _merge(a: dict, b: dict) -> dict:
+def merge_worst(a: dict, b: dict) -> dict:
     """The larger of two worst-value dicts, entry by entry (ranges: the wider)."""
     out = dict(a)
     for key, value in b.items():
@@ -461,7 +461,7 @@ def monte_carlo(design, runs: int = 10000, seed: int = 0, update_law: str | None
     counts = {name: sum(r[0][name] for r in results) for name in CHECKS}
     worst: dict = {}
     for _, _, w in results:  # merged in the order of the runs, wherever they ran
-        worst = _merge(worst, w)
+        worst = merge_worst(worst, w)
     any_count = sum(r[1] for r in results)
     return MonteCarloResult(runs, any_count, counts, violation_upper_bound(any_count, runs),
                             worst, update_law or design.settings.update_law, seed)

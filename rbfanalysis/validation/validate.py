@@ -18,8 +18,12 @@ Each check reports the theory's number, the simulated number and whether the cla
   compensator's effect;
 - a Monte Carlo of the design's covered set (:mod:`rbfanalysis.validation.montecarlo`, 10,000
   random and 2,048 extreme runs, each from t = 0): zero violations of every certified bound, with
-  the count and the 95 % upper bound; the bound's tightness against the worst run; the same
-  draws with the unbounded gradient law for comparison.
+  the count and the 95 % upper bound; the same draws with the unbounded gradient law for
+  comparison;
+- the worst-case search (:mod:`rbfanalysis.validation.adversary`: noise, slip and initial
+  weights chosen against each bound by gradient ascent through the loop, at every parameter
+  vertex and both friction ends): zero violations; the bounds' tightness against the worst run
+  of every search.
 
 Checks of the printed paper (``form="printed"``) and of the gradient law (``form="gradient"``)
 are expected to fail where the audit found the printed form wrong or the law does not prove the
@@ -52,6 +56,7 @@ from ..symbolic.convert import to_numpy
 from ..symbolic.printed import printed_equations
 from ..symbolic.symbols import T0, a, eta, k_x, k_y, l_x, l_y
 from .checks import Check, ValidationResult
+from .adversary import worst_case_search
 from .montecarlo import BOUND_TOL, SETTLE_TIME, monte_carlo, violation_upper_bound
 from .worstcase import NN_ERROR_SEQUENCES, noise_position_peak, position_peak, velocity_peak
 
@@ -335,21 +340,55 @@ def _monte_carlo_checks(design: GainDesign, n: int, seed: int, progress=None,
                 worst = max(worst, mc.worst.get("position", 0.0))
                 e = mc.worst.get("velocity", [0.0, 0.0])
                 worst_e = [max(worst_e[i], float(e[i])) for i in range(2)]
+    out.append(_tightness(cert, worst, worst_e, "tightness: certified position bound / the worst "
+                          "position error found (the random and extreme runs of the certified "
+                          "law)", "the Monte Carlo's runs"))
+    return out
+
+
+def _tightness(cert, worst: float, worst_e, name: str, what: str) -> Check:
+    """The tightness row: the certified bounds over the worst errors found."""
     ratio = cert.position_bound / worst if worst > 0 else math.inf
     e_ratio = [cert.velocity_bound[i] / worst_e[i] if worst_e[i] > 0 else math.inf
                for i in range(2)]
-    out.append(Check("tightness: certified position bound / the worst position error found "
-                     "(the random and extreme runs of the certified law)", cert.position_bound,
-                     worst, worst <= cert.position_bound * (1 + BOUND_TOL), "corrected",
-                     f"ratio {ratio:.3g} (the goal is at most 2); the velocity bounds E_v, E_w "
-                     f"over the worst |e_v|, |e_w|: {e_ratio[0]:.3g}, {e_ratio[1]:.3g}",
-                     extra={"ratio": ratio, "velocity_ratio": e_ratio,
-                            "worst_velocity": worst_e}))
+    return Check(name, cert.position_bound, worst, worst <= cert.position_bound * (1 + BOUND_TOL),
+                 "corrected", f"ratio {ratio:.3g} (the goal is at most 2); the velocity bounds "
+                 f"E_v, E_w over the worst |e_v|, |e_w|: {e_ratio[0]:.3g}, {e_ratio[1]:.3g}"
+                 f" ({what})",
+                 extra={"ratio": ratio, "velocity_ratio": e_ratio, "worst_velocity": worst_e})
+
+
+def _worst_case_checks(design: GainDesign, n: int, seed: int, mc_tightness: Check) -> list[Check]:
+    """The worst-case search's rows and the tightness over every search."""
+    cert = design.certificate
+    found = worst_case_search(design, runs=n, seed=seed)
+    w = found.worst
+    what = (f"{found.runs} runs of {found.horizon} samples: {n} extreme runs, each pushed "
+            "towards each of ||r~||, +-e_v, +-e_w by gradient ascent on the noise, the slip and "
+            "the initial weights (a search: a lower bound on the worst case)")
+    common = dict(form="corrected", runs=found.runs)
+    rows = [("position bound", cert.position_bound, w.get("position", math.nan), "position")]
+    for ch, sfx in enumerate(("v", "w")):
+        rows.append((f"velocity bound e_{sfx}", cert.velocity_bound[ch],
+                     w.get("velocity", [math.nan] * 2)[ch], f"velocity_{sfx}"))
+    out = [Check(f"worst-case search (projection law): {name}", float(theory), float(sim),
+                 found.per_check[key] == 0, violations=found.per_check[key], note=what,
+                 **common) for name, theory, sim, key in rows]
+    out.append(Check("worst-case search (projection law): every certified bound and the premise",
+                     0.0, float(found.violations), found.holds, violations=found.violations,
+                     note=f"violations per check: {found.per_check}; a count, not a random "
+                     "sample", extra={"targets": found.to_dict()["targets"]}, **common))
+    worst = max(mc_tightness.simulated, w.get("position", 0.0))
+    worst_e = [max(mc_tightness.extra["worst_velocity"][i], w.get("velocity", [0.0] * 2)[i])
+               for i in range(2)]
+    out.append(_tightness(cert, worst, worst_e, "tightness over every search: certified bounds / "
+                          "the worst errors of the Monte Carlo and the worst-case search",
+                          "the largest of both"))
     return out
 
 
 def validate(design: GainDesign | None = None, n_monte_carlo: int = 10000, seed: int = 0,
-             progress=None, client=None) -> ValidationResult:
+             progress=None, client=None, n_worst_case: int = 256) -> ValidationResult:
     """Run every theory-vs-simulation check.
 
     Parameters
@@ -366,6 +405,9 @@ def validate(design: GainDesign | None = None, n_monte_carlo: int = 10000, seed:
         Called with the number of Monte Carlo runs done after each chunk.
     client : distributed.Client or str, optional
         Run the Monte Carlo's batches on a Dask cluster (same numbers as in-process).
+    n_worst_case : int
+        Base runs of the worst-case search (>= 1;
+        :func:`rbfanalysis.validation.adversary.worst_case_search`).
 
     Returns
     -------
@@ -374,9 +416,10 @@ def validate(design: GainDesign | None = None, n_monte_carlo: int = 10000, seed:
     Raises
     ------
     ValueError
-        For a bad ``n_monte_carlo`` or ``seed``, or an infeasible design.
+        For a bad ``n_monte_carlo``, ``seed`` or ``n_worst_case``, or an infeasible design.
     """
     n_monte_carlo = integer("n_monte_carlo", n_monte_carlo, 1)
+    n_worst_case = integer("n_worst_case", n_worst_case, 1)
     seed = integer("seed", seed, 0)
     if design is None:
         design = synthesize(DEFAULT_SPEC)
@@ -393,4 +436,5 @@ def validate(design: GainDesign | None = None, n_monte_carlo: int = 10000, seed:
     checks += _designed_linear_checks(design)
     checks += _paper_experiment_checks(design)
     checks += _monte_carlo_checks(design, n_monte_carlo, seed, progress, client)
+    checks += _worst_case_checks(design, n_worst_case, seed, checks[-1])
     return ValidationResult(tuple(checks), design)
