@@ -5,7 +5,8 @@ Run: ``python benchmarks/bench_validate.py``. Each measurement is a fresh Python
 user's cache (run once before to warm it: the derivations, the proof, the stored solution):
 
 - ``rbfanalysis validate --json`` (10,000 random and 2,048 extreme runs of the default design,
-  the gradient law's 10,000, the checks of the theory): wall time, and its result's verdict;
+  the gradient law's 10,000, the worst-case search's 1,280, the checks of the theory): wall
+  time, and its result's verdict;
 - ``rbf.synthesize()`` in a process that has imported the package: warm (the stored solution,
   certified again: the proofs from their cache), and solved (the stored solutions bypassed: the
   IPOPT solves and the certificate, the proofs from their cache).

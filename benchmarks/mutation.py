@@ -10,9 +10,9 @@ Two parts, run on demand (not in CI; they take minutes to hours):
     tree), with the test files that concern the module run against it (``-x``, first the test
     named in :data:`MUTANTS` as the one that catches it). Prints, per change, whether the
     suite failed (killed) and the first failing test; exits 1 if any survives.
-``python benchmarks/mutation.py tool [--max-children 2] [--sample N --seed 26]``
-    mutmut (the ``[mutation]`` extra) on the six modules, as configured in ``[tool.mutmut]``
-    of ``pyproject.toml``: every mutant of the six modules against the test files listed there,
+``python benchmarks/mutation.py tool [--max-children 2] [--sample N --seed 26] [--modules ...]``
+    mutmut (the ``[mutation]`` extra) on the six modules and the proof's six, as configured in
+    ``[tool.mutmut]`` of ``pyproject.toml``: every mutant against the test files listed there,
     each in a worker forked from a server that only imported the package (so no cache filled
     by another mutant's run is shared); then ``mutmut results``. The README's testing section
     has the score and the survivors. With ``--sample N`` a uniform random sample of N of the
@@ -234,14 +234,23 @@ def mutant_names() -> list[str]:
     return names
 
 
-def tool(max_children: int = 2, sample: int | None = None, seed: int = 26) -> int:
+def tool(max_children: int = 2, sample: int | None = None, seed: int = 26,
+         modules=None) -> int:
     """Run mutmut as configured in pyproject.toml (all mutants, or a uniform random sample of
-    ``sample`` of them drawn with ``seed``), then print the results of those run."""
+    ``sample`` of them drawn with ``seed``, of the modules named in ``modules`` when given:
+    paths under ``rbfanalysis/`` such as ``design/proof.py``), then print the results of those
+    run."""
     names = []
     if sample:
         everything = mutant_names()
         if not everything:
             raise SystemExit("no mutants/ folder yet: run 'mutmut run' once to generate them")
+        if modules:
+            prefixes = tuple("rbfanalysis." + m.removesuffix(".py").replace("/", ".") + "."
+                             for m in modules)
+            everything = [n for n in everything if n.startswith(prefixes)]
+            if not everything:
+                raise SystemExit(f"no mutants of {modules}: are they in [tool.mutmut]?")
         rng = random.Random(seed)
         names = sorted(rng.sample(everything, min(sample, len(everything))))
         print(f"{len(names)} of {len(everything)} mutants, seed {seed}", flush=True)
@@ -272,10 +281,12 @@ def main(argv=None) -> int:
     t.add_argument("--max-children", type=int, default=2)
     t.add_argument("--sample", type=int, help="run a uniform random sample of this many mutants")
     t.add_argument("--seed", type=int, default=26, help="seed of the sample")
+    t.add_argument("--modules", nargs="*", metavar="PATH",
+                   help="sample only these modules' mutants (paths under rbfanalysis/)")
     args = ap.parse_args(argv)
     if args.part == "hand":
         return hand(args.only, args.timeout)
-    return tool(args.max_children, args.sample, args.seed)
+    return tool(args.max_children, args.sample, args.seed, args.modules)
 
 
 if __name__ == "__main__":

@@ -19,18 +19,22 @@ __all__ = ["MAX_TOML_CHARS", "key_text", "field_kinds", "reject_unknown", "check
            "describe", "is_number", "make",
            "check_sizes", "read_toml", "load_toml", "nearest"]
 
-_WORDS = {"number": "a number", "numbers": "an array of numbers", "str": "a string",
-          "bool": "true or false", "table": "a table"}
+_WORDS = {"number": "a number", "numbers": "an array of numbers",
+          "rows": "an array of arrays of numbers", "str": "a string", "bool": "true or false",
+          "table": "a table"}
 
 
 def field_kinds(cls) -> dict[str, str]:
     """``{field: kind}`` of a dataclass from its annotations: ``"number"``, ``"numbers"`` (a
-    tuple of numbers: a TOML array), ``"str"``, ``"bool"`` or ``"table"`` (another dataclass)."""
+    tuple of numbers: a TOML array), ``"rows"`` (a tuple of such tuples: an array of arrays),
+    ``"str"``, ``"bool"`` or ``"table"`` (another dataclass)."""
     out = {}
     for f in fields(cls):
         ann = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
         parts = {p.strip() for p in ann.split("|")} - {"None"}
-        if any(p.startswith("tuple") for p in parts):
+        if any(p.startswith("tuple[tuple") for p in parts):
+            out[f.name] = "rows"
+        elif any(p.startswith("tuple") for p in parts):
             out[f.name] = "numbers"
         elif parts <= {"float", "int"}:
             out[f.name] = "number"
@@ -122,6 +126,9 @@ def check_types(cls, table: dict, where: str = "", skip=()) -> None:
             continue
         ok = {"number": is_number(value),
               "numbers": isinstance(value, (list, tuple)) and all(is_number(v) for v in value),
+              "rows": isinstance(value, (list, tuple)) and all(
+                  isinstance(row, (list, tuple)) and all(is_number(v) for v in row)
+                  for row in value),
               "str": isinstance(value, str), "bool": isinstance(value, bool),
               # a table, or what the caller already made of one
               "table": isinstance(value, dict) or is_dataclass(value)}[kind]

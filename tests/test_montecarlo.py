@@ -271,17 +271,20 @@ def test_without_a_class_every_run_follows_the_spec_circle(design):
 
 def test_the_runs_of_a_class_follow_circles_eights_and_lines_inside_it(design):
     """Every drawn reference inside the class (circles and lines by their closed forms, the
-    figure-eights by their samples' measures), each kind drawn, each run started on its own
-    reference (the initial set), and the draws its own stream's: another seed, other paths."""
+    figure-eights and smooth paths by their samples' measures), each kind drawn, each run
+    started on its own reference (the initial set), and the draws its own stream's: another
+    seed, other paths; no two smooth paths alike."""
     spec = design.spec.replace(references=REFERENCES)
     wide = dataclasses.replace(design, spec=spec)
     scs = rbf.validation.monte_carlo_scenarios(wide, range(90))
     T0 = spec.robot.T0
     kinds = {sc.trajectory.kind for sc in scs}
-    assert kinds == {"circle", "figure_eight", "line"}
+    assert kinds == {"circle", "figure_eight", "line", "smooth"}
+    smooth = [sc.trajectory.harmonics for sc in scs if sc.trajectory.kind == "smooth"]
+    assert len(smooth) >= 10 and len(set(smooth)) == len(smooth)
     for sc in scs:
         traj = sc.trajectory
-        if traj.kind == "figure_eight":
+        if traj.kind in ("figure_eight", "smooth"):
             m = rbf.path_measures(traj.samples(sc.n_steps, T0), T0)
             assert not REFERENCES.outside(m)
         else:
@@ -299,8 +302,8 @@ def test_the_runs_of_a_class_follow_circles_eights_and_lines_inside_it(design):
 def test_a_design_proven_for_a_class_holds_on_its_references():
     """The class of speeds 0.02-0.0707 m/s, turns up to 0.2 rad/s and accelerations up to
     0.005 m/s^2 is proven for the default robot (measured 54.9 mm, beside 54.6 mm for the circle
-    alone), and its Monte Carlo on circles, figure-eights and lines, counted from t = 0, finds no
-    violation of any certified bound."""
+    alone), and its Monte Carlo on circles, figure-eights, lines and smooth paths, counted from
+    t = 0, finds no violation of any certified bound."""
     import contextlib
     import io
     with contextlib.redirect_stdout(io.StringIO()):
@@ -311,7 +314,7 @@ def test_a_design_proven_for_a_class_holds_on_its_references():
     res = rbf.monte_carlo(wide, runs=150)
     assert res.runs == 150 and res.violations == 0, res.per_check
     kinds = {sc.trajectory.kind for sc in rbf.validation.monte_carlo_scenarios(wide, range(150))}
-    assert kinds == {"circle", "figure_eight", "line"}
+    assert kinds == {"circle", "figure_eight", "line", "smooth"}
     # the extreme runs take the class's corners in turn: its circle, the fastest line, the
     # fastest and sharpest circles either way and the fastest eight, none left out
     V = len(wide.spec.uncertainty_points())

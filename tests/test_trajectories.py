@@ -99,3 +99,52 @@ def test_reference_class_outside_at_its_limits():
                                ("acceleration_max", 0.01 * (1 + 1e-6), "accelerates")):
         why = cls.outside(replace(inside, **{field: value}))
         assert len(why) == 1 and word in why[0]
+
+
+def test_smooth_path_against_its_derivatives():
+    """The circle with harmonics ``(a_x, b_x, a_y, b_y)`` of order n: the velocity is ``R Omega
+    (cos u, -sin u) + sum n Omega (a_x cos nu - b_x sin nu, a_y cos nu - b_y sin nu)``, ``u =
+    Omega t``, written here by hand; the sampled chords agree to O((Omega T0)^2) (1e-3 at
+    Omega T0 = 0.005), the turn per sample is the curvature times the speed, and at t = 0 the
+    path is the circle's point plus the cosine coefficients."""
+    R, rate = 0.8, 0.05
+    H = [(0.03, -0.02, 0.01, 0.04), (-0.01, 0.005, 0.02, 0.0)]
+    path = rbf.model.smooth_path(R, rate, H, center=(1.0, -2.0))
+    assert path.at(0.0).tolist() == pytest.approx([1.0 - 0.02 + 0.005, -2.0 + R + 0.04], abs=1e-15)
+    u = np.linspace(0, 2 * math.pi, 400001)
+    vx, vy = R * rate * np.cos(u), -R * rate * np.sin(u)
+    ax, ay = -R * rate ** 2 * np.sin(u), -R * rate ** 2 * np.cos(u)
+    for j, (a_x, b_x, a_y, b_y) in enumerate(H):
+        n = j + 2
+        c, s = np.cos(n * u), np.sin(n * u)
+        vx, vy = vx + n * rate * (a_x * c - b_x * s), vy + n * rate * (a_y * c - b_y * s)
+        ax = ax - (n * rate) ** 2 * (a_x * s + b_x * c)
+        ay = ay - (n * rate) ** 2 * (a_y * s + b_y * c)
+    speed = np.hypot(vx, vy)
+    turn = np.abs(vx * ay - vy * ax) / speed ** 2
+    m = rbf.path_measures(path.samples(int(2 * math.pi / rate / T0), T0), T0)
+    assert m.speed_max == pytest.approx(speed.max(), rel=1e-3)
+    assert m.speed_min == pytest.approx(speed.min(), rel=1e-3)
+    assert m.turn_rate_max == pytest.approx(turn.max(), rel=1e-3)
+    assert m.acceleration_max == pytest.approx(np.abs(np.gradient(speed, u / rate)).max(), rel=1e-2)
+    # no harmonics: the circle
+    assert np.array_equal(rbf.model.smooth_path(R, rate, []).samples(50, T0),
+                          rbf.circle(R, rate).samples(50, T0))
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    (dict(kind="circle", harmonics=[(0.1, 0, 0, 0)]), "harmonics.*'smooth'"),
+    (dict(kind="smooth", harmonics=[(0.1, 0, 0)]), r"harmonics\[0\]"),
+    (dict(kind="smooth", harmonics=[(0.1, 0, 0, 0), (0, math.nan, 0, 0)]), r"harmonics\[1\]"),
+    (dict(kind="smooth", harmonics=3), "harmonics")])
+def test_smooth_path_validation_names_the_field(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        rbf.Trajectory(**kwargs)
+
+
+def test_a_smooth_path_scenario_survives_its_file_form():
+    sc = rbf.Scenario(duration=3.0, trajectory=rbf.model.smooth_path(0.6, 0.1, [(0.01, 0, 0, 0.02)]))
+    back = rbf.scenario_from_dict(rbf.scenario_to_dict(sc))
+    assert back == sc and back.trajectory.harmonics == ((0.01, 0.0, 0.0, 0.02),)
+    with pytest.raises(ValueError, match="smooth"):
+        rbf.analysis.LoopPoint(trajectory=sc.trajectory)

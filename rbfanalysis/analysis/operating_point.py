@@ -108,9 +108,9 @@ class LoopPoint:
                           ("disturbances", Disturbances)):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"{name} must be a {cls.__name__}")
-        if self.trajectory.kind == "figure_eight":
-            raise ValueError("trajectory kind 'figure_eight' has no fixed point in a moving frame;"
-                             " use rbfanalysis.floquet for periodic references")
+        if self.trajectory.kind in ("figure_eight", "smooth"):
+            raise ValueError(f"trajectory kind {self.trajectory.kind!r} has no fixed point in a "
+                             "moving frame; use rbfanalysis.floquet for periodic references")
         if self.direction not in DIRECTIONS:
             raise ValueError(f"direction must be one of {DIRECTIONS}; got {self.direction!r}")
         if self.tanh_sign not in (1, -1):

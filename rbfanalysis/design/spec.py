@@ -121,7 +121,8 @@ class DesignSpec:
         acceleration, per sample); it must hold the circle ``radius``, ``rate`` (on which the
         gains are synthesized). Default None: the circle alone. The proof bounds its remainders
         by the class; the comparison chain's model error is taken over its speeds and turn
-        rates; the Monte Carlo draws circles, figure-eights and lines inside it.
+        rates; the Monte Carlo draws circles, figure-eights, lines and smooth random paths
+        inside it.
     """
 
     robot: RobotParams = PIONEER_2DX

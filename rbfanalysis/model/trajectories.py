@@ -12,6 +12,11 @@ Kinds:
     A lemniscate of Gerono: ``r_x = c_x + R sin(Omega t)``, ``r_y = c_y + R sin(2 Omega t) / 2``.
 ``"line"``
     A straight line from ``center`` with ``speed`` (m/s) along ``heading`` (rad).
+``"smooth"``
+    A smooth closed path: the circle of ``radius`` and ``rate`` with the harmonics
+    ``harmonics[j] = (a_x, b_x, a_y, b_y)`` (m) of order ``n = j + 2`` added,
+    ``r_x += a_x sin(n Omega t) + b_x cos(n Omega t)``, ``r_y += a_y sin(n Omega t) + b_y cos(n
+    Omega t)``; the Monte Carlo of a reference class draws them at random.
 ``"setpoint"``
     A fixed point ``center``.
 
@@ -30,10 +35,10 @@ import numpy as np
 
 from .._checks import finite, in_range, integer, nonnegative, numbers, positive
 
-__all__ = ["TRAJECTORY_KINDS", "Trajectory", "circle", "figure_eight", "line", "setpoint",
-           "ReferenceClass", "PathMeasures", "path_measures"]
+__all__ = ["TRAJECTORY_KINDS", "Trajectory", "circle", "figure_eight", "line", "smooth_path",
+           "setpoint", "ReferenceClass", "PathMeasures", "path_measures"]
 
-TRAJECTORY_KINDS = ("circle", "figure_eight", "line", "setpoint")
+TRAJECTORY_KINDS = ("circle", "figure_eight", "line", "smooth", "setpoint")
 
 
 @dataclass(frozen=True)
@@ -54,6 +59,9 @@ class Trajectory:
         Speed along the line, m/s (finite).
     heading : float
         Direction of the line, rad (finite).
+    harmonics : tuple of (4 float) tuples
+        The ``"smooth"`` path's harmonics of order 2, 3, ...: ``(a_x, b_x, a_y, b_y)`` each, m
+        (finite; empty for the other kinds).
 
     Examples
     --------
@@ -71,6 +79,7 @@ class Trajectory:
     center: tuple[float, float] = (0.0, 0.0)
     speed: float = 0.1
     heading: float = 0.0
+    harmonics: tuple[tuple[float, float, float, float], ...] = ()
 
     def __post_init__(self):
         if self.kind not in TRAJECTORY_KINDS:
@@ -83,6 +92,7 @@ class Trajectory:
         if not all(math.isfinite(c) for c in center):
             raise ValueError(f"trajectory center must be 2 finite numbers; got {self.center!r}")
         object.__setattr__(self, "center", center)
+        object.__setattr__(self, "harmonics", _harmonics(self.kind, self.harmonics))
 
     def at(self, t) -> np.ndarray:
         """Reference position at times ``t`` (s), shape ``t.shape + (2,)``.
@@ -105,6 +115,13 @@ class Trajectory:
         elif self.kind == "figure_eight":
             x = cx + self.radius * np.sin(self.rate * t)
             y = cy + 0.5 * self.radius * np.sin(2.0 * self.rate * t)
+        elif self.kind == "smooth":
+            x = cx + self.radius * np.sin(self.rate * t)
+            y = cy + self.radius * np.cos(self.rate * t)
+            for j, (ax, bx, ay, by) in enumerate(self.harmonics):
+                s_, c_ = np.sin((j + 2) * self.rate * t), np.cos((j + 2) * self.rate * t)
+                x = x + ax * s_ + bx * c_
+                y = y + ay * s_ + by * c_
         elif self.kind == "line":
             x = cx + self.speed * math.cos(self.heading) * t
             y = cy + self.speed * math.sin(self.heading) * t
@@ -130,6 +147,20 @@ class Trajectory:
         """
         n_steps = integer("n_steps", n_steps, 0)
         return self.at(np.arange(n_steps + 3) * float(T0))
+
+
+def _harmonics(kind: str, harmonics) -> tuple:
+    """The ``harmonics`` field checked: a tuple of 4-tuples of finite floats, empty unless the
+    kind is ``"smooth"``."""
+    try:
+        rows = [tuple(row) for row in harmonics]
+    except TypeError:
+        raise ValueError("harmonics must be a sequence of rows of 4 numbers; got "
+                         f"{harmonics!r}") from None
+    out = [numbers(f"harmonics[{i}]", row, 4) for i, row in enumerate(rows)]
+    if out and kind != "smooth":
+        raise ValueError(f"harmonics are for the 'smooth' kind only; got kind {kind!r}")
+    return tuple(out)
 
 
 def circle(radius: float = 0.75, rate: float = 0.03 * math.pi, center=(0.0, 0.0)) -> Trajectory:
@@ -175,6 +206,35 @@ def figure_eight(radius: float = 0.75, rate: float = 0.03 * math.pi,
     Trajectory
     """
     return Trajectory("figure_eight", radius=radius, rate=rate, center=center)
+
+
+def smooth_path(radius: float, rate: float, harmonics, center=(0.0, 0.0)) -> Trajectory:
+    """A smooth closed path: the circle of ``radius`` and ``rate`` with ``harmonics`` added
+    (see the module docstring).
+
+    Parameters
+    ----------
+    radius : float
+        Radius of the circle, m (> 0).
+    rate : float
+        Angular rate Omega, rad/s.
+    harmonics : sequence of (4 float)
+        ``(a_x, b_x, a_y, b_y)`` of the harmonics of order 2, 3, ..., m.
+    center : tuple of 2 float
+        The centre, m.
+
+    Returns
+    -------
+    Trajectory
+
+    Examples
+    --------
+    >>> import rbfanalysis as rbf
+    >>> path = rbf.model.smooth_path(0.5, 0.1, [(0.02, 0.0, 0.0, -0.01)])
+    >>> path.at(0.0).tolist()   # (0, 0.5) on the circle, plus b_x = 0 and b_y = -0.01
+    [0.0, 0.49]
+    """
+    return Trajectory("smooth", radius=radius, rate=rate, center=center, harmonics=harmonics)
 
 
 def line(speed: float = 0.1, heading: float = 0.0, start=(0.0, 0.0)) -> Trajectory:

@@ -430,7 +430,7 @@ def _table(obj) -> dict:
     for f in fields(obj):
         value = getattr(obj, f.name)
         if isinstance(value, tuple):
-            value = list(value)
+            value = [list(v) if isinstance(v, tuple) else v for v in value]
         if isinstance(value, float) and math.isinf(value):
             continue
         if isinstance(value, list) and any(isinstance(v, float) and math.isinf(v) for v in value):

@@ -17,13 +17,14 @@ Carlo's loop). Uses both the numeric blocks and the derivation.
 from .montecarlo import *  # noqa: F401,F403 (each module's __all__ is its public API)
 from .references import *  # noqa: F401,F403
 from .worstcase import *  # noqa: F401,F403
+from .adversary import *  # noqa: F401,F403
 from .checks import *  # noqa: F401,F403
 from .validate import *  # noqa: F401,F403
 from .campaign import *  # noqa: F401,F403
 from .precision import *  # noqa: F401,F403
 
-API_MODULES = ("montecarlo", "references", "worstcase", "checks", "validate", "campaign",
-               "precision")
+API_MODULES = ("montecarlo", "references", "worstcase", "adversary", "checks", "validate",
+               "campaign", "precision")
 """The modules star-imported above: the stage's namespace (``rbfanalysis.validation.name``) holds
 every name of their ``__all__``, constants and building blocks included; its other modules are
 its machinery, imported by their full name."""

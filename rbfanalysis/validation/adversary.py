@@ -75,14 +75,26 @@ class WorstRun:
     weights: np.ndarray
 
     def inputs(self) -> np.ndarray:
-        """The run's inputs ``(N, 14)``: the base scenario's, with this noise and slip."""
+        """The run's inputs: the base scenario's, with this noise and slip.
+
+        Returns
+        -------
+        ndarray (N, 14)
+            One row per sample (:data:`rbfanalysis.simulation.layout.INPUTS`).
+        """
         U = np.array(self.scenario.inputs()[:len(self.noise)], dtype=float)
         U[:, _NOISE.start:_NOISE.start + 2] = self.noise
         U[:, _SLIP] = self.slip
         return U
 
     def initial_carry(self) -> np.ndarray:
-        """The run's carried state at k = 0: the base scenario's, with these weights."""
+        """The run's carried state at k = 0: the base scenario's, with these weights.
+
+        Returns
+        -------
+        ndarray
+            The flat carry (:func:`rbfanalysis.simulation.layout.carry_layout`).
+        """
         c0 = np.array(self.scenario.initial_carry(), dtype=float)
         c0[carry_layout(self.scenario.structure).slices["W"]] = self.weights.ravel()
         return c0
@@ -125,7 +137,14 @@ class WorstCaseResult:
         return self.violations == 0
 
     def to_dict(self) -> dict:
-        """JSON-ready: the counts, the worst values and each target's best value."""
+        """JSON-ready.
+
+        Returns
+        -------
+        dict
+            ``runs``, ``horizon``, ``iterations``, ``per_check``, ``violations``, ``worst``,
+            ``holds`` and ``targets`` (each target's largest value).
+        """
         return {"runs": self.runs, "horizon": self.horizon, "iterations": self.iterations,
                 "per_check": dict(self.per_check), "violations": self.violations,
                 "worst": dict(self.worst), "holds": self.holds,

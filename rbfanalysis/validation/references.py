@@ -1,6 +1,6 @@
 """The references of a Monte Carlo whose spec has a reference class
-(:class:`rbfanalysis.ReferenceClass`): circles, figure-eights (Gerono's curve) and lines drawn
-inside it, each checked on its own samples by the measures the certificate's proof uses
+(:class:`rbfanalysis.ReferenceClass`): circles, figure-eights (Gerono's curve), lines and smooth
+random closed paths (circles with random harmonics) drawn inside it, each checked on its own samples by the measures the certificate's proof uses
 (:func:`rbfanalysis.path_measures`)."""
 
 from __future__ import annotations
@@ -9,13 +9,21 @@ import math
 
 import numpy as np
 
-from ..model.trajectories import Trajectory, circle, figure_eight, line, path_measures
+from ..model.trajectories import (Trajectory, circle, figure_eight, line, path_measures,
+                                  smooth_path)
 
 __all__ = ["REFERENCE_KINDS", "draw_reference", "extreme_references"]
 
 
-REFERENCE_KINDS = ("circle", "figure_eight", "line")
-"""The references :func:`draw_reference` draws, each with probability 1/3."""
+REFERENCE_KINDS = ("circle", "figure_eight", "line", "smooth")
+"""The references :func:`draw_reference` draws, each with probability 1/4."""
+
+HARMONICS = 3
+"""Harmonics of a smooth path (orders 2 .. HARMONICS + 1)."""
+WOBBLE = 0.25
+"""Each coefficient of a smooth path's harmonic of order n is uniform within ``WOBBLE R / n^2``
+(R its circle's radius): its speed changes by up to about ``WOBBLE`` of the circle's per
+harmonic, its curvature more."""
 
 
 def _inside(spec, traj: Trajectory, n_steps: int) -> bool:
@@ -30,10 +38,13 @@ def draw_reference(spec, rng: np.random.Generator, n_steps: int) -> Trajectory:
     along a uniform heading; a circle turning either way at a rate uniform between 0.2 and 1
     times the class's (capped so that its radius is at least twice the point offset ``a``), its
     chord ``v T0``; a figure-eight (Gerono) of half-width 0.5-1.5 times the spec's radius whose
-    fastest chord is ``v T0``, its rate scaled down by 0.8 until its samples are inside the class.
+    fastest chord is ``v T0``, its rate scaled down by 0.8 until its samples are inside the class;
+    a smooth path: the circle of the draw with :data:`HARMONICS` random harmonics (coefficients
+    uniform within ``WOBBLE R / n^2``), its rate scaled down by 0.8 until it is inside.
     Every reference returned is checked inside the class on its own ``n_steps + 3`` samples
-    (:func:`rbfanalysis.path_measures`); a figure-eight that cannot be (its slowest part below
-    the class's speeds) becomes the circle of the same draw, a circle that cannot the line.
+    (:func:`rbfanalysis.path_measures`); a figure-eight or a smooth path that cannot be (its
+    slowest part below the class's speeds) becomes the circle of the same draw, a circle that
+    cannot the line.
 
     Parameters
     ----------
@@ -61,6 +72,11 @@ def draw_reference(spec, rng: np.random.Generator, n_steps: int) -> Trajectory:
         eight = _eight(spec, width * spec.radius, v, sign, n_steps)
         if eight is not None:
             return eight
+    if kind == "smooth":
+        unit = rng.uniform(-1.0, 1.0, size=(HARMONICS, 4))
+        path = _smooth(spec, round_, unit, n_steps)
+        if path is not None:
+            return path
     return round_ if _inside(spec, round_, n_steps) else straight
 
 
@@ -110,4 +126,18 @@ def _eight(spec, R: float, v: float, sign: float, n_steps: int) -> Trajectory | 
         if _inside(spec, eight, n_steps):
             return eight
         rate8 *= 0.8
+    return None
+
+
+def _smooth(spec, round_: Trajectory, unit, n_steps: int) -> Trajectory | None:
+    """The circle ``round_`` with harmonics ``unit[j] WOBBLE R / n^2`` of order ``n = j + 2``,
+    its rate scaled down by 0.8 until it is inside the class (None after 30)."""
+    R, rate = round_.radius, round_.rate
+    harmonics = [tuple(float(c) * WOBBLE * R / (j + 2) ** 2 for c in row)
+                 for j, row in enumerate(unit)]
+    for _ in range(30):
+        path = smooth_path(R, rate, harmonics)
+        if _inside(spec, path, n_steps):
+            return path
+        rate *= 0.8
     return None
