@@ -48,6 +48,8 @@ TESTS = {
     "validation/campaign.py": ["tests/test_campaign.py"],
     # the proof certificate of this round (issue 20)
     "design/lmi.py": ["tests/test_proof.py"],
+    "design/lpv.py": ["tests/test_proof.py"],
+    "design/premise.py": ["tests/test_proof.py"],
     "design/proof.py": ["tests/test_proof.py"],
     "symbolic/delayed.py": ["tests/test_proof.py"],
     # this round's stored solutions, reference class, coverage bits
@@ -57,6 +59,8 @@ TESTS = {
     "simulation/coverage.py": ["tests/test_spec.py", "tests/test_proof.py"],
     "validation/references.py": ["tests/test_montecarlo.py"],
     "deploy/csource.py": ["tests/test_export.py"],
+    # the worst-case search and the smooth paths (2026-12-20, third session)
+    "validation/adversary.py": ["tests/test_adversary.py", "tests/test_validate.py"],
 }
 """The test files run against a change of each module (the mutmut run uses the same list)."""
 
@@ -172,6 +176,68 @@ MUTANTS = [
     ("deploy/csource.py", "        bits |= RBF_OUT_SPEED;\n", "",
      "the C leaving the premise's speed unreported",
      "tests/test_export.py::test_c_coverage_bits_mark_the_samples_a_run_leaves_the_premise"),
+    # the worst-case search: its step, its counts, its best run; the smooth paths' draw
+    ("validation/adversary.py", "sign = lambda g: np.where(g < 0, -1.0, 1.0)",
+     "sign = lambda g: np.where(g < 0, 1.0, -1.0)",
+     "the search descending instead of ascending",
+     "tests/test_adversary.py::test_ascend_is_the_maximiser_of_the_linearization"),
+    ("validation/adversary.py", "sl = slice(w_slice.start + ch, w_slice.stop, 2)",
+     "sl = slice(w_slice.start + 1 - ch, w_slice.stop, 2)",
+     "each channel's weights scaled to the other channel's ball",
+     "tests/test_adversary.py::test_ascend_is_the_maximiser_of_the_linearization"),
+    ("validation/adversary.py", "per_check[name] += int(np.count_nonzero(v[name]))",
+     "per_check[name] = int(np.count_nonzero(v[name]))",
+     "the search's violations of one target overwriting the others'",
+     "tests/test_adversary.py::test_a_bound_below_the_worst_run_is_reported_broken"),
+    ("validation/adversary.py", "i = int(np.nanargmax(value))", "i = int(np.nanargmin(value))",
+     "the best run of a target taken as its least",
+     "tests/test_adversary.py::test_a_found_run_is_reproduced_by_the_numpy_loop"),
+    ("validation/references.py", "if _inside(spec, path, n_steps):", "if True:",
+     "a smooth path drawn without the check that it is inside the class",
+     "tests/test_montecarlo.py::test_the_runs_of_a_class_follow_circles_eights_and_lines_"
+     "inside_it"),
+    ("model/trajectories.py", "s_, c_ = np.sin((j + 2) * self.rate * t), np.cos((j + 2)",
+     "s_, c_ = np.sin((j + 1) * self.rate * t), np.cos((j + 2)",
+     "a smooth path's sine harmonics one order low",
+     "tests/test_trajectories.py::test_smooth_path_against_its_derivatives"),
+    # survivors of the mutmut sample of the proof's modules (2026-12-20, third session), whose
+    # killing tests mutmut's map missed (during its stats run those tests read the proof that
+    # an earlier test had stored) or that are new
+    ("design/lmi.py", "r = np.asarray(u_bounds, dtype=float) / self.scale_u",
+     "r = np.asarray(None, dtype=float) / self.scale_u", "the invariant level made NaN",
+     "tests/test_proof.py::test_default_design_is_proven_with_pinned_bounds"),
+    ("design/lpv.py", "g, h = p[2 * i], p[2 * i + 1]", "g, h = p[2 * i], p[2 * i - 1]",
+     "each channel's rows with the other channel's h",
+     "tests/test_proof.py::test_each_channels_rows_depend_on_its_own_parameters_only"),
+    ("design/premise.py", 'if ch == "v" else (th[1], th[5], gains.k_w)',
+     'if ch == "XXvXX" else (th[1], th[5], gains.k_w)',
+     "the v channel's remainders with the omega channel's parameters",
+     "tests/test_proof.py::test_default_design_is_proven_with_pinned_bounds"),
+    ("design/proof.py", 'if data.get("key") == key:', "if data.get(None) == key:",
+     "a stored proof never used", "tests/test_proof.py::test_a_stored_proof_is_written_read_"
+     "back_whole_and_used"),
+    ("design/proof.py", 'return {"delay": self.delay, "proven": self.proven,',
+     'return {"delay": self.delay, "PROVEN": self.proven,', "a proof's JSON key renamed",
+     "tests/test_proof.py::test_a_stored_proof_is_written_read_back_whole_and_used"),
+    ("design/proof.py", 'pm["R_next"]', 'pm["r_next"]', "a stored premise read from a wrong key",
+     "tests/test_proof.py::test_a_stored_proof_is_written_read_back_whole_and_used"),
+    ("design/proof.py", '1.0 if p.proven else 0.0, "==", 1.0, "proven", method=p.method,',
+     '1.0 if p.proven else 0.0, "==", 1.0, "PROVEN", method=p.method,',
+     "the ellipsoid's condition not marked proven",
+     "tests/test_proof.py::test_default_design_is_proven_with_pinned_bounds"),
+    ("design/premise.py", "        if i == 0:\n            out.append(th[0] / T0 * gap",
+     "        if i == 1:\n            out.append(th[0] / T0 * gap",
+     "the command bounds' channels swapped",
+     "tests/test_proof.py::test_command_peaks_against_their_closed_form"),
+    ("design/premise.py", "k = gains.k_v if i == 0 else gains.k_w",
+     "k = gains.k_v if i == 1 else gains.k_w", "the command bounds' velocity gains swapped",
+     "tests/test_proof.py::test_command_peaks_against_their_closed_form"),
+    ("design/premise.py", "T0 * d_bar + dk * (Rm + n2) + phi)", "T0 * d_bar + dk / (Rm + n2) + phi)",
+     "the gains' anisotropy divided instead of multiplied in the command bound",
+     "tests/test_proof.py::test_command_peaks_against_their_closed_form"),
+    ("validation/adversary.py", 'runs = integer("runs", runs, 1)',
+     'runs = integer("XXrunsXX", runs, 1)', "a bad runs reported under another name",
+     "tests/test_adversary.py::test_worst_case_search_rejects_bad_input"),
 ]
 
 

@@ -133,10 +133,11 @@ def test_a_bound_below_the_worst_run_is_reported_broken(design, found):
     assert found.runs == 6 * len(ad.TARGETS) and found.holds
 
 
-@pytest.mark.parametrize("kwargs,match", [(dict(runs=0), "runs"), (dict(horizon=1), "horizon"),
-                                          (dict(horizon=10 ** 7), "horizon"),
-                                          (dict(iterations=0), "iterations"),
-                                          (dict(n_threads=0), "n_threads")])
+@pytest.mark.parametrize("kwargs,match", [(dict(runs=0), "^runs must"),
+                                          (dict(horizon=1), "^horizon must"),
+                                          (dict(horizon=10 ** 7), "^horizon must"),
+                                          (dict(iterations=0), "^iterations must"),
+                                          (dict(n_threads=0), "^n_threads must")])
 def test_worst_case_search_rejects_bad_input(design, kwargs, match):
     with pytest.raises(ValueError, match=match):
         ad.worst_case_search(design, **kwargs)

@@ -229,6 +229,11 @@ def test_default_design_is_proven_with_pinned_bounds(design):
     names = [c.name for c in cert.conditions if c.basis == "proven" and "ellipsoid" in c.name]
     assert names and all(c.method.startswith("invariant ellipsoid") for c in cert.conditions
                          if "ellipsoid" in c.name)
+    # the delay's conditions are proven (the JSON's basis), the method names the exact check
+    delay0 = [c for c in cert.conditions if c.name.startswith("delay 0:")]
+    assert [c.basis for c in delay0[:2]] == ["proven", "proven"]
+    assert all(c.holds for c in delay0[:2])  # the other two are the assumed no-saturation
+    assert "exact rational check" in delay0[0].to_dict()["method"]
 
 
 def test_assumed_premise_is_reported_and_left_out_of_holds(design):
@@ -318,6 +323,96 @@ def test_a_stored_proof_belongs_to_every_source_file(tmp_path, monkeypatch):
     monkeypatch.setattr(proof, "source_hash", lambda: "another source")
     assert proof._key(spec, rbf.PAPER_GAINS, rbf.ControllerSettings(-1, (0.01, 0.01)),
                       0) != key
+
+
+def test_a_stored_proof_is_written_read_back_whole_and_used(design, tmp_path, monkeypatch):
+    """A proof survives its JSON form field by field; a stored proof of this key is used
+    without proving again, and a proof made is stored under its key."""
+    import json
+    spec, g, st = design.spec, design.gains, design.settings
+    p0 = design.certificate.proofs[0]
+    assert proof._from_dict(json.loads(json.dumps(p0.to_dict()))) == p0
+    assert set(p0.to_dict()) == {"delay", "proven", "position_bound", "velocity_bound",
+                                 "premise", "rotation_bound", "cells", "vertices", "method",
+                                 "seconds", "note"}
+    key = proof._key(spec, g, st, 0)
+    path = tmp_path / "proofs" / f"{key}.json"
+    path.parent.mkdir()
+    path.write_text(json.dumps({"key": key, "proof": p0.to_dict()}))
+
+    def no_proof(*args, **kwargs):
+        raise AssertionError("proved again although a stored proof of this key exists")
+    monkeypatch.setattr(proof, "prove_delay", no_proof)
+    assert proof._cached(spec, g, st, 0, cache_dir=tmp_path) == p0
+    # nothing stored: the proof made is kept under its key
+    other = tmp_path / "other"
+    monkeypatch.setattr(proof, "prove_delay", lambda *a, **k: p0)
+    assert proof._cached(spec, g, st, 0, cache_dir=other) == p0
+    stored = json.loads((other / "proofs" / f"{key}.json").read_text())
+    assert stored["key"] == key and proof._from_dict(stored["proof"]) == p0
+
+
+def test_each_channels_rows_depend_on_its_own_parameters_only(design):
+    """The comparison system's e_v rows take (g_v, h_v) only and the e_w rows (g_w, h_w): a
+    change of the other channel's parameters leaves them alone and moves its own rows."""
+    consts = lpv._constants(design.spec.robot, design.gains, design.settings.tanh_sign)
+    p = (4.0, 4.2, 3.9, 4.5)
+    for d in (0, 1):
+        lay = lpv.state_layout(d)
+        A, B = lpv.vertex_matrices(consts, d, p, (1.0, 0.0))
+        for i in (0, 1):
+            moved = list(p)
+            moved[2 * (1 - i)] *= 1.7
+            moved[2 * (1 - i) + 1] *= 0.6
+            A2, B2 = lpv.vertex_matrices(consts, d, tuple(moved), (1.0, 0.0))
+            own, other = lay.e(0, i), lay.e(0, 1 - i)
+            assert np.array_equal(A2[own], A[own]) and np.array_equal(B2[own], B[own])
+            assert not (np.array_equal(A2[other], A[other]) and np.array_equal(B2[other], B[other]))
+
+
+def _command_peaks_by_hand(spec, gains, s, W_nn, pm):
+    """command_peaks written again from its docstring's closed form (premise.py)."""
+    rob = spec.robot
+    T0, a, th = rob.T0, rob.a, rob.theta
+    kb, dk = (gains.k_x + gains.k_y) / 2, abs(gains.k_x - gains.k_y) / 2
+    kc = abs(1 + s * kb)
+    n2 = math.sqrt(2) * spec.noise_max
+    sl = spec.slip
+    d_bar = math.hypot(sl.ratio * pm.V + sl.bound * sl.std_longitudinal,
+                       sl.bound * sl.std_lateral)
+    phi = math.hypot(*(float(dl.tanh_remainder_bound(k, l, pm.Z))
+                       for k, l in ((gains.k_x, gains.l_x), (gains.k_y, gains.l_y))))
+    Rm = max(pm.R, pm.R_next)
+    dzeta = (T0 * pm.W * Rm + (kc + dk) * pm.R + T0 * math.hypot(pm.E[0], a * pm.E[1])
+             + (kc + dk) * n2 + T0 * d_bar + dk * (Rm + n2) + phi)
+    ref = T0 * (spec.reference_acceleration_max
+                + (spec.reference_rate_max + pm.W) * spec.reference_speed_max)
+    v_gap = w_gap = None
+    for D, k, name in ((1.0, gains.k_v, "v"), (a, gains.k_w, "w")):
+        change = (ref + (kc + dk) * (dzeta + 2 * n2) + 2 * phi) / (T0 * D)
+        prediction = ((kc + dk) * (2 * n2 + T0 * d_bar) + 2 * phi) / (T0 * D)
+        gap = change + prediction + (1 + k) * pm.E[0 if name == "v" else 1]
+        v_gap, w_gap = (gap, w_gap) if name == "v" else (v_gap, gap)
+    v = th[0] / T0 * v_gap + abs(th[3]) * pm.V + abs(th[2]) * pm.W ** 2 + W_nn[0] * math.sqrt(gains.M)
+    w = (th[1] / T0 * w_gap + abs(th[5]) * pm.W + abs(th[4]) * pm.V * pm.W
+         + W_nn[1] * math.sqrt(gains.M))
+    return v, w
+
+
+@pytest.mark.parametrize("anisotropy", [0.0, 0.04])
+def test_command_peaks_against_their_closed_form(design, anisotropy):
+    """The proof's bound on the commands (the no-saturation condition) against the closed form
+    written again here, at the default proof's premise, with equal and unequal k_x, k_y (1e-12
+    relative: the same sums in another order)."""
+    from dataclasses import replace
+    spec, s = design.spec, design.settings.tanh_sign
+    gains = replace(design.gains, k_y=design.gains.k_y - anisotropy)
+    pm = design.certificate.proofs[0].premise
+    W_nn = design.settings.weight_bound
+    got = pmod.command_peaks(spec, gains, s, W_nn, pm)
+    assert got == pytest.approx(_command_peaks_by_hand(spec, gains, s, W_nn, pm), rel=1e-12)
+    # the channels differ (k_v != k_w, theta_1 != theta_2): a swap would show
+    assert abs(got[0] - got[1]) > 0.1 * max(got)
 
 
 def test_proofs_are_cached_by_what_they_belong_to(design, tmp_path):

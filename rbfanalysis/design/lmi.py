@@ -79,11 +79,6 @@ class EllipsoidCertificate:
         return math.sqrt(self.gamma(u_bounds) * self.t[name])
 
 
-def _pow2(x: float) -> float:
-    """The power of two nearest to x (> 0): exact scalings."""
-    return 2.0 ** round(math.log2(x))
-
-
 def _peak_constraints(cp, outputs: dict, Sx, ts: dict, P) -> list:
     """Per output, ``[[t I, C Sx], [(C Sx)^T, P]] >= 0``: ``|C x| <= sqrt(t)`` on the
     ellipsoid ``x^T P x <= 1`` (scaled state)."""

@@ -371,10 +371,11 @@ def _worst_case_checks(design: GainDesign, n: int, seed: int, mc_tightness: Chec
     for ch, sfx in enumerate(("v", "w")):
         rows.append((f"velocity bound e_{sfx}", cert.velocity_bound[ch],
                      w.get("velocity", [math.nan] * 2)[ch], f"velocity_{sfx}"))
-    out = [Check(f"worst-case search (projection law): {name}", float(theory), float(sim),
+    law = design.settings.update_law
+    out = [Check(f"worst-case search ({law} law): {name}", float(theory), float(sim),
                  found.per_check[key] == 0, violations=found.per_check[key], note=what,
                  **common) for name, theory, sim, key in rows]
-    out.append(Check("worst-case search (projection law): every certified bound and the premise",
+    out.append(Check(f"worst-case search ({law} law): every certified bound and the premise",
                      0.0, float(found.violations), found.holds, violations=found.violations,
                      note=f"violations per check: {found.per_check}; a count, not a random "
                      "sample", extra={"targets": found.to_dict()["targets"]}, **common))
