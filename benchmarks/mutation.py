@@ -191,7 +191,7 @@ MUTANTS = [
      "tests/test_adversary.py::test_a_bound_below_the_worst_run_is_reported_broken"),
     ("validation/adversary.py", "i = int(np.nanargmax(value))", "i = int(np.nanargmin(value))",
      "the best run of a target taken as its least",
-     "tests/test_adversary.py::test_a_found_run_is_reproduced_by_the_numpy_loop"),
+     "tests/test_adversary.py::test_the_search_beats_random_bang_bang_noise"),
     ("validation/references.py", "if _inside(spec, path, n_steps):", "if True:",
      "a smooth path drawn without the check that it is inside the class",
      "tests/test_montecarlo.py::test_the_runs_of_a_class_follow_circles_eights_and_lines_"
