@@ -393,7 +393,8 @@ def _command_peaks_by_hand(spec, gains, s, W_nn, pm):
         prediction = ((kc + dk) * (2 * n2 + T0 * d_bar) + 2 * phi) / (T0 * D)
         gap = change + prediction + (1 + k) * pm.E[0 if name == "v" else 1]
         v_gap, w_gap = (gap, w_gap) if name == "v" else (v_gap, gap)
-    v = th[0] / T0 * v_gap + abs(th[3]) * pm.V + abs(th[2]) * pm.W ** 2 + W_nn[0] * math.sqrt(gains.M)
+    v = (th[0] / T0 * v_gap + abs(th[3]) * pm.V + abs(th[2]) * pm.W ** 2
+         + W_nn[0] * math.sqrt(gains.M))
     w = (th[1] / T0 * w_gap + abs(th[5]) * pm.W + abs(th[4]) * pm.V * pm.W
          + W_nn[1] * math.sqrt(gains.M))
     return v, w

@@ -143,7 +143,8 @@ def test_smooth_path_validation_names_the_field(kwargs, match):
 
 
 def test_a_smooth_path_scenario_survives_its_file_form():
-    sc = rbf.Scenario(duration=3.0, trajectory=rbf.model.smooth_path(0.6, 0.1, [(0.01, 0, 0, 0.02)]))
+    path = rbf.model.smooth_path(0.6, 0.1, [(0.01, 0, 0, 0.02)])
+    sc = rbf.Scenario(duration=3.0, trajectory=path)
     back = rbf.scenario_from_dict(rbf.scenario_to_dict(sc))
     assert back == sc and back.trajectory.harmonics == ((0.01, 0.0, 0.0, 0.02),)
     with pytest.raises(ValueError, match="smooth"):

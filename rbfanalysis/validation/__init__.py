@@ -5,11 +5,12 @@ Modules: :mod:`.montecarlo` (scenarios drawn from the covered set, each run held
 certified bound), :mod:`.references` (the references of a spec's class the Monte Carlo
 draws), :mod:`.worstcase` (the NN errors, velocity errors and noise that reach the
 bounds (48), (54), (58)), :mod:`.adversary` (the worst-case search: noise, slip and initial
-weights chosen against the certificate by gradient ascent through the loop), :mod:`.validate` (:func:`validate`: theory against simulation, the
-printed forms against the derived; its results are :mod:`.checks`), :mod:`.campaign` (a
-Monte Carlo large enough to bound the violation probability; chunks on disk, Dask clusters), :mod:`.campaign_store` (the campaign's
-folder: a manifest, self-verifying chunks, a lock), :mod:`.design_file` (a design read back
-from its JSON, for a campaign without a synthesis), :mod:`.precision` (the exported C
+weights chosen against the certificate by gradient ascent through the loop),
+:mod:`.validate` (:func:`validate`: theory against simulation, the printed forms against the
+derived; its results are :mod:`.checks`), :mod:`.campaign` (a Monte Carlo large enough to bound
+the violation probability; chunks on disk, Dask clusters), :mod:`.campaign_store` (the
+campaign's folder: a manifest, self-verifying chunks, a lock), :mod:`.design_file` (a design
+read back from its JSON, for a campaign without a synthesis), :mod:`.precision` (the exported C
 controller, single against double precision, over the paper's experiment and in the Monte
 Carlo's loop). Uses both the numeric blocks and the derivation.
 """

@@ -1,7 +1,7 @@
 """The references of a Monte Carlo whose spec has a reference class
 (:class:`rbfanalysis.ReferenceClass`): circles, figure-eights (Gerono's curve), lines and smooth
-random closed paths (circles with random harmonics) drawn inside it, each checked on its own samples by the measures the certificate's proof uses
-(:func:`rbfanalysis.path_measures`)."""
+random closed paths (circles with random harmonics) drawn inside it, each checked on its own
+samples by the measures the certificate's proof uses (:func:`rbfanalysis.path_measures`)."""
 
 from __future__ import annotations
 
@@ -22,8 +22,8 @@ HARMONICS = 3
 """Harmonics of a smooth path (orders 2 .. HARMONICS + 1)."""
 WOBBLE = 0.25
 """Each coefficient of a smooth path's harmonic of order n is uniform within ``WOBBLE R / n^2``
-(R its circle's radius): its speed changes by up to about ``WOBBLE`` of the circle's per
-harmonic, its curvature more."""
+(R its circle's radius): that harmonic changes the speed by about ``sqrt(2) WOBBLE / n`` of the
+circle's, the curvature by about ``sqrt(2) WOBBLE`` of its."""
 
 
 def _inside(spec, traj: Trajectory, n_steps: int) -> bool:
