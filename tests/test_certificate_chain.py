@@ -112,6 +112,11 @@ def test_every_certified_number_of_the_default_design_is_pinned(chain_certificat
            "command": (_cond(cert, "command |v_ref|").value, _cond(cert, "command |w_ref|").value)}
     for key, value in PINNED.items():
         assert got[key] == pytest.approx(value, rel=PINNED_TOL.get(key, CLOSED)), key
+    # the JSON's names (the design --json contract): the chain under "comparison_chain"
+    assert set(b) == {"position_bound", "velocity_bound", "lyapunov_ball", "u_bar", "nu_bar",
+                      "prediction_error", "noise_factor", "model_error", "proven", "proofs",
+                      "comparison_chain"}
+    assert b["comparison_chain"] is cert.chain
     # the CasADi search confirms the vertex maximum from below, to IPOPT's tolerance
     for c, f in zip(me["casadi"], me["f_bar"]):
         assert f * (1 - 1e-6) <= c <= f * (1 + 1e-7)

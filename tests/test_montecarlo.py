@@ -325,3 +325,27 @@ def test_a_design_proven_for_a_class_holds_on_its_references():
     assert [sc.trajectory for sc in ext] == corners
     res = rbf.monte_carlo(wide, runs=2 * V * 5, kind="extreme")
     assert res.violations == 0, res.per_check
+
+
+def test_worst_of_takes_each_extreme_of_the_velocity_ranges(design):
+    """The worst values of two runs: each bounded quantity's largest, and of the velocity
+    ranges the smallest lower end and the largest upper end (by hand from the rows)."""
+    a, b = _metrics(design), _metrics(design, v_range=np.array([[-0.2, 0.1]]),
+                                      w_range=np.array([[-0.9, 0.05]]),
+                                      distance_max=np.array([0.01]))
+    m = dataclasses.replace(a, n_runs=2, **{f: np.concatenate([getattr(a, f), getattr(b, f)])
+                                            for f in ("distance_max", "e_max", "nu_max",
+                                                      "weights_max", "target_accel_max",
+                                                      "accel_max", "v_range", "w_range",
+                                                      "saturated_fraction", "v_ref_std",
+                                                      "first_bad")})
+    w = rbf.validation.montecarlo.worst_of(m)
+    assert w["v_range"] == [-0.2, float(a.v_range[0, 1])]
+    assert w["w_range"] == [-0.9, float(a.w_range[0, 1])]
+    assert w["position"] == float(a.distance_max[0])
+
+
+def test_a_chunk_of_one_run_gives_the_same_counts(design):
+    one = rbf.monte_carlo(design, runs=2, seed=3, chunk=1)
+    two = rbf.monte_carlo(design, runs=2, seed=3, chunk=2)
+    assert one.per_check == two.per_check and one.worst == two.worst and one.runs == 2

@@ -3,6 +3,7 @@ lmi.py, symbolic/delayed.py) against independent methods: exact sympy identities
 (the numeric blocks, which never import the derivation), exact linear algebra, and the Monte
 Carlo's extreme runs."""
 
+import dataclasses
 import math
 import warnings
 from pathlib import Path
@@ -478,6 +479,11 @@ def test_extreme_runs_cover_every_vertex_friction_end_and_bound_the_noise(design
     assert frictions == {(0.0,) * 4, spec.friction.as_tuple()}
     nz = scs[0].disturbances.noise
     assert nz.position * nz.bound == pytest.approx(spec.noise_max, rel=1e-12)
+    # with delays covered, each block of 2 V runs takes the next delay (the docstring's
+    # (i // 2V) mod (delay_steps + 1)): every vertex and friction end at every delay
+    delayed = dataclasses.replace(design, spec=spec.replace(delay_steps=2))
+    runs = rbf.validation.extreme_scenarios(delayed, range(6 * V))
+    assert [sc.disturbances.delay for sc in runs] == [i // (2 * V) for i in range(6 * V)]
     # every sample at the bound: the clipped draws are +-n_max
     U = scs[0].inputs()
     n = np.abs(np.array([INPUTS.unpack(u)["noise"][:2] for u in U]))
