@@ -163,8 +163,8 @@ MUTANTS = [
      "if False:",
      "a reference outside its class not reported",
      "tests/test_spec.py::test_a_reference_outside_the_class_warns"),
-    ("validation/references.py", "if _inside(spec, eight, n_steps):", "if True:",
-     "a figure-eight drawn without the check that it is inside the class",
+    ("validation/references.py", "if _inside(spec, path, n_steps):", "if True:",
+     "a figure-eight or smooth path drawn without the check that it is inside the class",
      "tests/test_montecarlo.py::test_the_runs_of_a_class_follow_circles_eights_and_lines_"
      "inside_it"),
     # a survivor of the mutmut sample of 2026-12-20, masked there by the derived functions'
@@ -192,8 +192,8 @@ MUTANTS = [
     ("validation/adversary.py", "i = int(np.nanargmax(value))", "i = int(np.nanargmin(value))",
      "the best run of a target taken as its least",
      "tests/test_adversary.py::test_the_search_beats_random_bang_bang_noise"),
-    ("validation/references.py", "if _inside(spec, path, n_steps):", "if True:",
-     "a smooth path drawn without the check that it is inside the class",
+    ("validation/references.py", "lambda rate: smooth_path(R, rate, harmonics)",
+     "lambda rate: round_", "a smooth path drawn as its bare circle",
      "tests/test_montecarlo.py::test_the_runs_of_a_class_follow_circles_eights_and_lines_"
      "inside_it"),
     ("model/trajectories.py", "s_, c_ = np.sin((j + 2) * self.rate * t), np.cos((j + 2)",

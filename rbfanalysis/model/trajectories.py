@@ -109,19 +109,16 @@ class Trajectory:
         """
         t = np.asarray(t, dtype=float)
         cx, cy = self.center
-        if self.kind == "circle":
-            x = cx + self.radius * np.sin(self.rate * t)
-            y = cy + self.radius * np.cos(self.rate * t)
-        elif self.kind == "figure_eight":
-            x = cx + self.radius * np.sin(self.rate * t)
-            y = cy + 0.5 * self.radius * np.sin(2.0 * self.rate * t)
-        elif self.kind == "smooth":
+        if self.kind in ("circle", "smooth"):  # a circle's harmonics are none
             x = cx + self.radius * np.sin(self.rate * t)
             y = cy + self.radius * np.cos(self.rate * t)
             for j, (ax, bx, ay, by) in enumerate(self.harmonics):
                 s_, c_ = np.sin((j + 2) * self.rate * t), np.cos((j + 2) * self.rate * t)
                 x = x + ax * s_ + bx * c_
                 y = y + ay * s_ + by * c_
+        elif self.kind == "figure_eight":
+            x = cx + self.radius * np.sin(self.rate * t)
+            y = cy + 0.5 * self.radius * np.sin(2.0 * self.rate * t)
         elif self.kind == "line":
             x = cx + self.speed * math.cos(self.heading) * t
             y = cy + self.speed * math.sin(self.heading) * t

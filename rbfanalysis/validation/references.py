@@ -118,25 +118,26 @@ def _circle(spec, v: float, rate: float, sign: float) -> Trajectory:
 
 def _eight(spec, R: float, v: float, sign: float, n_steps: int) -> Trajectory | None:
     """Gerono's figure-eight of half-width ``R`` whose fastest chord is about ``v T0`` (``sqrt 2
-    R |rate| T0``), its rate scaled down by 0.8 until it is inside the class (None after 30)."""
+    R |rate| T0``), slowed until it is inside the class (:func:`_slowed`)."""
     T0 = spec.robot.T0
     rate8 = 2 * math.asin(min(1.0, v * T0 / (2 * math.sqrt(2) * R))) / T0
-    for _ in range(30):
-        eight = figure_eight(R, sign * rate8)
-        if _inside(spec, eight, n_steps):
-            return eight
-        rate8 *= 0.8
-    return None
+    return _slowed(spec, lambda rate: figure_eight(R, sign * rate), rate8, n_steps)
 
 
 def _smooth(spec, round_: Trajectory, unit, n_steps: int) -> Trajectory | None:
     """The circle ``round_`` with harmonics ``unit[j] WOBBLE R / n^2`` of order ``n = j + 2``,
-    its rate scaled down by 0.8 until it is inside the class (None after 30)."""
-    R, rate = round_.radius, round_.rate
+    slowed until it is inside the class (:func:`_slowed`)."""
+    R = round_.radius
     harmonics = [tuple(float(c) * WOBBLE * R / (j + 2) ** 2 for c in row)
                  for j, row in enumerate(unit)]
+    return _slowed(spec, lambda rate: smooth_path(R, rate, harmonics), round_.rate, n_steps)
+
+
+def _slowed(spec, make, rate: float, n_steps: int) -> Trajectory | None:
+    """``make(rate)`` with its rate scaled down by 0.8 until its samples are inside the class
+    (None after 30 tries)."""
     for _ in range(30):
-        path = smooth_path(R, rate, harmonics)
+        path = make(rate)
         if _inside(spec, path, n_steps):
             return path
         rate *= 0.8
